@@ -206,11 +206,13 @@ impl Program {
 #[derive(Debug)]
 pub struct Builder {
     pub program: Program,
+    /// Constants already built, so each (type, value) is defined once.
+    consts: std::collections::HashMap<(Type, i64), Value>,
 }
 
 impl Builder {
     pub fn new(name: impl Into<String>) -> Builder {
-        Builder { program: Program::new(name) }
+        Builder { program: Program::new(name), consts: Default::default() }
     }
 
     pub fn finish(self) -> Program {
@@ -255,8 +257,14 @@ impl Builder {
         self.push(Op::Param(id), Type::Fixed(ty))
     }
 
+    /// The constant `raw` of `ty`, defined once however often it is asked for.
     pub fn constant(&mut self, ty: Type, raw: i64) -> Value {
-        self.push(Op::Const(raw), ty)
+        if let Some(&v) = self.consts.get(&(ty, raw)) {
+            return v;
+        }
+        let v = self.push(Op::Const(raw), ty);
+        self.consts.insert((ty, raw), v);
+        v
     }
 
     /// The constant `n` (an integer) in `ty`, saturated.

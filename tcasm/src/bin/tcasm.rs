@@ -1,0 +1,197 @@
+//! The `tcasm` command line.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+use tcasm::expand::FsLoader;
+use tcasm::render::{self, Sampling, Surface};
+use tcasm::Compilation;
+use tcir::types::{parse_decimal, Fixed, Rounding};
+
+/// The T-code toolchain: assemble, inspect and render procedural textures.
+#[derive(Parser, Debug)]
+#[command(name = "tcasm", version, about, long_about = None)]
+#[command(after_help = "Example:\n  tcasm render stdlib/checker.tc -o checker.png --size 256 --uv-scale 4")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Debug)]
+struct Source {
+    /// The T-code source file.
+    file: PathBuf,
+    /// A folder to search for included files (after the including file's own folder).
+    #[arg(short = 'I', long = "include", value_name = "DIR")]
+    include: Vec<PathBuf>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Check a file and report every error in it (exit code 1 on errors).
+    Check {
+        #[command(flatten)]
+        source: Source,
+    },
+    /// Print a file's IR in its text form.
+    Ir {
+        #[command(flatten)]
+        source: Source,
+        /// Replace the uniform parameters by constants of their current values.
+        #[arg(long)]
+        specialize: bool,
+    },
+    /// Render a texture on a flat, screen-aligned surface to a PNG.
+    Render {
+        #[command(flatten)]
+        source: Source,
+        /// The PNG to write.
+        #[arg(short, long, value_name = "PNG")]
+        output: PathBuf,
+        /// Image size: `N` for N×N, or `WxH`.
+        #[arg(long, default_value = "256", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Texture units across the image's width (U runs from 0 to this; V likewise, with
+        /// square pixels). D is this divided by the width.
+        #[arg(long, default_value = "4")]
+        uv_scale: String,
+        /// The value of the Time register, in seconds.
+        #[arg(long, default_value = "0")]
+        time: String,
+        /// Set a uniform parameter: `NAME=VALUE` (see `tcasm ir` for the names).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Point-sample (D = 0) instead of using the texture's antialiasing.
+        #[arg(long)]
+        point: bool,
+        /// Average N×N point samples per pixel (a reference image for antialiasing).
+        #[arg(long, value_name = "N")]
+        supersample: Option<u32>,
+    },
+    /// Measure the interpreter's throughput on texture files (median of several runs).
+    Bench {
+        /// Texture files (default: every stdlib texture).
+        files: Vec<PathBuf>,
+        /// Pixels on a side of the benchmark frame.
+        #[arg(long, default_value = "256")]
+        size: u32,
+        /// Timed runs per texture; the median is reported.
+        #[arg(long, default_value = "9")]
+        runs: usize,
+    },
+    /// List the built-in T-codes.
+    Ops,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let parse = |t: &str| t.parse::<u32>().ok().filter(|&n| (1..=8192).contains(&n));
+    let bad = || format!("`{s}` is not a size: write N or WxH, from 1 to 8192");
+    match s.split_once(['x', 'X']) {
+        Some((w, h)) => Ok((parse(w).ok_or_else(bad)?, parse(h).ok_or_else(bad)?)),
+        None => parse(s).map(|n| (n, n)).ok_or_else(bad),
+    }
+}
+
+fn fixed(what: &str, text: &str) -> Result<i64, String> {
+    parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest).map_err(|e| format!("{what}: {e}"))
+}
+
+fn compile(source: &Source) -> Result<tcir::Program, ExitCode> {
+    let mut loader = FsLoader { search: source.include.clone() };
+    let c: Compilation = tcasm::compile(&mut loader, &source.file.to_string_lossy());
+    tcasm::diag::emit_stderr(&c.files, &c.diagnostics);
+    c.program.ok_or(ExitCode::FAILURE)
+}
+
+fn stdlib_textures() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| p.extension().is_some_and(|e| e == "tc") && !p.to_string_lossy().ends_with("macros.tc"));
+    files.sort();
+    files
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Check { source } => {
+            compile(&source).map_err(|_| String::new())?;
+            Ok(())
+        }
+        Command::Ir { source, specialize } => {
+            let p = compile(&source).map_err(|_| String::new())?;
+            let p = if specialize { tcir::passes::specialize(&p, None) } else { p };
+            print!("{p}");
+            Ok(())
+        }
+        Command::Render { source, output, size, uv_scale, time, set, point, supersample } => {
+            let program = compile(&source).map_err(|_| String::new())?;
+            let mut params = program.default_params();
+            for s in &set {
+                let (name, value) = s.split_once('=').ok_or_else(|| format!("--set `{s}`: write NAME=VALUE"))?;
+                let id = program.param_id(name).ok_or_else(|| {
+                    let names: Vec<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
+                    format!("--set: no parameter `{name}`; this program has: {}", names.join(", "))
+                })?;
+                params[id.0 as usize] = fixed(&format!("--set {name}"), value)?;
+            }
+            let surface = Surface {
+                width: size.0,
+                height: size.1,
+                scale: fixed("--uv-scale", &uv_scale)?,
+                time: fixed("--time", &time)?,
+            };
+            let sampling = match (supersample, point) {
+                (Some(n), _) if (1..=64).contains(&n) => Sampling::Super(n),
+                (Some(n), _) => return Err(format!("--supersample {n}: choose from 1 to 64")),
+                (None, true) => Sampling::Point,
+                (None, false) => Sampling::Filtered,
+            };
+            let image = render::shade(&program, &params, &surface, sampling).map_err(|e| e.to_string())?;
+            image.write_png(&output)?;
+            eprintln!("wrote {} ({}x{}, {})", output.display(), size.0, size.1, if image.alpha { "RGBA" } else { "RGB" });
+            Ok(())
+        }
+        Command::Bench { files, size, runs } => {
+            let files = if files.is_empty() { stdlib_textures() } else { files };
+            println!("{:<16} {:>6} {:>14}", "texture", "insts", "interp Mpx/s");
+            for f in files {
+                let program = compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
+                let surface = Surface { width: size, height: size, scale: 8 << 16, time: 0 };
+                let params = program.default_params();
+                let mut times = Vec::new();
+                for _ in 0..runs.max(1) {
+                    let t = Instant::now();
+                    render::shade(&program, &params, &surface, Sampling::Filtered).map_err(|e| e.to_string())?;
+                    times.push(t.elapsed().as_secs_f64());
+                }
+                times.sort_by(f64::total_cmp);
+                let median = times[times.len() / 2];
+                let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                println!("{:<16} {:>6} {:>14.2}", name, program.insts.len(), (size * size) as f64 / median / 1e6);
+            }
+            Ok(())
+        }
+        Command::Ops => {
+            for t in tcasm::tcodes::TCODES {
+                let forms: Vec<&str> = t.forms.iter().map(|f| f.syntax).collect();
+                println!("{:<44} {}", forms.join("  |  "), t.doc);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            if !message.is_empty() {
+                eprintln!("error: {message}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}

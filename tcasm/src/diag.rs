@@ -1,0 +1,73 @@
+//! Diagnostics: every error carries a labelled source span, and all of a file's errors are
+//! reported together. Only the front end and the command line know codespan.
+
+use crate::ast::Span;
+use codespan_reporting::diagnostic::{Diagnostic, Label};
+use codespan_reporting::files::SimpleFiles;
+use codespan_reporting::term;
+
+pub type FileId = usize;
+pub type Files = SimpleFiles<String, String>;
+
+/// A span in a particular file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Loc {
+    pub file: FileId,
+    pub span: Span,
+}
+
+impl Loc {
+    pub fn new(file: FileId, span: Span) -> Loc {
+        Loc { file, span }
+    }
+}
+
+/// The diagnostics of one compilation.
+#[derive(Debug, Default)]
+pub struct Diags {
+    pub list: Vec<Diagnostic<FileId>>,
+}
+
+impl Diags {
+    /// Adds an error with its primary label; returns it for notes and more labels.
+    pub fn error(&mut self, loc: &Loc, message: impl Into<String>, label: impl Into<String>) -> &mut Diagnostic<FileId> {
+        self.list.push(
+            Diagnostic::error()
+                .with_message(message.into())
+                .with_labels(vec![Label::primary(loc.file, loc.span.clone()).with_message(label.into())]),
+        );
+        self.list.last_mut().expect("just pushed")
+    }
+
+    pub fn has_errors(&self) -> bool {
+        !self.list.is_empty()
+    }
+}
+
+/// Adds a secondary label to a diagnostic.
+pub fn also(d: &mut Diagnostic<FileId>, loc: &Loc, message: impl Into<String>) {
+    d.labels.push(Label::secondary(loc.file, loc.span.clone()).with_message(message.into()));
+}
+
+/// Renders diagnostics as plain text, without colour.
+pub fn render(files: &Files, diags: &[Diagnostic<FileId>]) -> String {
+    let mut out = Vec::<u8>::new();
+    let config = term::Config::default();
+    for d in diags {
+        let mut w = term::termcolor::NoColor::new(&mut out);
+        // Rendering into memory fails only for spans outside their file: a front-end bug.
+        term::emit_to_write_style(&mut w, &config, files, d).expect("diagnostic spans lie in their files");
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Renders diagnostics to standard error, in colour where the terminal takes it.
+pub fn emit_stderr(files: &Files, diags: &[Diagnostic<FileId>]) {
+    use term::termcolor::{ColorChoice, StandardStream};
+    let stream = StandardStream::stderr(ColorChoice::Auto);
+    let config = term::Config::default();
+    let mut lock = stream.lock();
+    for d in diags {
+        let _ = term::emit_to_write_style(&mut lock, &config, files, d);
+    }
+}

@@ -1,0 +1,79 @@
+//! `tcasm`: the T-code assembler.
+//!
+//! Source text flows through [`lexer`] (logos) and the lalrpop grammar into an [`ast`], then
+//! [`expand`] resolves includes, macros and named literals, and [`lower`] turns registers
+//! into SSA values and conditionals into predication, giving a verified [`tcir::Program`].
+//! Every problem on the way is a diagnostic with a source span; all of them are reported
+//! together, and no input makes the assembler panic.
+
+pub mod ast;
+pub mod diag;
+pub mod expand;
+pub mod lexer;
+pub mod lower;
+pub mod registers;
+pub mod render;
+pub mod tcodes;
+
+#[allow(clippy::all, unused_parens, missing_debug_implementations)]
+mod grammar {
+    include!(concat!(env!("OUT_DIR"), "/grammar.rs"));
+}
+
+use codespan_reporting::diagnostic::Diagnostic;
+use diag::{FileId, Files};
+use expand::{Expander, Loader};
+use std::path::Path;
+
+/// The result of assembling one file: its sources, diagnostics, and the program where there
+/// were no errors.
+#[derive(Debug)]
+pub struct Compilation {
+    pub files: Files,
+    pub diagnostics: Vec<Diagnostic<FileId>>,
+    pub program: Option<tcir::Program>,
+}
+
+impl Compilation {
+    /// The diagnostics as plain text, without colour.
+    pub fn rendered(&self) -> String {
+        diag::render(&self.files, &self.diagnostics)
+    }
+}
+
+/// Assembles the file `root`, reading it and its includes through `loader`.
+pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
+    let mut ex = Expander::new(loader);
+    let file = ex.root(root);
+    let name = Path::new(root)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "texture".into());
+    let name: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    let name = if name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') { name } else { format!("t{name}") };
+    let program = match file {
+        Some(_) => {
+            let items = std::mem::take(&mut ex.items);
+            let had_errors = ex.diags.has_errors();
+            let program = lower::lower(&items, &name, &mut ex.diags);
+            if had_errors {
+                None
+            } else {
+                program
+            }
+        }
+        None => None,
+    };
+    Compilation { files: ex.files, diagnostics: ex.diags.list, program }
+}
+
+/// Assembles source text held in memory, named `name` in diagnostics; includes resolve
+/// against `others` (file name to text).
+pub fn compile_str(name: &str, text: &str, others: &[(&str, &str)]) -> Compilation {
+    let mut loader = expand::MemLoader::default();
+    loader.files.insert(name.to_string(), text.to_string());
+    for (n, t) in others {
+        loader.files.insert(n.to_string(), t.to_string());
+    }
+    compile(&mut loader, name)
+}

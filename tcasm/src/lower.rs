@@ -1,0 +1,350 @@
+//! Lowering: registers become SSA values, T-codes become IR instructions, and conditionals
+//! become predication. A write under a conditional is `select(enabled, new, old)`, so a
+//! disabled pixel keeps its old value exactly as a disabled pixel processor does.
+
+use crate::ast::Arg;
+use crate::diag::{also, Diags, Loc};
+use crate::expand::{file_start, Item, Lit, LitValue, Operand};
+use crate::registers::{self, Default};
+use crate::tcodes;
+use std::collections::{HashMap, HashSet};
+use tcir::{BinaryOp, Builder, CmpOp, Program, Type, UnaryOp, Value};
+
+/// One open conditional.
+struct Cond {
+    /// The enable mask outside it (`None`: all pixels).
+    outer: Option<Value>,
+    test: Value,
+    in_else: bool,
+    loc: Loc,
+}
+
+struct Lowerer<'d> {
+    b: Builder,
+    diags: &'d mut Diags,
+    regs: HashMap<String, Value>,
+    params: HashMap<String, Value>,
+    conds: Vec<Cond>,
+    /// The enable mask now: the conjunction of the open conditionals.
+    mask: Option<Value>,
+    /// The output registers the program writes, which become its results.
+    written: HashSet<String>,
+}
+
+const TY: Type = Type::DEFAULT;
+
+fn note_expansion(d: &mut codespan_reporting::diagnostic::Diagnostic<usize>, item: &Item) {
+    for (name, loc) in item.expansion.iter().rev() {
+        also(d, loc, format!("in this expansion of macro `{name}`"));
+    }
+}
+
+impl Lowerer<'_> {
+    fn error(&mut self, item: &Item, loc: &Loc, message: impl Into<String>, label: impl Into<String>) {
+        let d = self.diags.error(loc, message, label);
+        note_expansion(d, item);
+    }
+
+    fn input(&mut self, name: &str) -> Value {
+        if let Some(&v) = self.regs.get(name) {
+            return v;
+        }
+        let id = self.b.declare_input(name, TY);
+        let v = self.b.input(id);
+        self.regs.insert(name.to_string(), v);
+        v
+    }
+
+    /// The value a register holds before this program writes it.
+    fn initial(&mut self, name: &str) -> Option<Value> {
+        if registers::input(name).is_some() {
+            return Some(self.input(name));
+        }
+        let out = registers::output(name)?;
+        Some(match out.default {
+            Default::Input(i) => self.input(i),
+            Default::Raw(raw) => self.b.constant(TY, raw),
+        })
+    }
+
+    fn read(&mut self, item: &Item, op: &Operand) -> Option<Value> {
+        let name = match &op.arg {
+            Arg::Name(n) => n,
+            Arg::Number(n) => {
+                self.error(item, &op.loc, format!("expected a register, found the number `{n}`"), "literal parameters go after `;`");
+                return None;
+            }
+            Arg::Str(_) => {
+                self.error(item, &op.loc, "expected a register, found a string", "not a register");
+                return None;
+            }
+        };
+        if let Some(&v) = self.regs.get(name) {
+            return Some(v);
+        }
+        if let Some(v) = self.initial(name) {
+            self.regs.insert(name.clone(), v);
+            return Some(v);
+        }
+        let d = self.diags.error(&op.loc, format!("undefined register `{name}`"), "read before anything writes it");
+        if let Some(s) = registers::near_miss(name) {
+            d.notes.push(format!("did you mean `{s}`?"));
+        }
+        note_expansion(d, item);
+        None
+    }
+
+    fn write(&mut self, item: &Item, op: &Operand, value: Value) {
+        let name = match &op.arg {
+            Arg::Name(n) => n.clone(),
+            _ => {
+                self.error(item, &op.loc, "expected a destination register", "a number or string cannot be written");
+                return;
+            }
+        };
+        if registers::input(&name).is_some() {
+            self.error(item, &op.loc, format!("`{name}` is an input register"), "input registers cannot be written");
+            return;
+        }
+        let value = match self.mask {
+            None => value,
+            Some(mask) => {
+                // A disabled pixel keeps the register's old value; a scratch register no
+                // pixel has written yet holds zero.
+                let old = match self.regs.get(&name) {
+                    Some(&v) => v,
+                    None => match self.initial(&name) {
+                        Some(v) => v,
+                        None => self.b.constant(TY, 0),
+                    },
+                };
+                self.b.select(mask, value, old)
+            }
+        };
+        if registers::output(&name).is_some() {
+            self.written.insert(name.clone());
+        }
+        self.regs.insert(name, value);
+    }
+
+    fn lit(&mut self, lit: &Lit) -> Value {
+        match &lit.value {
+            LitValue::Const(raw) => self.b.constant(TY, *raw),
+            LitValue::Param { name, raw } => {
+                if let Some(&v) = self.params.get(name) {
+                    return v;
+                }
+                let id = self.b.declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
+                let v = self.b.param(id);
+                self.params.insert(name.clone(), v);
+                v
+            }
+        }
+    }
+
+    /// Checks the item's operands against its T-code's forms; returns the form's index.
+    fn form(&mut self, item: &Item) -> Option<usize> {
+        let t = tcodes::find(&item.op).expect("expansion passes only built-in T-codes");
+        if let Some(stray) = &item.stray {
+            self.error(item, stray, "expected `,` after this operand", "missing comma");
+            return None;
+        }
+        let (regs, lits) = (item.operands.len(), item.lits.len());
+        let found = t.forms.iter().position(|f| f.regs == regs && (f.lits - f.optional..=f.lits).contains(&lits));
+        if found.is_none() {
+            let forms: Vec<String> = t.forms.iter().map(|f| format!("`{}`", f.syntax)).collect();
+            let label = format!(
+                "given {regs} register operand{} and {lits} literal{}",
+                if regs == 1 { "" } else { "s" },
+                if lits == 1 { "" } else { "s" }
+            );
+            let d = self.diags.error(&item.loc, format!("wrong operands for `{}`", item.op), label);
+            d.notes.push(format!("expected {}", forms.join(" or ")));
+            note_expansion(d, item);
+        }
+        found
+    }
+
+    /// Operand `i` as a value: a register, or (past the registers) literal `i - regs`.
+    fn src(&mut self, item: &Item, i: usize) -> Option<Value> {
+        match item.operands.get(i) {
+            Some(op) => self.read(item, op),
+            None => {
+                let lit = item.lits.get(i - item.operands.len())?.clone();
+                Some(self.lit(&lit))
+            }
+        }
+    }
+
+    fn srcs<const N: usize>(&mut self, item: &Item, first: usize) -> Option<[Value; N]> {
+        let mut out = [Value(0); N];
+        let mut ok = true;
+        for (k, slot) in out.iter_mut().enumerate() {
+            match self.src(item, first + k) {
+                Some(v) => *slot = v,
+                None => ok = false,
+            }
+        }
+        ok.then_some(out)
+    }
+
+    fn item(&mut self, item: &Item) {
+        let Some(_form) = self.form(item) else { return };
+        let dest = item.operands.first().cloned();
+        let binop = |name: &str| match name {
+            "add" => Some(BinaryOp::Add),
+            "sub" => Some(BinaryOp::Sub),
+            "mul" => Some(BinaryOp::Mul),
+            "div" => Some(BinaryOp::Div),
+            "min" => Some(BinaryOp::Min),
+            "max" => Some(BinaryOp::Max),
+            _ => None,
+        };
+        let cmpop = |name: &str| match name.strip_prefix("if_").unwrap_or(name) {
+            "lt" => Some(CmpOp::Lt),
+            "le" => Some(CmpOp::Le),
+            "gt" => Some(CmpOp::Gt),
+            "ge" => Some(CmpOp::Ge),
+            "eq" => Some(CmpOp::Eq),
+            "ne" => Some(CmpOp::Ne),
+            _ => None,
+        };
+        let op = item.op.as_str();
+        let value = if let Some(bop) = binop(op) {
+            let Some([a, b]) = self.srcs(item, 1) else { return };
+            self.b.binary_to(bop, a, b, TY)
+        } else if op.starts_with("if_") {
+            let Some([a, b]) = self.srcs(item, 0) else { return };
+            let test = self.b.cmp(cmpop(op).expect("a comparison"), a, b);
+            let outer = self.mask;
+            self.mask = Some(match outer {
+                Some(m) => self.b.binary(BinaryOp::And, m, test),
+                None => test,
+            });
+            self.conds.push(Cond { outer, test, in_else: false, loc: item.loc.clone() });
+            return;
+        } else if let Some(c) = cmpop(op) {
+            let Some([a, b]) = self.srcs(item, 1) else { return };
+            let t = self.b.cmp(c, a, b);
+            self.b.convert(t, TY)
+        } else {
+            match op {
+                "else" => {
+                    match self.conds.last_mut() {
+                        None => self.error(item, &item.loc, "`else` without `if`", "no conditional is open"),
+                        Some(c) if c.in_else => {
+                            let first = c.loc.clone();
+                            let d = self.diags.error(&item.loc, "second `else` for one `if`", "a conditional has one else");
+                            also(d, &first, "the conditional starts here");
+                            note_expansion(d, item);
+                        }
+                        Some(c) => {
+                            c.in_else = true;
+                            let (outer, test) = (c.outer, c.test);
+                            let not = self.b.unary(UnaryOp::Not, test);
+                            self.mask = Some(match outer {
+                                Some(m) => self.b.binary(BinaryOp::And, m, not),
+                                None => not,
+                            });
+                        }
+                    }
+                    return;
+                }
+                "endif" => {
+                    match self.conds.pop() {
+                        None => self.error(item, &item.loc, "`endif` without `if`", "no conditional is open"),
+                        Some(c) => self.mask = c.outer,
+                    }
+                    return;
+                }
+                "copy" => {
+                    let Some([a]) = self.srcs(item, 1) else { return };
+                    a
+                }
+                "set" => {
+                    let Some([a]) = self.srcs(item, 1) else { return };
+                    a
+                }
+                "abs" | "neg" => {
+                    let Some([a]) = self.srcs(item, 1) else { return };
+                    self.b.unary(if op == "abs" { UnaryOp::Abs } else { UnaryOp::Neg }, a)
+                }
+                "sqrt" => {
+                    let Some([a]) = self.srcs(item, 1) else { return };
+                    self.b.sqrt(a, TY)
+                }
+                "scale" => {
+                    let Some([x, k]) = self.srcs(item, 1) else { return };
+                    let offset = match self.src(item, 3) {
+                        Some(o) => o,
+                        None => self.b.constant(TY, 0),
+                    };
+                    self.b.scale(x, k, offset)
+                }
+                "clamp" => {
+                    let Some([x, lo, hi]) = self.srcs(item, 1) else { return };
+                    self.b.clamp(x, lo, hi)
+                }
+                "lerp" => {
+                    let Some([t, a, b]) = self.srcs(item, 1) else { return };
+                    self.b.lerp(a, b, t)
+                }
+                "swave" => {
+                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else { return };
+                    self.b.swave(x, w, phase, freq, duty)
+                }
+                other => unreachable!("T-code `{other}` is in the table but not lowered"),
+            }
+        };
+        if let Some(dest) = dest {
+            self.write(item, &dest, value);
+        }
+    }
+}
+
+/// Lowers expanded items to a verified program named `name`. Returns `None` where any
+/// diagnostic was reported.
+pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
+    let mut l = Lowerer {
+        b: Builder::new(name),
+        diags,
+        regs: HashMap::new(),
+        params: HashMap::new(),
+        conds: Vec::new(),
+        mask: None,
+        written: HashSet::new(),
+    };
+    for item in items {
+        l.item(item);
+    }
+    for c in std::mem::take(&mut l.conds) {
+        l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");
+    }
+    let mut written = false;
+    for out in registers::OUTPUTS {
+        if l.written.contains(out.name) {
+            let v = l.regs[out.name];
+            l.b.output(out.name, v);
+            written = true;
+        }
+    }
+    if !written && !l.diags.has_errors() {
+        let file = items.first().map(|i| i.loc.file).unwrap_or(0);
+        let d = l.diags.error(&file_start(file), "the program writes no output register", "nothing to shade");
+        d.notes.push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
+    }
+    if l.diags.has_errors() {
+        return None;
+    }
+    let program = l.b.finish();
+    if let Err(errors) = tcir::verify::verify(&program) {
+        let list: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+        l.diags.list.push(
+            codespan_reporting::diagnostic::Diagnostic::bug()
+                .with_message("the front end produced an invalid program")
+                .with_notes(list),
+        );
+        return None;
+    }
+    Some(program)
+}

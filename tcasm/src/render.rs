@@ -1,0 +1,155 @@
+//! Rendering a texture on a flat, screen-aligned surface: U and V grow with the pixel
+//! position, D is one pixel's footprint in texture units, and the shading outputs become
+//! an RGB (or, where the program writes opacity, RGBA) image.
+
+use crate::registers::{self, Default};
+use std::path::Path;
+use tcir::interp::{self, InterpError};
+use tcir::Program;
+
+const ONE: i64 = 1 << 16;
+
+/// Where a surface lies in texture space and when.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Surface {
+    pub width: u32,
+    pub height: u32,
+    /// Texture units across the image's width, raw s15.16. Pixels are square in texture
+    /// space, so the height spans `scale * height / width`.
+    pub scale: i64,
+    /// The time input, raw s15.16.
+    pub time: i64,
+}
+
+/// How each pixel is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// One sample at the pixel centre, with D the pixel's footprint: the texture's own
+    /// antialiasing.
+    Filtered,
+    /// One sample at the pixel centre with D = 0: plain point sampling.
+    Point,
+    /// n×n point samples per pixel (D = 0), averaged: the reference for measuring
+    /// antialiasing.
+    Super(u32),
+}
+
+/// A shaded image: linear channel values in [0, 1], four per pixel (RGBA).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<f64>,
+    /// Whether the program writes opacity.
+    pub alpha: bool,
+}
+
+/// The input columns of one sample grid: sample `(i, j)` of an `n`×`n` grid in every
+/// pixel, with texture scale `d` (raw).
+fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) -> Vec<Vec<i64>> {
+    let len = (s.width * s.height) as usize;
+    // u = (x + (i + 1/2) / n) * scale / width, rounded down, exactly in integers.
+    let coord = |p: u32, k: u32| -> i64 {
+        let num = (2 * (p as i128 * n as i128 + k as i128) + 1) * s.scale as i128;
+        let den = 2 * n as i128 * s.width as i128;
+        num.div_euclid(den).clamp(i32::MIN as i128, i32::MAX as i128) as i64
+    };
+    program
+        .inputs
+        .iter()
+        .map(|input| {
+            let constant = |v: i64| vec![v; len];
+            match input.name.as_str() {
+                "U" => (0..len as u32).map(|p| coord(p % s.width, i)).collect(),
+                "V" => (0..len as u32).map(|p| coord(p / s.width, j)).collect(),
+                "D" => constant(d),
+                "Time" => constant(s.time),
+                "N_Z" | "I_Red" | "I_Green" | "I_Blue" => constant(ONE),
+                _ => constant(0),
+            }
+        })
+        .collect()
+}
+
+/// Runs `program` over the surface and returns the shaded image.
+pub fn shade(program: &Program, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, InterpError> {
+    let len = (s.width * s.height) as usize;
+    let footprint = (s.scale / s.width.max(1) as i64).max(0);
+    let (n, d) = match sampling {
+        Sampling::Filtered => (1, footprint),
+        Sampling::Point => (1, 0),
+        Sampling::Super(n) => (n.max(1), 0),
+    };
+    let mut sum = vec![0f64; len * 4];
+    for j in 0..n {
+        for i in 0..n {
+            let cols = inputs(program, s, n, (i, j), d);
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let out = interp::run(program, params, &refs, len)?;
+            let channel = |name: &str| -> Vec<i64> {
+                if let Some(c) = out.get(name) {
+                    return c.to_vec();
+                }
+                match registers::output(name).map(|o| o.default) {
+                    Some(Default::Input(input)) => match program.input_id(input) {
+                        Some(id) => cols[id.0 as usize].clone(),
+                        None => vec![if input.starts_with("I_") || input == "N_Z" { ONE } else { 0 }; len],
+                    },
+                    Some(Default::Raw(raw)) => vec![raw; len],
+                    None => vec![0; len],
+                }
+            };
+            for (c, name) in ["D_Red", "D_Green", "D_Blue", "Opacity"].iter().enumerate() {
+                for (p, raw) in channel(name).into_iter().enumerate() {
+                    sum[p * 4 + c] += raw.clamp(0, ONE) as f64 / ONE as f64;
+                }
+            }
+        }
+    }
+    let k = (n * n) as f64;
+    Ok(Image {
+        width: s.width,
+        height: s.height,
+        rgba: sum.into_iter().map(|v| v / k).collect(),
+        alpha: program.output("Opacity").is_some(),
+    })
+}
+
+impl Image {
+    /// 8-bit channels, rounded to nearest.
+    pub fn to_rgba8(&self) -> Vec<u8> {
+        self.rgba.iter().map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect()
+    }
+
+    /// The root-mean-square difference of the colour channels (and opacity, where either
+    /// image has it).
+    pub fn rms_error(&self, other: &Image) -> f64 {
+        let channels = if self.alpha || other.alpha { 4 } else { 3 };
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for (a, b) in self.rgba.chunks(4).zip(other.rgba.chunks(4)) {
+            for c in 0..channels {
+                sum += (a[c] - b[c]).powi(2);
+                n += 1;
+            }
+        }
+        (sum / n.max(1) as f64).sqrt()
+    }
+
+    /// Writes the image as a PNG: RGBA where the program writes opacity, else RGB.
+    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+        let file = std::fs::File::create(path).map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        enc.set_color(if self.alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
+        enc.set_depth(png::BitDepth::Eight);
+        let bytes = self.to_rgba8();
+        let data: Vec<u8> = if self.alpha {
+            bytes
+        } else {
+            bytes.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
+        };
+        let mut w = enc.write_header().map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        w.write_image_data(&data).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        w.finish().map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+    }
+}
