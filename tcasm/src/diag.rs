@@ -2,7 +2,7 @@
 //! reported together. Only the front end and the command line know codespan.
 
 use crate::ast::Span;
-use codespan_reporting::diagnostic::{Diagnostic, Label};
+use codespan_reporting::diagnostic::{Diagnostic, Label, Severity};
 use codespan_reporting::files::SimpleFiles;
 use codespan_reporting::term;
 
@@ -39,8 +39,23 @@ impl Diags {
         self.list.last_mut().expect("just pushed")
     }
 
+    /// Adds a warning: the program still compiles.
+    pub fn warning(&mut self, loc: &Loc, message: impl Into<String>, label: impl Into<String>) -> &mut Diagnostic<FileId> {
+        self.list.push(
+            Diagnostic::warning()
+                .with_message(message.into())
+                .with_labels(vec![Label::primary(loc.file, loc.span.clone()).with_message(label.into())]),
+        );
+        self.list.last_mut().expect("just pushed")
+    }
+
     pub fn has_errors(&self) -> bool {
-        !self.list.is_empty()
+        self.list.iter().any(|d| d.severity >= Severity::Error)
+    }
+
+    /// Orders diagnostics by file and position, keeping the order of those at one place.
+    pub fn sort(&mut self) {
+        self.list.sort_by_key(|d| d.labels.first().map(|l| (l.file_id, l.range.start)));
     }
 }
 

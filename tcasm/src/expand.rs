@@ -252,40 +252,53 @@ impl<'l> Expander<'l> {
     }
 
     fn top_level(&mut self, file: FileId, stmts: Vec<Stmt>) {
-        let mut open: Option<(String, Macro)> = None;
+        // The macro being defined, if any (`None` inside one whose head was bad: its body is
+        // skipped), and how many nested `macro` lines are open inside it.
+        let mut open: Option<Option<(String, Macro)>> = None;
+        let mut nested = 0;
         for stmt in stmts {
             let head = match &stmt {
                 Stmt::Op { head, .. } => Some(head.node.clone()),
                 Stmt::Def { .. } => None,
             };
-            if let Some((_, m)) = &mut open {
+            if let Some(current) = &mut open {
                 match head.as_deref() {
+                    Some("endmacro") if nested > 0 => nested -= 1,
                     Some("endmacro") => {
                         self.no_operands(file, &stmt, "endmacro");
-                        let (name, m) = open.take().expect("a macro is open");
-                        self.macros.insert(name, m);
+                        if let Some(Some((name, m))) = open.take() {
+                            self.macros.insert(name, m);
+                        }
                     }
                     Some("macro") => {
+                        nested += 1;
                         let d = self.diags.error(
                             &Loc::new(file, stmt.span()),
                             "macro definitions cannot nest",
                             "this `macro` is inside another",
                         );
-                        also(d, &m.loc, "the open macro starts here");
+                        if let Some((_, m)) = current {
+                            also(d, &m.loc, "the open macro starts here");
+                        }
                     }
-                    Some("local") => self.local(file, &stmt, m),
-                    _ => m.body.push(stmt),
+                    _ if nested > 0 => {}
+                    Some("local") => {
+                        if let Some((_, m)) = current {
+                            self.local(file, &stmt, m);
+                        }
+                    }
+                    _ => {
+                        if let Some((_, m)) = current {
+                            m.body.push(stmt);
+                        }
+                    }
                 }
                 continue;
             }
             match (&stmt, head.as_deref()) {
                 (Stmt::Def { .. }, _) => self.define(file, &stmt),
                 (_, Some("include")) => self.include(file, &stmt),
-                (_, Some("macro")) => {
-                    if let Some(m) = self.macro_head(file, &stmt) {
-                        open = Some(m);
-                    }
-                }
+                (_, Some("macro")) => open = Some(self.macro_head(file, &stmt)),
                 (_, Some("endmacro")) => {
                     self.diags.error(&Loc::new(file, stmt.span()), "`endmacro` without `macro`", "no macro is open");
                 }
@@ -299,7 +312,7 @@ impl<'l> Expander<'l> {
                 _ => self.statement(file, &stmt, &Subst::default(), &[]),
             }
         }
-        if let Some((name, m)) = open {
+        if let Some(Some((name, m))) = open {
             self.diags.error(&m.loc, format!("unterminated macro `{name}`"), "this macro has no `endmacro`");
         }
     }

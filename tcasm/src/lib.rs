@@ -25,8 +25,8 @@ use diag::{FileId, Files};
 use expand::{Expander, Loader};
 use std::path::Path;
 
-/// The result of assembling one file: its sources, diagnostics, and the program where there
-/// were no errors.
+/// The result of assembling one file: its sources, diagnostics (errors and warnings), and
+/// the program where there were no errors.
 #[derive(Debug)]
 pub struct Compilation {
     pub files: Files,
@@ -35,6 +35,11 @@ pub struct Compilation {
 }
 
 impl Compilation {
+    /// Whether any diagnostic is an error.
+    pub fn has_errors(&self) -> bool {
+        self.program.is_none()
+    }
+
     /// The diagnostics as plain text, without colour.
     pub fn rendered(&self) -> String {
         diag::render(&self.files, &self.diagnostics)
@@ -64,6 +69,7 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         }
         None => None,
     };
+    ex.diags.sort();
     Compilation { files: ex.files, diagnostics: ex.diags.list, program }
 }
 

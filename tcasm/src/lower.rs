@@ -29,6 +29,10 @@ struct Lowerer<'d> {
     mask: Option<Value>,
     /// The output registers the program writes, which become its results.
     written: HashSet<String>,
+    /// Scratch registers read, and where each was first written, to warn of writes that
+    /// nothing reads (often a misspelt output register).
+    read: HashSet<String>,
+    scratch: Vec<(String, Loc, Vec<(String, Loc)>)>,
 }
 
 const TY: Type = Type::DEFAULT;
@@ -79,12 +83,18 @@ impl Lowerer<'_> {
                 return None;
             }
         };
+        self.read.insert(name.clone());
         if let Some(&v) = self.regs.get(name) {
             return Some(v);
         }
         if let Some(v) = self.initial(name) {
             self.regs.insert(name.clone(), v);
             return Some(v);
+        }
+        // After an earlier error, an unwritten register is most likely that error's echo (a
+        // write it dropped), so it is not reported again.
+        if self.diags.has_errors() {
+            return None;
         }
         let d = self.diags.error(&op.loc, format!("undefined register `{name}`"), "read before anything writes it");
         if let Some(s) = registers::near_miss(name) {
@@ -123,6 +133,8 @@ impl Lowerer<'_> {
         };
         if registers::output(&name).is_some() {
             self.written.insert(name.clone());
+        } else if !self.regs.contains_key(&name) {
+            self.scratch.push((name.clone(), op.loc.clone(), item.expansion.clone()));
         }
         self.regs.insert(name, value);
     }
@@ -313,12 +325,26 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
         conds: Vec::new(),
         mask: None,
         written: HashSet::new(),
+        read: HashSet::new(),
+        scratch: Vec::new(),
     };
     for item in items {
         l.item(item);
     }
     for c in std::mem::take(&mut l.conds) {
         l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");
+    }
+    for (name, loc, expansion) in std::mem::take(&mut l.scratch) {
+        // Macro-local registers (renamed `name@macroN`) are the macro's business.
+        if !l.read.contains(&name) && !name.contains('@') {
+            let d = l.diags.warning(&loc, format!("`{name}` is written but never read"), "this value is unused");
+            if let Some(s) = registers::near_miss(&name) {
+                d.notes.push(format!("did you mean the output register `{s}`?"));
+            }
+            for (m, at) in expansion.iter().rev() {
+                also(d, at, format!("in this expansion of macro `{m}`"));
+            }
+        }
     }
     let mut written = false;
     for out in registers::OUTPUTS {

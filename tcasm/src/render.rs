@@ -44,6 +44,17 @@ pub struct Image {
     pub alpha: bool,
 }
 
+/// The input columns for one filtered sample per pixel, in the program's input order.
+pub fn surface_inputs(program: &Program, s: &Surface) -> Vec<Vec<i64>> {
+    inputs(program, s, 1, (0, 0), footprint(s))
+}
+
+/// One pixel's width in texture units, raw: the texture scale factor D of a flat,
+/// screen-aligned surface.
+pub fn footprint(s: &Surface) -> i64 {
+    (s.scale / s.width.max(1) as i64).max(0)
+}
+
 /// The input columns of one sample grid: sample `(i, j)` of an `n`×`n` grid in every
 /// pixel, with texture scale `d` (raw).
 fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) -> Vec<Vec<i64>> {
@@ -74,9 +85,8 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
 /// Runs `program` over the surface and returns the shaded image.
 pub fn shade(program: &Program, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, InterpError> {
     let len = (s.width * s.height) as usize;
-    let footprint = (s.scale / s.width.max(1) as i64).max(0);
     let (n, d) = match sampling {
-        Sampling::Filtered => (1, footprint),
+        Sampling::Filtered => (1, footprint(s)),
         Sampling::Point => (1, 0),
         Sampling::Super(n) => (n.max(1), 0),
     };

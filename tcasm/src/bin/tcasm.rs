@@ -161,11 +161,15 @@ fn run(cli: Cli) -> Result<(), String> {
                 let program = compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
                 let surface = Surface { width: size, height: size, scale: 8 << 16, time: 0 };
                 let params = program.default_params();
+                let columns = render::surface_inputs(&program, &surface);
+                let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+                let len = (size * size) as usize;
                 let mut times = Vec::new();
                 for _ in 0..runs.max(1) {
                     let t = Instant::now();
-                    render::shade(&program, &params, &surface, Sampling::Filtered).map_err(|e| e.to_string())?;
+                    let out = tcir::interp::run(&program, &params, &inputs, len).map_err(|e| e.to_string())?;
                     times.push(t.elapsed().as_secs_f64());
+                    std::hint::black_box(out);
                 }
                 times.sort_by(f64::total_cmp);
                 let median = times[times.len() / 2];

@@ -1,0 +1,32 @@
+//! Helpers shared by the cross-crate tests.
+
+use std::path::{Path, PathBuf};
+use tcir::Program;
+
+/// The repository's root folder.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The stdlib texture files (not the macro libraries), sorted.
+pub fn stdlib_textures() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("stdlib"))
+        .expect("stdlib/ exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "tc"))
+        .filter(|p| !p.file_stem().is_some_and(|s| s.to_string_lossy().ends_with("macros")))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Compiles a stdlib file, panicking with the rendered diagnostics on error.
+pub fn compile_stdlib(name: &str) -> Program {
+    let mut loader = tcasm::expand::FsLoader::default();
+    let path = root().join("stdlib").join(name);
+    let c = tcasm::compile(&mut loader, &path.to_string_lossy());
+    match c.program {
+        Some(p) => p,
+        None => panic!("{name} does not compile:\n{}", c.rendered()),
+    }
+}
