@@ -36,7 +36,12 @@ pub enum Stmt {
         span: Span,
     },
     /// `keyword name = value, value, ...`: a named constant or parameter list.
-    Def { keyword: Spanned<String>, name: Spanned<String>, values: Vec<Spanned<Arg>>, span: Span },
+    Def {
+        keyword: Spanned<String>,
+        name: Spanned<String>,
+        values: Vec<Spanned<Arg>>,
+        span: Span,
+    },
 }
 
 impl Stmt {

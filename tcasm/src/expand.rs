@@ -38,7 +38,11 @@ impl Loader for FsLoader {
         for path in candidates {
             if let Ok(text) = std::fs::read_to_string(&path) {
                 let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-                return Ok((key.to_string_lossy().into_owned(), path.to_string_lossy().into_owned(), text));
+                return Ok((
+                    key.to_string_lossy().into_owned(),
+                    path.to_string_lossy().into_owned(),
+                    text,
+                ));
             }
         }
         let shown = match from.and_then(|f| Path::new(f).parent()) {
@@ -59,7 +63,11 @@ pub struct MemLoader {
 }
 
 impl Loader for MemLoader {
-    fn load(&mut self, _from: Option<&str>, name: &str) -> Result<(String, String, String), String> {
+    fn load(
+        &mut self,
+        _from: Option<&str>,
+        name: &str,
+    ) -> Result<(String, String, String), String> {
         match self.files.get(name) {
             Some(text) => Ok((name.to_string(), name.to_string(), text.clone())),
             None => Err(format!("cannot read `{name}`: not found")),
@@ -89,6 +97,10 @@ pub struct Operand {
     pub loc: Loc,
 }
 
+/// The macro calls an item was expanded from, outermost first: each macro's name and the
+/// call's location.
+pub type Expansion = Vec<(String, Loc)>;
+
 /// One built-in T-code, ready to lower.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Item {
@@ -99,8 +111,7 @@ pub struct Item {
     pub stray: Option<Loc>,
     pub operands: Vec<Operand>,
     pub lits: Vec<Lit>,
-    /// The macro calls this item was expanded from, outermost first.
-    pub expansion: Vec<(String, Loc)>,
+    pub expansion: Expansion,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -153,14 +164,18 @@ pub struct Expander<'l> {
 
 impl std::fmt::Debug for Expander<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Expander").field("items", &self.items.len()).finish()
+        f.debug_struct("Expander")
+            .field("items", &self.items.len())
+            .finish()
     }
 }
 
 fn lex_message(e: &LexError) -> (&'static str, &'static str) {
     match e {
         LexError::Unexpected(_) => ("unexpected character", "no token starts with this"),
-        LexError::UnterminatedString(_) => ("unterminated string", "this string has no closing `\"`"),
+        LexError::UnterminatedString(_) => {
+            ("unterminated string", "this string has no closing `\"`")
+        }
     }
 }
 
@@ -199,7 +214,9 @@ impl<'l> Expander<'l> {
         match self.loader.load(None, name) {
             Ok((key, shown, text)) => Some(self.file(key, shown, text)),
             Err(message) => {
-                self.diags.list.push(codespan_reporting::diagnostic::Diagnostic::error().with_message(message));
+                self.diags.list.push(
+                    codespan_reporting::diagnostic::Diagnostic::error().with_message(message),
+                );
                 None
             }
         }
@@ -209,7 +226,8 @@ impl<'l> Expander<'l> {
     fn parse(&mut self, file: FileId, text: &str) -> Vec<Stmt> {
         let mut errors = Vec::new();
         let result = crate::grammar::FileParser::new().parse(&mut errors, lexer::tokens(text));
-        let mut all: Vec<ParseError<usize, Tok<'_>, LexError>> = errors.into_iter().map(|e| e.error).collect();
+        let mut all: Vec<ParseError<usize, Tok<'_>, LexError>> =
+            errors.into_iter().map(|e| e.error).collect();
         let stmts = match result {
             Ok(stmts) => stmts,
             Err(e) => {
@@ -219,17 +237,28 @@ impl<'l> Expander<'l> {
         };
         for e in all {
             let (span, message, label) = match &e {
-                ParseError::InvalidToken { location } => (*location..*location + 1, "invalid token".into(), String::new()),
-                ParseError::UnrecognizedEof { location, .. } => {
-                    (*location..*location, "unexpected end of file".into(), String::new())
-                }
-                ParseError::UnrecognizedToken { token: (l, tok, r), expected } => {
+                ParseError::InvalidToken { location } => (
+                    *location..*location + 1,
+                    "invalid token".into(),
+                    String::new(),
+                ),
+                ParseError::UnrecognizedEof { location, .. } => (
+                    *location..*location,
+                    "unexpected end of file".into(),
+                    String::new(),
+                ),
+                ParseError::UnrecognizedToken {
+                    token: (l, tok, r),
+                    expected,
+                } => {
                     let wants = expected_text(expected);
                     (*l..*r, format!("unexpected {}", describe(tok)), wants)
                 }
-                ParseError::ExtraToken { token: (l, tok, r) } => {
-                    (*l..*r, format!("unexpected {}", describe(tok)), String::new())
-                }
+                ParseError::ExtraToken { token: (l, tok, r) } => (
+                    *l..*r,
+                    format!("unexpected {}", describe(tok)),
+                    String::new(),
+                ),
                 ParseError::User { error } => {
                     let (m, l) = lex_message(error);
                     (error.span(), m.to_string(), l.to_string())
@@ -300,7 +329,11 @@ impl<'l> Expander<'l> {
                 (_, Some("include")) => self.include(file, &stmt),
                 (_, Some("macro")) => open = Some(self.macro_head(file, &stmt)),
                 (_, Some("endmacro")) => {
-                    self.diags.error(&Loc::new(file, stmt.span()), "`endmacro` without `macro`", "no macro is open");
+                    self.diags.error(
+                        &Loc::new(file, stmt.span()),
+                        "`endmacro` without `macro`",
+                        "no macro is open",
+                    );
                 }
                 (_, Some("local")) => {
                     self.diags.error(
@@ -313,32 +346,70 @@ impl<'l> Expander<'l> {
             }
         }
         if let Some(Some((name, m))) = open {
-            self.diags.error(&m.loc, format!("unterminated macro `{name}`"), "this macro has no `endmacro`");
+            self.diags.error(
+                &m.loc,
+                format!("unterminated macro `{name}`"),
+                "this macro has no `endmacro`",
+            );
         }
     }
 
     fn no_operands(&mut self, file: FileId, stmt: &Stmt, what: &str) {
-        if let Stmt::Op { label, args, lits, span, .. } = stmt {
+        if let Stmt::Op {
+            label,
+            args,
+            lits,
+            span,
+            ..
+        } = stmt
+        {
             if label.is_some() || !args.is_empty() || lits.is_some() {
-                self.diags.error(&Loc::new(file, span.clone()), format!("`{what}` takes no operands"), "remove these");
+                self.diags.error(
+                    &Loc::new(file, span.clone()),
+                    format!("`{what}` takes no operands"),
+                    "remove these",
+                );
             }
         }
     }
 
     fn local(&mut self, file: FileId, stmt: &Stmt, m: &mut Macro) {
-        let Stmt::Op { label, args, lits, span, .. } = stmt else { return };
+        let Stmt::Op {
+            label,
+            args,
+            lits,
+            span,
+            ..
+        } = stmt
+        else {
+            return;
+        };
         if label.is_some() || lits.is_some() || args.is_empty() {
-            self.diags.error(&Loc::new(file, span.clone()), "malformed `local`", "write `local NAME, NAME, ...`");
+            self.diags.error(
+                &Loc::new(file, span.clone()),
+                "malformed `local`",
+                "write `local NAME, NAME, ...`",
+            );
             return;
         }
         for a in args {
             match &a.node {
-                Arg::Name(n) if !m.params.contains(n) && !m.locals.contains(n) => m.locals.push(n.clone()),
+                Arg::Name(n) if !m.params.contains(n) && !m.locals.contains(n) => {
+                    m.locals.push(n.clone())
+                }
                 Arg::Name(n) => {
-                    self.diags.error(&Loc::new(file, a.span.clone()), format!("`{n}` is already a name in this macro"), "declared twice");
+                    self.diags.error(
+                        &Loc::new(file, a.span.clone()),
+                        format!("`{n}` is already a name in this macro"),
+                        "declared twice",
+                    );
                 }
                 _ => {
-                    self.diags.error(&Loc::new(file, a.span.clone()), "a local register needs a name", "not a name");
+                    self.diags.error(
+                        &Loc::new(file, a.span.clone()),
+                        "a local register needs a name",
+                        "not a name",
+                    );
                 }
             }
         }
@@ -349,30 +420,61 @@ impl<'l> Expander<'l> {
     }
 
     fn macro_head(&mut self, file: FileId, stmt: &Stmt) -> Option<(String, Macro)> {
-        let Stmt::Op { head, label, args, lits, span } = stmt else { return None };
+        let Stmt::Op {
+            head,
+            label,
+            args,
+            lits,
+            span,
+        } = stmt
+        else {
+            return None;
+        };
         let loc = Loc::new(file, span.clone());
         let (name, params): (Spanned<String>, &[Spanned<Arg>]) = match (label, args.split_first()) {
             (Some(l), _) => (l.clone(), args),
             (None, Some((first, rest))) => match &first.node {
-                Arg::Name(n) if rest.is_empty() => (Spanned { node: n.clone(), span: first.span.clone() }, rest),
+                Arg::Name(n) if rest.is_empty() => (
+                    Spanned {
+                        node: n.clone(),
+                        span: first.span.clone(),
+                    },
+                    rest,
+                ),
                 _ => {
-                    self.diags.error(&loc, "malformed macro definition", "write `macro NAME REG, REG; LIT, LIT`");
+                    self.diags.error(
+                        &loc,
+                        "malformed macro definition",
+                        "write `macro NAME REG, REG; LIT, LIT`",
+                    );
                     return None;
                 }
             },
             (None, None) => {
-                self.diags.error(&Loc::new(file, head.span.clone()), "a macro needs a name", "write `macro NAME REG, REG; LIT, LIT`");
+                self.diags.error(
+                    &Loc::new(file, head.span.clone()),
+                    "a macro needs a name",
+                    "write `macro NAME REG, REG; LIT, LIT`",
+                );
                 return None;
             }
         };
         let name_loc = Loc::new(file, name.span.clone());
         if Self::is_reserved(&name.node) {
-            self.diags.error(&name_loc, format!("`{}` is a built-in name", name.node), "a macro cannot take this name");
+            self.diags.error(
+                &name_loc,
+                format!("`{}` is a built-in name", name.node),
+                "a macro cannot take this name",
+            );
             return None;
         }
         if let Some(old) = self.macros.get(&name.node) {
             let old = old.loc.clone();
-            let d = self.diags.error(&name_loc, format!("macro `{}` is defined twice", name.node), "redefined here");
+            let d = self.diags.error(
+                &name_loc,
+                format!("macro `{}` is defined twice", name.node),
+                "redefined here",
+            );
             also(d, &old, "first defined here");
             return None;
         }
@@ -383,23 +485,49 @@ impl<'l> Expander<'l> {
                 match &a.node {
                     Arg::Name(n) if seen.insert(n.clone()) => out.push(n.clone()),
                     Arg::Name(n) => {
-                        diags.error(&Loc::new(file, a.span.clone()), format!("parameter `{n}` is named twice"), "duplicate");
+                        diags.error(
+                            &Loc::new(file, a.span.clone()),
+                            format!("parameter `{n}` is named twice"),
+                            "duplicate",
+                        );
                     }
                     _ => {
-                        diags.error(&Loc::new(file, a.span.clone()), "a macro parameter needs a name", "not a name");
+                        diags.error(
+                            &Loc::new(file, a.span.clone()),
+                            "a macro parameter needs a name",
+                            "not a name",
+                        );
                     }
                 }
             }
             out
         };
         let params = names(params, &mut self.diags);
-        let lit_params = lits.as_ref().map(|(_, l)| names(l, &mut self.diags)).unwrap_or_default();
-        let m = Macro { params, lit_params, locals: Vec::new(), body: Vec::new(), file, loc: name_loc };
+        let lit_params = lits
+            .as_ref()
+            .map(|(_, l)| names(l, &mut self.diags))
+            .unwrap_or_default();
+        let m = Macro {
+            params,
+            lit_params,
+            locals: Vec::new(),
+            body: Vec::new(),
+            file,
+            loc: name_loc,
+        };
         Some((name.node.clone(), m))
     }
 
     fn define(&mut self, file: FileId, stmt: &Stmt) {
-        let Stmt::Def { keyword, name, values, span } = stmt else { return };
+        let Stmt::Def {
+            keyword,
+            name,
+            values,
+            span,
+        } = stmt
+        else {
+            return;
+        };
         let kind = match keyword.node.as_str() {
             "const" => DefKind::Const,
             "param" => DefKind::Param,
@@ -415,12 +543,20 @@ impl<'l> Expander<'l> {
         let name_loc = Loc::new(file, name.span.clone());
         if let Some(old) = self.defs.get(&name.node) {
             let old = old.loc.clone();
-            let d = self.diags.error(&name_loc, format!("`{}` is defined twice", name.node), "redefined here");
+            let d = self.diags.error(
+                &name_loc,
+                format!("`{}` is defined twice", name.node),
+                "redefined here",
+            );
             also(d, &old, "first defined here");
             return;
         }
         if values.is_empty() {
-            self.diags.error(&Loc::new(file, span.clone()), format!("`{}` has no value", name.node), "give one or more numbers after `=`");
+            self.diags.error(
+                &Loc::new(file, span.clone()),
+                format!("`{}` has no value", name.node),
+                "give one or more numbers after `=`",
+            );
             return;
         }
         let mut out = Vec::new();
@@ -437,30 +573,66 @@ impl<'l> Expander<'l> {
                 Arg::Name(n) => match self.defs.get(n) {
                     Some(d) if d.kind == DefKind::Const => out.extend(d.values.iter().copied()),
                     Some(_) => {
-                        self.diags.error(&loc, format!("`{n}` is a parameter, not a constant"), "a definition may use only numbers and constants");
+                        self.diags.error(
+                            &loc,
+                            format!("`{n}` is a parameter, not a constant"),
+                            "a definition may use only numbers and constants",
+                        );
                         return;
                     }
                     None => {
-                        self.diags.error(&loc, format!("undefined constant `{n}`"), "not defined before this line");
+                        self.diags.error(
+                            &loc,
+                            format!("undefined constant `{n}`"),
+                            "not defined before this line",
+                        );
                         return;
                     }
                 },
                 Arg::Str(_) => {
-                    self.diags.error(&loc, "a string is not a number", "expected a number");
+                    self.diags
+                        .error(&loc, "a string is not a number", "expected a number");
                     return;
                 }
             }
         }
-        self.defs.insert(name.node.clone(), Def { kind, values: out, loc: name_loc });
+        self.defs.insert(
+            name.node.clone(),
+            Def {
+                kind,
+                values: out,
+                loc: name_loc,
+            },
+        );
     }
 
     fn include(&mut self, file: FileId, stmt: &Stmt) {
-        let Stmt::Op { label, args, lits, span, .. } = stmt else { return };
+        let Stmt::Op {
+            label,
+            args,
+            lits,
+            span,
+            ..
+        } = stmt
+        else {
+            return;
+        };
         let loc = Loc::new(file, span.clone());
         let path = match (label, args.as_slice(), lits) {
-            (None, [Spanned { node: Arg::Str(p), span: s }], None) => Spanned { node: p.clone(), span: s.clone() },
+            (
+                None,
+                [Spanned {
+                    node: Arg::Str(p),
+                    span: s,
+                }],
+                None,
+            ) => Spanned {
+                node: p.clone(),
+                span: s.clone(),
+            },
             _ => {
-                self.diags.error(&loc, "malformed include", "write `include \"FILE.tc\"`");
+                self.diags
+                    .error(&loc, "malformed include", "write `include \"FILE.tc\"`");
                 return;
             }
         };
@@ -471,7 +643,11 @@ impl<'l> Expander<'l> {
                 self.diags.error(&path_loc, message, "included here");
             }
             Ok((key, _, _)) if self.stack.contains(&key) => {
-                self.diags.error(&path_loc, format!("`{}` includes itself", path.node), "this include is a cycle");
+                self.diags.error(
+                    &path_loc,
+                    format!("`{}` includes itself", path.node),
+                    "this include is a cycle",
+                );
             }
             Ok((key, _, _)) if self.included.contains(&key) => {}
             Ok((key, shown, text)) => {
@@ -494,9 +670,19 @@ impl<'l> Expander<'l> {
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default()
                     .chars()
-                    .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+                    .map(|c| {
+                        if c.is_ascii_alphanumeric() || c == '_' {
+                            c
+                        } else {
+                            '_'
+                        }
+                    })
                     .collect();
-                let s = if s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') { s } else { format!("f{s}") };
+                let s = if s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+                    s
+                } else {
+                    format!("f{s}")
+                };
                 format!("{s}.")
             }
             _ => String::new(),
@@ -513,7 +699,10 @@ impl<'l> Expander<'l> {
                 Arg::Number(text) => match parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest) {
                     Ok(raw) => {
                         let name = self.anon_name(&loc);
-                        out.push(Lit { value: LitValue::Param { name, raw }, loc });
+                        out.push(Lit {
+                            value: LitValue::Param { name, raw },
+                            loc,
+                        });
                     }
                     Err(e) => {
                         self.diags.error(&loc, "bad literal", e.to_string());
@@ -528,21 +717,42 @@ impl<'l> Expander<'l> {
                         for (i, &raw) in d.values.iter().enumerate() {
                             let value = match d.kind {
                                 DefKind::Const => LitValue::Const(raw),
-                                DefKind::Param if many => LitValue::Param { name: format!("{n}.{i}"), raw },
-                                DefKind::Param => LitValue::Param { name: n.clone(), raw },
+                                DefKind::Param if many => LitValue::Param {
+                                    name: format!("{n}.{i}"),
+                                    raw,
+                                },
+                                DefKind::Param => LitValue::Param {
+                                    name: n.clone(),
+                                    raw,
+                                },
                             };
-                            out.push(Lit { value, loc: loc.clone() });
+                            out.push(Lit {
+                                value,
+                                loc: loc.clone(),
+                            });
                         }
                     } else if subst.regs.contains_key(n) {
-                        self.diags.error(&loc, format!("`{n}` is a register parameter"), "literal parameters after `;` are numbers or named constants");
+                        self.diags.error(
+                            &loc,
+                            format!("`{n}` is a register parameter"),
+                            "literal parameters after `;` are numbers or named constants",
+                        );
                         ok = false;
                     } else {
-                        self.diags.error(&loc, format!("undefined literal `{n}`"), "no constant, parameter list or macro literal has this name");
+                        self.diags.error(
+                            &loc,
+                            format!("undefined literal `{n}`"),
+                            "no constant, parameter list or macro literal has this name",
+                        );
                         ok = false;
                     }
                 }
                 Arg::Str(_) => {
-                    self.diags.error(&loc, "a string is not a literal parameter", "expected a number");
+                    self.diags.error(
+                        &loc,
+                        "a string is not a literal parameter",
+                        "expected a number",
+                    );
                     ok = false;
                 }
             }
@@ -553,11 +763,17 @@ impl<'l> Expander<'l> {
     fn operands(&self, file: FileId, args: &[Spanned<Arg>], subst: &Subst) -> Vec<Operand> {
         args.iter()
             .map(|a| {
-                let here = Operand { arg: a.node.clone(), loc: Loc::new(file, a.span.clone()) };
+                let here = Operand {
+                    arg: a.node.clone(),
+                    loc: Loc::new(file, a.span.clone()),
+                };
                 match &a.node {
                     Arg::Name(n) => match (subst.regs.get(n), subst.locals.get(n)) {
                         (Some(op), _) => op.clone(),
-                        (None, Some(renamed)) => Operand { arg: Arg::Name(renamed.clone()), ..here },
+                        (None, Some(renamed)) => Operand {
+                            arg: Arg::Name(renamed.clone()),
+                            ..here
+                        },
                         (None, None) => here,
                     },
                     _ => here,
@@ -568,14 +784,29 @@ impl<'l> Expander<'l> {
 
     fn statement(&mut self, file: FileId, stmt: &Stmt, subst: &Subst, chain: &[(String, Loc)]) {
         let loc = Loc::new(file, stmt.span());
-        let Stmt::Op { head, label, args, lits, .. } = stmt else {
-            self.diags.error(&loc, "definitions belong outside macros", "move this before the macro");
+        let Stmt::Op {
+            head,
+            label,
+            args,
+            lits,
+            ..
+        } = stmt
+        else {
+            self.diags.error(
+                &loc,
+                "definitions belong outside macros",
+                "move this before the macro",
+            );
             return;
         };
         let name = head.node.as_str();
         let head_loc = Loc::new(file, head.span.clone());
         if matches!(name, "include" | "macro" | "endmacro" | "const" | "param") {
-            self.diags.error(&loc, format!("`{name}` cannot appear in a macro body"), "move this outside the macro");
+            self.diags.error(
+                &loc,
+                format!("`{name}` cannot appear in a macro body"),
+                "move this outside the macro",
+            );
             return;
         }
         if self.macros.contains_key(name) {
@@ -584,7 +815,11 @@ impl<'l> Expander<'l> {
         }
         if tcodes::find(name).is_none() {
             let suggestion = self.suggest(name);
-            let d = self.diags.error(&head_loc, format!("unknown T-code `{name}`"), "not a T-code or macro");
+            let d = self.diags.error(
+                &head_loc,
+                format!("unknown T-code `{name}`"),
+                "not a T-code or macro",
+            );
             if let Some(s) = suggestion {
                 d.notes.push(format!("did you mean `{s}`?"));
             }
@@ -593,11 +828,22 @@ impl<'l> Expander<'l> {
         let mut operands = Vec::new();
         let stray = label.as_ref().map(|l| {
             let l_loc = Loc::new(file, l.span.clone());
-            operands.extend(self.operands(file, &[Spanned { node: Arg::Name(l.node.clone()), span: l.span.clone() }], subst));
+            operands.extend(self.operands(
+                file,
+                &[Spanned {
+                    node: Arg::Name(l.node.clone()),
+                    span: l.span.clone(),
+                }],
+                subst,
+            ));
             l_loc
         });
         operands.extend(self.operands(file, args, subst));
-        let Some(lits) = self.lits(file, lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]), subst) else {
+        let Some(lits) = self.lits(
+            file,
+            lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]),
+            subst,
+        ) else {
             return;
         };
         self.items.push(Item {
@@ -612,7 +858,10 @@ impl<'l> Expander<'l> {
     }
 
     fn suggest(&self, name: &str) -> Option<String> {
-        let known = tcodes::TCODES.iter().map(|t| t.name.to_string()).chain(self.macros.keys().cloned());
+        let known = tcodes::TCODES
+            .iter()
+            .map(|t| t.name.to_string())
+            .chain(self.macros.keys().cloned());
         known
             .map(|k| (edit_distance(&k, name), k))
             .filter(|(d, k)| *d <= 2 && *d < k.len())
@@ -621,7 +870,16 @@ impl<'l> Expander<'l> {
     }
 
     fn call(&mut self, file: FileId, stmt: &Stmt, subst: &Subst, chain: &[(String, Loc)]) {
-        let Stmt::Op { head, label, args, lits, span } = stmt else { return };
+        let Stmt::Op {
+            head,
+            label,
+            args,
+            lits,
+            span,
+        } = stmt
+        else {
+            return;
+        };
         let name = head.node.clone();
         let loc = Loc::new(file, span.clone());
         if let Some((_, first)) = chain.iter().find(|(n, _)| *n == name) {
@@ -635,17 +893,29 @@ impl<'l> Expander<'l> {
             return;
         }
         if chain.len() >= MAX_DEPTH {
-            self.diags.error(&loc, "macros nest too deeply", format!("more than {MAX_DEPTH} expansions deep"));
+            self.diags.error(
+                &loc,
+                "macros nest too deeply",
+                format!("more than {MAX_DEPTH} expansions deep"),
+            );
             return;
         }
         if let Some(l) = label {
-            self.diags.error(&Loc::new(file, l.span.clone()), "expected `,` before this operand", "missing comma");
+            self.diags.error(
+                &Loc::new(file, l.span.clone()),
+                "expected `,` before this operand",
+                "missing comma",
+            );
             return;
         }
         let m = &self.macros[&name];
         let (nparams, nlits, def_loc) = (m.params.len(), m.lit_params.len(), m.loc.clone());
         let operands = self.operands(file, args, subst);
-        let Some(lit_values) = self.lits(file, lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]), subst) else {
+        let Some(lit_values) = self.lits(
+            file,
+            lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]),
+            subst,
+        ) else {
             return;
         };
         if operands.len() != nparams || lit_values.len() != nlits {
@@ -660,11 +930,19 @@ impl<'l> Expander<'l> {
                     if lit_values.len() == 1 { "" } else { "s" }
                 ),
             );
-            also(d, &def_loc, format!("`{name}` takes {nparams} registers and {nlits} literals"));
+            also(
+                d,
+                &def_loc,
+                format!("`{name}` takes {nparams} registers and {nlits} literals"),
+            );
             return;
         }
         if let Some(bad) = operands.iter().find(|o| !matches!(o.arg, Arg::Name(_))) {
-            self.diags.error(&bad.loc, "expected a register", "a macro's operands before `;` are registers; numbers go after `;`");
+            self.diags.error(
+                &bad.loc,
+                "expected a register",
+                "a macro's operands before `;` are registers; numbers go after `;`",
+            );
             return;
         }
         self.expansions += 1;
@@ -672,7 +950,11 @@ impl<'l> Expander<'l> {
         let inner = Subst {
             regs: m.params.iter().cloned().zip(operands).collect(),
             lits: m.lit_params.iter().cloned().zip(lit_values).collect(),
-            locals: m.locals.iter().map(|l| (l.clone(), format!("{l}@{name}{}", self.expansions))).collect(),
+            locals: m
+                .locals
+                .iter()
+                .map(|l| (l.clone(), format!("{l}@{name}{}", self.expansions)))
+                .collect(),
         };
         let (body, body_file) = (m.body.clone(), m.file);
         let mut chain = chain.to_vec();

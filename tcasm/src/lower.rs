@@ -4,7 +4,7 @@
 
 use crate::ast::Arg;
 use crate::diag::{also, Diags, Loc};
-use crate::expand::{file_start, Item, Lit, LitValue, Operand};
+use crate::expand::{file_start, Expansion, Item, Lit, LitValue, Operand};
 use crate::registers::{self, Default};
 use crate::tcodes;
 use std::collections::{HashMap, HashSet};
@@ -32,7 +32,7 @@ struct Lowerer<'d> {
     /// Scratch registers read, and where each was first written, to warn of writes that
     /// nothing reads (often a misspelt output register).
     read: HashSet<String>,
-    scratch: Vec<(String, Loc, Vec<(String, Loc)>)>,
+    scratch: Vec<(String, Loc, Expansion)>,
 }
 
 const TY: Type = Type::DEFAULT;
@@ -44,7 +44,13 @@ fn note_expansion(d: &mut codespan_reporting::diagnostic::Diagnostic<usize>, ite
 }
 
 impl Lowerer<'_> {
-    fn error(&mut self, item: &Item, loc: &Loc, message: impl Into<String>, label: impl Into<String>) {
+    fn error(
+        &mut self,
+        item: &Item,
+        loc: &Loc,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) {
         let d = self.diags.error(loc, message, label);
         note_expansion(d, item);
     }
@@ -75,11 +81,21 @@ impl Lowerer<'_> {
         let name = match &op.arg {
             Arg::Name(n) => n,
             Arg::Number(n) => {
-                self.error(item, &op.loc, format!("expected a register, found the number `{n}`"), "literal parameters go after `;`");
+                self.error(
+                    item,
+                    &op.loc,
+                    format!("expected a register, found the number `{n}`"),
+                    "literal parameters go after `;`",
+                );
                 return None;
             }
             Arg::Str(_) => {
-                self.error(item, &op.loc, "expected a register, found a string", "not a register");
+                self.error(
+                    item,
+                    &op.loc,
+                    "expected a register, found a string",
+                    "not a register",
+                );
                 return None;
             }
         };
@@ -96,7 +112,11 @@ impl Lowerer<'_> {
         if self.diags.has_errors() {
             return None;
         }
-        let d = self.diags.error(&op.loc, format!("undefined register `{name}`"), "read before anything writes it");
+        let d = self.diags.error(
+            &op.loc,
+            format!("undefined register `{name}`"),
+            "read before anything writes it",
+        );
         if let Some(s) = registers::near_miss(name) {
             d.notes.push(format!("did you mean `{s}`?"));
         }
@@ -108,12 +128,22 @@ impl Lowerer<'_> {
         let name = match &op.arg {
             Arg::Name(n) => n.clone(),
             _ => {
-                self.error(item, &op.loc, "expected a destination register", "a number or string cannot be written");
+                self.error(
+                    item,
+                    &op.loc,
+                    "expected a destination register",
+                    "a number or string cannot be written",
+                );
                 return;
             }
         };
         if registers::input(&name).is_some() {
-            self.error(item, &op.loc, format!("`{name}` is an input register"), "input registers cannot be written");
+            self.error(
+                item,
+                &op.loc,
+                format!("`{name}` is an input register"),
+                "input registers cannot be written",
+            );
             return;
         }
         let value = match self.mask {
@@ -134,7 +164,8 @@ impl Lowerer<'_> {
         if registers::output(&name).is_some() {
             self.written.insert(name.clone());
         } else if !self.regs.contains_key(&name) {
-            self.scratch.push((name.clone(), op.loc.clone(), item.expansion.clone()));
+            self.scratch
+                .push((name.clone(), op.loc.clone(), item.expansion.clone()));
         }
         self.regs.insert(name, value);
     }
@@ -146,7 +177,9 @@ impl Lowerer<'_> {
                 if let Some(&v) = self.params.get(name) {
                     return v;
                 }
-                let id = self.b.declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
+                let id = self
+                    .b
+                    .declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
                 let v = self.b.param(id);
                 self.params.insert(name.clone(), v);
                 v
@@ -158,11 +191,19 @@ impl Lowerer<'_> {
     fn form(&mut self, item: &Item) -> Option<usize> {
         let t = tcodes::find(&item.op).expect("expansion passes only built-in T-codes");
         if let Some(stray) = &item.stray {
-            self.error(item, stray, "expected `,` after this operand", "missing comma");
+            self.error(
+                item,
+                stray,
+                "expected `,` after this operand",
+                "missing comma",
+            );
             return None;
         }
         let (regs, lits) = (item.operands.len(), item.lits.len());
-        let found = t.forms.iter().position(|f| f.regs == regs && (f.lits - f.optional..=f.lits).contains(&lits));
+        let found = t
+            .forms
+            .iter()
+            .position(|f| f.regs == regs && (f.lits - f.optional..=f.lits).contains(&lits));
         if found.is_none() {
             let forms: Vec<String> = t.forms.iter().map(|f| format!("`{}`", f.syntax)).collect();
             let label = format!(
@@ -170,7 +211,11 @@ impl Lowerer<'_> {
                 if regs == 1 { "" } else { "s" },
                 if lits == 1 { "" } else { "s" }
             );
-            let d = self.diags.error(&item.loc, format!("wrong operands for `{}`", item.op), label);
+            let d = self.diags.error(
+                &item.loc,
+                format!("wrong operands for `{}`", item.op),
+                label,
+            );
             d.notes.push(format!("expected {}", forms.join(" or ")));
             note_expansion(d, item);
         }
@@ -223,30 +268,50 @@ impl Lowerer<'_> {
         };
         let op = item.op.as_str();
         let value = if let Some(bop) = binop(op) {
-            let Some([a, b]) = self.srcs(item, 1) else { return };
+            let Some([a, b]) = self.srcs(item, 1) else {
+                return;
+            };
             self.b.binary_to(bop, a, b, TY)
         } else if op.starts_with("if_") {
-            let Some([a, b]) = self.srcs(item, 0) else { return };
+            let Some([a, b]) = self.srcs(item, 0) else {
+                return;
+            };
             let test = self.b.cmp(cmpop(op).expect("a comparison"), a, b);
             let outer = self.mask;
             self.mask = Some(match outer {
                 Some(m) => self.b.binary(BinaryOp::And, m, test),
                 None => test,
             });
-            self.conds.push(Cond { outer, test, in_else: false, loc: item.loc.clone() });
+            self.conds.push(Cond {
+                outer,
+                test,
+                in_else: false,
+                loc: item.loc.clone(),
+            });
             return;
         } else if let Some(c) = cmpop(op) {
-            let Some([a, b]) = self.srcs(item, 1) else { return };
+            let Some([a, b]) = self.srcs(item, 1) else {
+                return;
+            };
             let t = self.b.cmp(c, a, b);
             self.b.convert(t, TY)
         } else {
             match op {
                 "else" => {
                     match self.conds.last_mut() {
-                        None => self.error(item, &item.loc, "`else` without `if`", "no conditional is open"),
+                        None => self.error(
+                            item,
+                            &item.loc,
+                            "`else` without `if`",
+                            "no conditional is open",
+                        ),
                         Some(c) if c.in_else => {
                             let first = c.loc.clone();
-                            let d = self.diags.error(&item.loc, "second `else` for one `if`", "a conditional has one else");
+                            let d = self.diags.error(
+                                &item.loc,
+                                "second `else` for one `if`",
+                                "a conditional has one else",
+                            );
                             also(d, &first, "the conditional starts here");
                             note_expansion(d, item);
                         }
@@ -264,29 +329,51 @@ impl Lowerer<'_> {
                 }
                 "endif" => {
                     match self.conds.pop() {
-                        None => self.error(item, &item.loc, "`endif` without `if`", "no conditional is open"),
+                        None => self.error(
+                            item,
+                            &item.loc,
+                            "`endif` without `if`",
+                            "no conditional is open",
+                        ),
                         Some(c) => self.mask = c.outer,
                     }
                     return;
                 }
                 "copy" => {
-                    let Some([a]) = self.srcs(item, 1) else { return };
+                    let Some([a]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     a
                 }
                 "set" => {
-                    let Some([a]) = self.srcs(item, 1) else { return };
+                    let Some([a]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     a
                 }
                 "abs" | "neg" => {
-                    let Some([a]) = self.srcs(item, 1) else { return };
-                    self.b.unary(if op == "abs" { UnaryOp::Abs } else { UnaryOp::Neg }, a)
+                    let Some([a]) = self.srcs(item, 1) else {
+                        return;
+                    };
+                    self.b.unary(
+                        if op == "abs" {
+                            UnaryOp::Abs
+                        } else {
+                            UnaryOp::Neg
+                        },
+                        a,
+                    )
                 }
                 "sqrt" => {
-                    let Some([a]) = self.srcs(item, 1) else { return };
+                    let Some([a]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     self.b.sqrt(a, TY)
                 }
                 "scale" => {
-                    let Some([x, k]) = self.srcs(item, 1) else { return };
+                    let Some([x, k]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     let offset = match self.src(item, 3) {
                         Some(o) => o,
                         None => self.b.constant(TY, 0),
@@ -294,15 +381,21 @@ impl Lowerer<'_> {
                     self.b.scale(x, k, offset)
                 }
                 "clamp" => {
-                    let Some([x, lo, hi]) = self.srcs(item, 1) else { return };
+                    let Some([x, lo, hi]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     self.b.clamp(x, lo, hi)
                 }
                 "lerp" => {
-                    let Some([t, a, b]) = self.srcs(item, 1) else { return };
+                    let Some([t, a, b]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     self.b.lerp(a, b, t)
                 }
                 "swave" => {
-                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else { return };
+                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else {
+                        return;
+                    };
                     self.b.swave(x, w, phase, freq, duty)
                 }
                 other => unreachable!("T-code `{other}` is in the table but not lowered"),
@@ -332,14 +425,23 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
         l.item(item);
     }
     for c in std::mem::take(&mut l.conds) {
-        l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");
+        l.diags.error(
+            &c.loc,
+            "unterminated conditional",
+            "this `if` has no `endif`",
+        );
     }
     for (name, loc, expansion) in std::mem::take(&mut l.scratch) {
         // Macro-local registers (renamed `name@macroN`) are the macro's business.
         if !l.read.contains(&name) && !name.contains('@') {
-            let d = l.diags.warning(&loc, format!("`{name}` is written but never read"), "this value is unused");
+            let d = l.diags.warning(
+                &loc,
+                format!("`{name}` is written but never read"),
+                "this value is unused",
+            );
             if let Some(s) = registers::near_miss(&name) {
-                d.notes.push(format!("did you mean the output register `{s}`?"));
+                d.notes
+                    .push(format!("did you mean the output register `{s}`?"));
             }
             for (m, at) in expansion.iter().rev() {
                 also(d, at, format!("in this expansion of macro `{m}`"));
@@ -356,8 +458,13 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
     }
     if !written && !l.diags.has_errors() {
         let file = items.first().map(|i| i.loc.file).unwrap_or(0);
-        let d = l.diags.error(&file_start(file), "the program writes no output register", "nothing to shade");
-        d.notes.push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
+        let d = l.diags.error(
+            &file_start(file),
+            "the program writes no output register",
+            "nothing to shade",
+        );
+        d.notes
+            .push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
     }
     if l.diags.has_errors() {
         return None;

@@ -20,14 +20,22 @@ pub struct TCode {
 }
 
 const fn f(regs: usize, lits: usize, syntax: &'static str) -> Form {
-    Form { regs, lits, optional: 0, syntax }
+    Form {
+        regs,
+        lits,
+        optional: 0,
+        syntax,
+    }
 }
 
 macro_rules! binary {
     ($name:literal, $doc:literal) => {
         TCode {
             name: $name,
-            forms: &[f(3, 0, concat!($name, " DEST, A, B")), f(2, 1, concat!($name, " DEST, A; K"))],
+            forms: &[
+                f(3, 0, concat!($name, " DEST, A, B")),
+                f(2, 1, concat!($name, " DEST, A; K")),
+            ],
             doc: $doc,
         }
     };
@@ -35,30 +43,68 @@ macro_rules! binary {
 
 macro_rules! cond {
     ($name:literal, $doc:literal) => {
-        TCode { name: $name, forms: &[f(2, 0, concat!($name, " A, B")), f(1, 1, concat!($name, " A; K"))], doc: $doc }
+        TCode {
+            name: $name,
+            forms: &[
+                f(2, 0, concat!($name, " A, B")),
+                f(1, 1, concat!($name, " A; K")),
+            ],
+            doc: $doc,
+        }
     };
 }
 
 pub const TCODES: &[TCode] = &[
-    TCode { name: "copy", forms: &[f(2, 0, "copy DEST, SRC")], doc: "DEST := SRC" },
-    TCode { name: "set", forms: &[f(1, 1, "set DEST; VALUE")], doc: "DEST := VALUE" },
+    TCode {
+        name: "copy",
+        forms: &[f(2, 0, "copy DEST, SRC")],
+        doc: "DEST := SRC",
+    },
+    TCode {
+        name: "set",
+        forms: &[f(1, 1, "set DEST; VALUE")],
+        doc: "DEST := VALUE",
+    },
     binary!("add", "DEST := A + B, saturating"),
     binary!("sub", "DEST := A - B, saturating"),
     binary!("mul", "DEST := A * B, rounded down, saturating"),
-    binary!("div", "DEST := A / B, rounded down, saturating; x / 0 saturates towards x's sign"),
+    binary!(
+        "div",
+        "DEST := A / B, rounded down, saturating; x / 0 saturates towards x's sign"
+    ),
     binary!("min", "DEST := the smaller of A and B"),
     binary!("max", "DEST := the larger of A and B"),
     TCode {
         name: "scale",
-        forms: &[Form { regs: 2, lits: 2, optional: 1, syntax: "scale DEST, SRC; FACTOR [, OFFSET]" }],
+        forms: &[Form {
+            regs: 2,
+            lits: 2,
+            optional: 1,
+            syntax: "scale DEST, SRC; FACTOR [, OFFSET]",
+        }],
         doc: "DEST := SRC * FACTOR + OFFSET (OFFSET defaults to 0)",
     },
-    TCode { name: "abs", forms: &[f(2, 0, "abs DEST, SRC")], doc: "DEST := |SRC|, saturating" },
-    TCode { name: "neg", forms: &[f(2, 0, "neg DEST, SRC")], doc: "DEST := -SRC, saturating" },
-    TCode { name: "sqrt", forms: &[f(2, 0, "sqrt DEST, SRC")], doc: "DEST := square root of SRC, rounded down; 0 where SRC < 0" },
+    TCode {
+        name: "abs",
+        forms: &[f(2, 0, "abs DEST, SRC")],
+        doc: "DEST := |SRC|, saturating",
+    },
+    TCode {
+        name: "neg",
+        forms: &[f(2, 0, "neg DEST, SRC")],
+        doc: "DEST := -SRC, saturating",
+    },
+    TCode {
+        name: "sqrt",
+        forms: &[f(2, 0, "sqrt DEST, SRC")],
+        doc: "DEST := square root of SRC, rounded down; 0 where SRC < 0",
+    },
     TCode {
         name: "clamp",
-        forms: &[f(2, 2, "clamp DEST, SRC; LO, HI"), f(4, 0, "clamp DEST, SRC, LO, HI")],
+        forms: &[
+            f(2, 2, "clamp DEST, SRC; LO, HI"),
+            f(4, 0, "clamp DEST, SRC, LO, HI"),
+        ],
         doc: "DEST := min(max(SRC, LO), HI)",
     },
     TCode {
@@ -72,18 +118,30 @@ pub const TCODES: &[TCode] = &[
     binary!("ge", "DEST := 1 where A >= B, else 0"),
     binary!("eq", "DEST := 1 where A = B, else 0"),
     binary!("ne", "DEST := 1 where A != B, else 0"),
-    cond!("if_lt", "disable the pixels where not A < B, until the matching else or endif"),
+    cond!(
+        "if_lt",
+        "disable the pixels where not A < B, until the matching else or endif"
+    ),
     cond!("if_le", "disable the pixels where not A <= B"),
     cond!("if_gt", "disable the pixels where not A > B"),
     cond!("if_ge", "disable the pixels where not A >= B"),
     cond!("if_eq", "disable the pixels where not A = B"),
     cond!("if_ne", "disable the pixels where not A != B"),
-    TCode { name: "else", forms: &[f(0, 0, "else")], doc: "enable exactly the pixels the matching if disabled" },
-    TCode { name: "endif", forms: &[f(0, 0, "endif")], doc: "re-enable the pixels the matching if disabled" },
+    TCode {
+        name: "else",
+        forms: &[f(0, 0, "else")],
+        doc: "enable exactly the pixels the matching if disabled",
+    },
+    TCode {
+        name: "endif",
+        forms: &[f(0, 0, "endif")],
+        doc: "re-enable the pixels the matching if disabled",
+    },
     TCode {
         name: "swave",
         forms: &[f(3, 3, "swave DEST, X, WIDTH; PHASE, FREQ, DUTY")],
-        doc: "antialiased square wave along X: high for DUTY of each period, box-filtered over WIDTH",
+        doc:
+            "antialiased square wave along X: high for DUTY of each period, box-filtered over WIDTH",
     },
 ];
 

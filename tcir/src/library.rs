@@ -14,7 +14,9 @@ pub const SWAVE_MAX_PERIODS: i64 = 1024;
 
 impl Builder {
     fn fixed_of(&self, v: Value) -> Fixed {
-        self.ty(v).fixed().expect("a library operation takes fixed-point values")
+        self.ty(v)
+            .fixed()
+            .expect("a library operation takes fixed-point values")
     }
 
     /// `min(max(x, lo), hi)`.
@@ -57,7 +59,14 @@ impl Builder {
     /// and duty cycle `duty`, high (one) for the first `duty` of each period, filtered by a box
     /// of width `width` in `x`'s units. The result is the wave's mean over the box, in [0, 1];
     /// a zero width point-samples it.
-    pub fn swave(&mut self, x: Value, width: Value, phase: Value, freq: Value, duty: Value) -> Value {
+    pub fn swave(
+        &mut self,
+        x: Value,
+        width: Value,
+        phase: Value,
+        freq: Value,
+        duty: Value,
+    ) -> Value {
         let f = self.fixed_of(x);
         let ty = Type::Fixed(f);
         let zero = self.constant(ty, 0);

@@ -93,7 +93,14 @@ impl CmpOp {
             CmpOp::Ne => "cmp.ne",
         }
     }
-    pub const ALL: [CmpOp; 6] = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge, CmpOp::Eq, CmpOp::Ne];
+    pub const ALL: [CmpOp; 6] = [
+        CmpOp::Lt,
+        CmpOp::Le,
+        CmpOp::Gt,
+        CmpOp::Ge,
+        CmpOp::Eq,
+        CmpOp::Ne,
+    ];
 }
 
 fn raw_text(raw: i64, ty: Type) -> String {
@@ -110,7 +117,13 @@ impl fmt::Display for Program {
             writeln!(f, "    input {}: {}", i.name, i.ty)?;
         }
         for p in &self.params {
-            writeln!(f, "    param {}: {} = {}", p.name, p.ty, format_raw(p.default, p.ty.frac_bits))?;
+            writeln!(
+                f,
+                "    param {}: {} = {}",
+                p.name,
+                p.ty,
+                format_raw(p.default, p.ty.frac_bits)
+            )?;
         }
         for (i, inst) in self.insts.iter().enumerate() {
             write!(f, "    {}: {} = ", Value(i as u32), inst.ty)?;
@@ -152,7 +165,11 @@ fn is_name_char(c: char) -> bool {
 
 impl<'a> Line<'a> {
     fn err<T>(&self, message: impl Into<String>) -> Result<T, ParseError> {
-        Err(ParseError { line: self.line, col: self.pos + 1, message: message.into() })
+        Err(ParseError {
+            line: self.line,
+            col: self.pos + 1,
+            message: message.into(),
+        })
     }
 
     fn skip_space(&mut self) {
@@ -263,7 +280,10 @@ impl<'a> Line<'a> {
         self.skip_space();
         let start = self.pos;
         let w = self.take_word("a value")?;
-        let n = w.strip_prefix('v').and_then(|d| d.parse::<u32>().ok()).filter(|_| !w[1..].starts_with('+'));
+        let n = w
+            .strip_prefix('v')
+            .and_then(|d| d.parse::<u32>().ok())
+            .filter(|_| !w[1..].starts_with('+'));
         match n {
             Some(n) if (n as usize) < defined => Ok(Value(n)),
             Some(_) => {
@@ -292,7 +312,11 @@ pub fn parse(text: &str) -> Result<Program, ParseError> {
     for (i, raw_line) in text.lines().enumerate() {
         last_line = i + 1;
         let code = raw_line.split(';').next().unwrap_or("");
-        let mut l = Line { text: code, pos: 0, line: i + 1 };
+        let mut l = Line {
+            text: code,
+            pos: 0,
+            line: i + 1,
+        };
         if l.at_end() {
             continue;
         }
@@ -343,7 +367,9 @@ pub fn parse(text: &str) -> Result<Program, ParseError> {
                 let expected = program.insts.len();
                 if head != format!("v{expected}") {
                     l.pos = head_pos;
-                    return l.err(format!("expected `v{expected}` (values are numbered in order), found `{head}`"));
+                    return l.err(format!(
+                        "expected `v{expected}` (values are numbered in order), found `{head}`"
+                    ));
                 }
                 l.punct(':')?;
                 let ty = l.ty()?;
@@ -355,10 +381,18 @@ pub fn parse(text: &str) -> Result<Program, ParseError> {
         }
     }
     if !started {
-        return Err(ParseError { line: 1, col: 1, message: "empty text: expected `program NAME`".into() });
+        return Err(ParseError {
+            line: 1,
+            col: 1,
+            message: "empty text: expected `program NAME`".into(),
+        });
     }
     if !ended {
-        return Err(ParseError { line: last_line + 1, col: 1, message: "missing `end`".into() });
+        return Err(ParseError {
+            line: last_line + 1,
+            col: 1,
+            message: "missing `end`".into(),
+        });
     }
     Ok(program)
 }
@@ -417,7 +451,15 @@ fn parse_op(l: &mut Line<'_>, program: &Program, ty: Type) -> Result<Op, ParseEr
                 l.pos = p;
                 l.err(format!("`{n}` is not a shift amount"))
             })?;
-            Op::Shift(if op == "shl" { ShiftOp::Shl } else { ShiftOp::Shr }, a, n)
+            Op::Shift(
+                if op == "shl" {
+                    ShiftOp::Shl
+                } else {
+                    ShiftOp::Shr
+                },
+                a,
+                n,
+            )
         }
         "select" => {
             let c = l.value(defined)?;

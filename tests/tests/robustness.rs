@@ -4,13 +4,52 @@
 use tcir::random::Rng;
 
 const WORDS: &[&str] = &[
-    "swave", "add", "mul", "copy", "if_lt", "else", "endif", "macro", "endmacro", "local", "include",
-    "param", "const", "R", "S", "U", "V", "D", "D_Red", "Opacity", "x", ",", ";", "=", "\n", "0.5",
-    "-1", "99999", "1e3", "\"macros.tc\"", "\"", "#", "@", ".", "..", "sqrt", "clamp", "lerp",
+    "swave",
+    "add",
+    "mul",
+    "copy",
+    "if_lt",
+    "else",
+    "endif",
+    "macro",
+    "endmacro",
+    "local",
+    "include",
+    "param",
+    "const",
+    "R",
+    "S",
+    "U",
+    "V",
+    "D",
+    "D_Red",
+    "Opacity",
+    "x",
+    ",",
+    ";",
+    "=",
+    "\n",
+    "0.5",
+    "-1",
+    "99999",
+    "1e3",
+    "\"macros.tc\"",
+    "\"",
+    "#",
+    "@",
+    ".",
+    "..",
+    "sqrt",
+    "clamp",
+    "lerp",
 ];
 
 fn check(src: &str) {
-    let c = tcasm::compile_str("fuzz.tc", src, &[("macros.tc", "macro m a\n copy a, U\nendmacro\n")]);
+    let c = tcasm::compile_str(
+        "fuzz.tc",
+        src,
+        &[("macros.tc", "macro m a\n copy a, U\nendmacro\n")],
+    );
     // Rendering walks every span: a span outside its file would panic here.
     let _ = c.rendered();
     if let Some(p) = c.program {
@@ -45,7 +84,8 @@ fn random_token_sequences() {
 fn mutated_stdlib_sources() {
     // Deleting and duplicating lines of real programs finds structure errors (a lost
     // `endmacro` or `endif`) that random tokens rarely build.
-    let macros = std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("readable");
+    let macros =
+        std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("readable");
     for path in tcasm_tests::stdlib_textures() {
         let text = std::fs::read_to_string(&path).expect("readable");
         let lines: Vec<&str> = text.lines().chain(macros.lines()).collect();
