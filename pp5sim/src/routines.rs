@@ -542,11 +542,11 @@ pub fn cost_table() -> String {
         });
     }
     measure(
-        "32×32 → 32 multiply by the constant 3 (2 digits)".into(),
+        "32-bit multiply by the constant 3 (2 signed digits)".into(),
         &|a| a.mul_const(f(100, 32), f(0, 32), 3, Sign::Signed),
     );
     measure(
-        "32×32 → 32 multiply by the constant 0x55555555 (16 digits)".into(),
+        "32-bit multiply by the constant 0x55555555 (16 signed digits)".into(),
         &|a| a.mul_const(f(100, 32), f(0, 32), 0x5555_5555, Sign::Signed),
     );
     for n in [8u8, 16] {

@@ -118,13 +118,20 @@ const PLANES: usize = QEE_PLANE + QEE_BITS as usize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Op {
-    /// `dst := kernel(a, b, carry)`; a masked write keeps disabled processors' bits.
+    /// `n` instructions of one kernel: step `i` computes `dst + i·sd := kernel(a + i·sa,
+    /// b + i·sb, carry)`, strides 0 or 1, so a carry chain over consecutive bits is one op.
+    /// A masked write keeps disabled processors' bits. Only a single step (`n` = 1) may write
+    /// the enable plane.
     Alu {
         k: Kernel,
         masked: bool,
         dst: u16,
         a: u16,
         b: u16,
+        n: u16,
+        sd: u16,
+        sa: u16,
+        sb: u16,
     },
     /// Loads the evaluator's coefficients (its values, for the strip's processors).
     Qee(Qee),
@@ -148,6 +155,58 @@ fn plane_of(s: Src) -> u16 {
         Src::Const(false) => ZERO_PLANE,
         Src::Const(true) => ONES_PLANE,
     }) as u16
+}
+
+/// Appends an op, extending the last one into a run where this ALU op continues it: the same
+/// kernel and masking, every index advancing by a fixed stride of 0 or 1.
+fn push_fused(ops: &mut Vec<Op>, op: Op) {
+    let Op::Alu {
+        k,
+        masked,
+        dst,
+        a,
+        b,
+        ..
+    } = op
+    else {
+        return ops.push(op);
+    };
+    if let Some(Op::Alu {
+        k: k0,
+        masked: m0,
+        dst: d0,
+        a: a0,
+        b: b0,
+        n,
+        sd,
+        sa,
+        sb,
+    }) = ops.last_mut()
+    {
+        let stride = |start: u16, next: u16, s: u16, n: u16| -> Option<u16> {
+            let delta = next.checked_sub(start)?;
+            match n {
+                1 if delta <= 1 => Some(delta),
+                1 => None,
+                _ if delta == s * n => Some(s),
+                _ => None,
+            }
+        };
+        let enable = ENABLE_PLANE as u16;
+        if *k0 == k && *m0 == masked && dst != enable && *d0 != enable && *n < u16::MAX {
+            let strides = (
+                stride(*d0, dst, *sd, *n),
+                stride(*a0, a, *sa, *n),
+                stride(*b0, b, *sb, *n),
+            );
+            if let (Some(nd), Some(na), Some(nb)) = strides {
+                (*sd, *sa, *sb) = (nd, na, nb);
+                *n += 1;
+                return;
+            }
+        }
+    }
+    ops.push(op);
 }
 
 /// A listing decoded for the simulator, with its cycle count (which depends on the listing
@@ -183,13 +242,21 @@ impl Program {
                         Dst::Enable => (false, ENABLE_PLANE),
                         Dst::None => (false, SINK_PLANE),
                     };
-                    ops.push(Op::Alu {
-                        k: kernel(f, g),
-                        masked,
-                        dst: dst as u16,
-                        a: plane_of(a),
-                        b: plane_of(b),
-                    });
+                    let (k, dst, a, b) = (kernel(f, g), dst as u16, plane_of(a), plane_of(b));
+                    push_fused(
+                        &mut ops,
+                        Op::Alu {
+                            k,
+                            masked,
+                            dst,
+                            a,
+                            b,
+                            n: 1,
+                            sd: 0,
+                            sa: 0,
+                            sb: 0,
+                        },
+                    );
                 }
                 Instr::Qee(q) => {
                     ops.push(Op::Qee(q));
@@ -283,20 +350,39 @@ pub(crate) fn exec(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: us
                 dst,
                 a,
                 b,
+                n,
+                sd,
+                sa,
+                sb,
             } => {
-                let (d, a, b) = (dst as usize * S, a as usize * S, b as usize * S);
-                let e = ENABLE_PLANE * S;
-                // Operands are copied out first: the compiler then knows the result cannot
-                // overwrite them, and keeps the word loops vectorized.
-                let av: Words = mem[a..a + S].try_into().expect("S words");
-                let bv: Words = mem[b..b + S].try_into().expect("S words");
-                let mut r: Words = [0; S];
+                let (mut d, mut a, mut b) = (dst as usize * S, a as usize * S, b as usize * S);
+                let (sd, sa, sb) = (sd as usize * S, sa as usize * S, sb as usize * S);
+                // No step of a run writes the enable plane, so it is read once.
+                let en: Words = mem[ENABLE_PLANE * S..ENABLE_PLANE * S + S]
+                    .try_into()
+                    .expect("S words");
                 macro_rules! each {
                     (|$x:ident, $y:ident, $z:ident| $r:expr, $nc:expr) => {
-                        for w in 0..S {
-                            let ($x, $y, $z) = (av[w], bv[w], carry[w]);
-                            r[w] = $r;
-                            carry[w] = $nc;
+                        for _ in 0..n {
+                            // Operands are copied out first: the compiler then knows the
+                            // result cannot overwrite them, and keeps the loops vectorized.
+                            let av: Words = mem[a..a + S].try_into().expect("S words");
+                            let bv: Words = mem[b..b + S].try_into().expect("S words");
+                            let mut r: Words = [0; S];
+                            for w in 0..S {
+                                let ($x, $y, $z) = (av[w], bv[w], carry[w]);
+                                r[w] = $r;
+                                carry[w] = $nc;
+                            }
+                            let out = &mut mem[d..d + S];
+                            if masked {
+                                for w in 0..S {
+                                    out[w] = (out[w] & !en[w]) | (r[w] & en[w]);
+                                }
+                            } else {
+                                out.copy_from_slice(&r);
+                            }
+                            (d, a, b) = (d + sd, a + sa, b + sb);
                         }
                     };
                 }
@@ -320,14 +406,6 @@ pub(crate) fn exec(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: us
                     Kernel::Generic(f, g) => {
                         each!(|x, y, z| table_words(f, x, y, z), table_words(g, x, y, z))
                     }
-                }
-                if masked {
-                    let en: Words = mem[e..e + S].try_into().expect("S words");
-                    for (w, out) in mem[d..d + S].iter_mut().enumerate() {
-                        *out = (*out & !en[w]) | (r[w] & en[w]);
-                    }
-                } else {
-                    mem[d..d + S].copy_from_slice(&r);
                 }
             }
             Op::Qee(q) => {
