@@ -57,10 +57,7 @@ fn main() {
     let program = Program::new(&listing, &timing);
     let real = real_renderer_rate(&timing);
     let bit_ops = program.alu_ops as f64 * PES as f64;
-    println!(
-        "simulator vector instructions: {}",
-        pp5sim::sim::vector_isa()
-    );
+    println!("simulator vector instructions: {}", pp5sim::sim::vector_isa());
     println!(
         "workload: {} instructions, {} ALU ops, {} cycles",
         listing.instrs().count(),
@@ -80,16 +77,9 @@ fn main() {
         ops / median
     };
     let mut r = Renderer::new((0, 0));
-    let rate = report(
-        "bit-sliced, one Renderer, all cores",
-        bit_ops,
-        times(41, || r.run(&program)),
-    );
-    let rate_serial = report(
-        "bit-sliced, one Renderer, one core",
-        bit_ops,
-        times(21, || r.run_serial(&program)),
-    );
+    let rate = report("bit-sliced, one Renderer, all cores", bit_ops, times(41, || r.run(&program)));
+    let rate_serial =
+        report("bit-sliced, one Renderer, one core", bit_ops, times(21, || r.run_serial(&program)));
     for (w, h) in [(640, 512), (1280, 1024)] {
         let mut frame = Frame::new(w, h);
         let n = frame.regions.len() as f64;
@@ -105,11 +95,8 @@ fn main() {
     for i in listing.instrs().take(400) {
         short.push(*i);
     }
-    let short_ops = short
-        .instrs()
-        .filter(|i| matches!(i, pp5sim::Instr::Alu { .. }))
-        .count() as f64
-        * PES as f64;
+    let short_ops =
+        short.instrs().filter(|i| matches!(i, pp5sim::Instr::Alu { .. })).count() as f64 * PES as f64;
     let mut m = Machine::new((0, 0));
     let ref_rate = short_ops / times(3, || m.run(&short)).0;
     println!("reference, one Renderer, one core:    {ref_rate:.3e} /s");

@@ -80,13 +80,7 @@ impl Qee {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Instr {
     /// `dst := f(a, b, C)`, `C := g(a, b, C)`.
-    Alu {
-        dst: Dst,
-        a: Src,
-        b: Src,
-        f: u8,
-        g: u8,
-    },
+    Alu { dst: Dst, a: Src, b: Src, f: u8, g: u8 },
     /// Loads the expression evaluator's coefficients.
     Qee(Qee),
     /// Copies pixel-memory bits `mem .. mem + 32` into backing-store block `block`.
@@ -149,13 +143,7 @@ macro_rules! truth_table {
 
 /// Builds a truth table from a boolean function of (a, b, c).
 pub fn table(f: impl Fn(bool, bool, bool) -> bool) -> u8 {
-    (0..8).fold(0, |t, i| {
-        if f(i & 4 != 0, i & 2 != 0, i & 1 != 0) {
-            t | 1 << i
-        } else {
-            t
-        }
-    })
+    (0..8).fold(0, |t, i| if f(i & 4 != 0, i & 2 != 0, i & 1 != 0) { t | 1 << i } else { t })
 }
 
 /// Looks up a truth table.
@@ -201,96 +189,21 @@ use tables as t;
 /// The mnemonics, in printing priority. A form is printed by the first mnemonic whose tables
 /// match and whose hidden operands are the constant 0.
 const MNEMONICS: &[Mnemonic] = &[
-    Mnemonic {
-        name: "add",
-        f: t::SUM,
-        g: t::MAJ,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "sub",
-        f: t::DIFF,
-        g: t::MAJ_NOT_B,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "copy",
-        f: t::A,
-        g: t::C,
-        srcs: 1,
-    },
-    Mnemonic {
-        name: "not",
-        f: t::NOT_A,
-        g: t::C,
-        srcs: 1,
-    },
-    Mnemonic {
-        name: "and",
-        f: t::AND,
-        g: t::C,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "andn",
-        f: t::AND_NOT,
-        g: t::C,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "or",
-        f: t::OR,
-        g: t::C,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "xor",
-        f: t::XOR,
-        g: t::C,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "mux",
-        f: t::MUX_C,
-        g: t::C,
-        srcs: 2,
-    },
-    Mnemonic {
-        name: "andc",
-        f: t::A_AND_C,
-        g: t::C,
-        srcs: 1,
-    },
-    Mnemonic {
-        name: "andnc",
-        f: t::A_AND_NOT_C,
-        g: t::C,
-        srcs: 1,
-    },
-    Mnemonic {
-        name: "getc",
-        f: t::C,
-        g: t::C,
-        srcs: 0,
-    },
-    Mnemonic {
-        name: "clc",
-        f: t::C,
-        g: t::ZERO,
-        srcs: 0,
-    },
-    Mnemonic {
-        name: "sec",
-        f: t::C,
-        g: t::ONE,
-        srcs: 0,
-    },
-    Mnemonic {
-        name: "setc",
-        f: t::C,
-        g: t::A,
-        srcs: 1,
-    },
+    Mnemonic { name: "add", f: t::SUM, g: t::MAJ, srcs: 2 },
+    Mnemonic { name: "sub", f: t::DIFF, g: t::MAJ_NOT_B, srcs: 2 },
+    Mnemonic { name: "copy", f: t::A, g: t::C, srcs: 1 },
+    Mnemonic { name: "not", f: t::NOT_A, g: t::C, srcs: 1 },
+    Mnemonic { name: "and", f: t::AND, g: t::C, srcs: 2 },
+    Mnemonic { name: "andn", f: t::AND_NOT, g: t::C, srcs: 2 },
+    Mnemonic { name: "or", f: t::OR, g: t::C, srcs: 2 },
+    Mnemonic { name: "xor", f: t::XOR, g: t::C, srcs: 2 },
+    Mnemonic { name: "mux", f: t::MUX_C, g: t::C, srcs: 2 },
+    Mnemonic { name: "andc", f: t::A_AND_C, g: t::C, srcs: 1 },
+    Mnemonic { name: "andnc", f: t::A_AND_NOT_C, g: t::C, srcs: 1 },
+    Mnemonic { name: "getc", f: t::C, g: t::C, srcs: 0 },
+    Mnemonic { name: "clc", f: t::C, g: t::ZERO, srcs: 0 },
+    Mnemonic { name: "sec", f: t::C, g: t::ONE, srcs: 0 },
+    Mnemonic { name: "setc", f: t::C, g: t::A, srcs: 1 },
 ];
 
 impl Instr {
@@ -331,12 +244,7 @@ pub struct Timing {
 
 impl Default for Timing {
     fn default() -> Timing {
-        Timing {
-            clock_hz: 40_000_000,
-            qee_linear: 4,
-            qee_quadratic: 8,
-            bs_block: 64,
-        }
+        Timing { clock_hz: 40_000_000, qee_linear: 4, qee_quadratic: 8, bs_block: 64 }
     }
 }
 
@@ -430,11 +338,7 @@ struct Cursor<'a> {
 
 impl<'a> Cursor<'a> {
     fn err<T>(&self, at: usize, message: impl Into<String>) -> Result<T, ParseError> {
-        Err(ParseError {
-            line: self.line,
-            col: at + 1,
-            message: message.into(),
-        })
+        Err(ParseError { line: self.line, col: at + 1, message: message.into() })
     }
 
     fn skip(&mut self) {
@@ -469,24 +373,10 @@ impl<'a> Cursor<'a> {
         self.pos >= self.text.len()
     }
 
-    fn index(
-        &self,
-        at: usize,
-        w: &str,
-        prefix: char,
-        limit: usize,
-        what: &str,
-    ) -> Result<u8, ParseError> {
-        match w
-            .strip_prefix(prefix)
-            .and_then(|d| d.parse::<usize>().ok())
-            .filter(|_| w.len() > 1)
-        {
+    fn index(&self, at: usize, w: &str, prefix: char, limit: usize, what: &str) -> Result<u8, ParseError> {
+        match w.strip_prefix(prefix).and_then(|d| d.parse::<usize>().ok()).filter(|_| w.len() > 1) {
             Some(n) if n < limit && !w[1..].starts_with('+') => Ok(n as u8),
-            Some(n) => self.err(
-                at,
-                format!("{what} {n} is out of range (0 to {})", limit - 1),
-            ),
+            Some(n) => self.err(at, format!("{what} {n} is out of range (0 to {})", limit - 1)),
             None => self.err(at, format!("expected {what} like `{prefix}0`, found `{w}`")),
         }
     }
@@ -497,21 +387,12 @@ impl<'a> Cursor<'a> {
             "E" => Ok(Src::Enable),
             "0" => Ok(Src::Const(false)),
             "1" => Ok(Src::Const(true)),
-            _ if w.starts_with('m') => {
-                Ok(Src::Mem(self.index(at, w, 'm', MEM_BITS, "memory bit")?))
+            _ if w.starts_with('m') => Ok(Src::Mem(self.index(at, w, 'm', MEM_BITS, "memory bit")?)),
+            _ if w.starts_with('q') => {
+                Ok(Src::Qee(self.index(at, w, 'q', QEE_BITS as usize, "evaluator bit")?))
             }
-            _ if w.starts_with('q') => Ok(Src::Qee(self.index(
-                at,
-                w,
-                'q',
-                QEE_BITS as usize,
-                "evaluator bit",
-            )?)),
             "" => self.err(at, "expected an operand (m0-m207, E, q0-q63, 0 or 1)"),
-            _ => self.err(
-                at,
-                format!("`{w}` is not an operand (m0-m207, E, q0-q63, 0 or 1)"),
-            ),
+            _ => self.err(at, format!("`{w}` is not an operand (m0-m207, E, q0-q63, 0 or 1)")),
         }
     }
 
@@ -520,17 +401,14 @@ impl<'a> Cursor<'a> {
         match w {
             "E" => Ok(Dst::Enable),
             "_" => Ok(Dst::None),
-            _ if w.starts_with('m') => {
-                Ok(Dst::Mem(self.index(at, w, 'm', MEM_BITS, "memory bit")?))
-            }
+            _ if w.starts_with('m') => Ok(Dst::Mem(self.index(at, w, 'm', MEM_BITS, "memory bit")?)),
             _ => self.err(at, format!("`{w}` is not a destination (m0-m207, E or _)")),
         }
     }
 
     fn int(&mut self) -> Result<i32, ParseError> {
         let (at, w) = self.word();
-        w.parse::<i32>()
-            .or_else(|_| self.err(at, format!("`{w}` is not a 32-bit integer")))
+        w.parse::<i32>().or_else(|_| self.err(at, format!("`{w}` is not a 32-bit integer")))
     }
 
     fn hex(&self, at: usize, w: &str) -> Result<u8, ParseError> {
@@ -548,22 +426,10 @@ pub fn parse(text: &str) -> Result<Listing, ParseError> {
     let mut listing = Listing::default();
     for (n, raw) in text.lines().enumerate() {
         let (code, comment) = match raw.find(';') {
-            Some(i) => (
-                &raw[..i],
-                Some(
-                    raw[i + 1..]
-                        .strip_prefix(' ')
-                        .unwrap_or(&raw[i + 1..])
-                        .to_string(),
-                ),
-            ),
+            Some(i) => (&raw[..i], Some(raw[i + 1..].strip_prefix(' ').unwrap_or(&raw[i + 1..]).to_string())),
             None => (raw, None),
         };
-        let mut c = Cursor {
-            text: code,
-            pos: 0,
-            line: n + 1,
-        };
+        let mut c = Cursor { text: code, pos: 0, line: n + 1 };
         if c.at_end() {
             if let Some(comment) = comment {
                 listing.lines.push(Line::Comment(comment));
@@ -585,38 +451,21 @@ pub fn parse(text: &str) -> Result<Listing, ParseError> {
                         *slot = c.int()?;
                     }
                 }
-                Instr::Qee(Qee {
-                    a: v[0],
-                    b: v[1],
-                    c: v[2],
-                    d: v[3],
-                    e: v[4],
-                    f: v[5],
-                })
+                Instr::Qee(Qee { a: v[0], b: v[1], c: v[2], d: v[3], e: v[4], f: v[5] })
             }
             "store" => {
                 let (bat, b) = c.word();
                 let block = c.index(bat, b, 'b', BS_BLOCKS, "backing-store block")?;
                 c.comma()?;
                 let (mat, m) = c.word();
-                let mem = c.index(
-                    mat,
-                    m,
-                    'm',
-                    MEM_BITS - BS_BLOCK_BITS + 1,
-                    "first memory bit of a block",
-                )?;
+                let mem =
+                    c.index(mat, m, 'm', MEM_BITS - BS_BLOCK_BITS + 1, "first memory bit of a block")?;
                 Instr::Store { block, mem }
             }
             "load" => {
                 let (mat, m) = c.word();
-                let mem = c.index(
-                    mat,
-                    m,
-                    'm',
-                    MEM_BITS - BS_BLOCK_BITS + 1,
-                    "first memory bit of a block",
-                )?;
+                let mem =
+                    c.index(mat, m, 'm', MEM_BITS - BS_BLOCK_BITS + 1, "first memory bit of a block")?;
                 c.comma()?;
                 let (bat, b) = c.word();
                 let block = c.index(bat, b, 'b', BS_BLOCKS, "backing-store block")?;
@@ -650,13 +499,7 @@ pub fn parse(text: &str) -> Result<Listing, ParseError> {
                         c.comma()?;
                         b = c.src()?;
                     }
-                    Instr::Alu {
-                        dst,
-                        a,
-                        b,
-                        f: m.f,
-                        g: m.g,
-                    }
+                    Instr::Alu { dst, a, b, f: m.f, g: m.g }
                 }
             },
         };

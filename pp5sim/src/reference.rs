@@ -16,12 +16,7 @@ pub struct Pe {
 
 impl Default for Pe {
     fn default() -> Pe {
-        Pe {
-            mem: [false; MEM_BITS],
-            carry: false,
-            enable: true,
-            bs: [0; BS_BLOCKS],
-        }
+        Pe { mem: [false; MEM_BITS], carry: false, enable: true, bs: [0; BS_BLOCKS] }
     }
 }
 
@@ -35,19 +30,13 @@ pub struct Machine {
 
 impl Machine {
     pub fn new(origin: (i64, i64)) -> Machine {
-        Machine {
-            origin,
-            pes: vec![Pe::default(); PES],
-        }
+        Machine { origin, pes: vec![Pe::default(); PES] }
     }
 
     /// Runs every instruction on every processor, one processor at a time.
     pub fn run(&mut self, listing: &Listing) {
         for (i, pe) in self.pes.iter_mut().enumerate() {
-            let (x, y) = (
-                self.origin.0 + (i % SIDE) as i64,
-                self.origin.1 + (i / SIDE) as i64,
-            );
+            let (x, y) = (self.origin.0 + (i % SIDE) as i64, self.origin.1 + (i / SIDE) as i64);
             let mut qee = 0i64;
             for instr in listing.instrs() {
                 match *instr {

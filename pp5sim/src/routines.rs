@@ -50,10 +50,7 @@ impl Field {
     /// `len` bits from bit `from` of this field.
     pub fn sub(self, from: usize, len: usize) -> Field {
         debug_assert!(from + len <= self.width as usize);
-        Field {
-            offset: self.offset + from as u8,
-            width: len as u8,
-        }
+        Field { offset: self.offset + from as u8, width: len as u8 }
     }
 
     fn w(self) -> usize {
@@ -123,13 +120,7 @@ impl Asm {
     /// `dst := k` (the low bits of a broadcast constant). n cycles.
     pub fn set(&mut self, dst: Field, k: i64) {
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                Src::Const(k >> i.min(63) & 1 != 0),
-                ZERO,
-                t::A,
-                t::C,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), Src::Const(k >> i.min(63) & 1 != 0), ZERO, t::A, t::C);
         }
     }
 
@@ -138,13 +129,7 @@ impl Asm {
     pub fn add(&mut self, dst: Field, a: Field, b: Field, sign: Sign) {
         self.clc();
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                a.extended(i, sign),
-                b.extended(i, sign),
-                t::SUM,
-                t::MAJ,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), a.extended(i, sign), b.extended(i, sign), t::SUM, t::MAJ);
         }
     }
 
@@ -153,13 +138,7 @@ impl Asm {
     pub fn sub(&mut self, dst: Field, a: Field, b: Field, sign: Sign) {
         self.sec();
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                a.extended(i, sign),
-                b.extended(i, sign),
-                t::DIFF,
-                t::MAJ_NOT_B,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), a.extended(i, sign), b.extended(i, sign), t::DIFF, t::MAJ_NOT_B);
         }
     }
 
@@ -168,13 +147,7 @@ impl Asm {
         self.clc();
         for i in 0..dst.w() {
             let kb = Src::Const(k >> i.min(63) & 1 != 0);
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                a.extended(i, sign),
-                kb,
-                t::SUM,
-                t::MAJ,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), a.extended(i, sign), kb, t::SUM, t::MAJ);
         }
     }
 
@@ -182,13 +155,7 @@ impl Asm {
     pub fn neg(&mut self, dst: Field, a: Field, sign: Sign) {
         self.sec();
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                ZERO,
-                a.extended(i, sign),
-                t::DIFF,
-                t::MAJ_NOT_B,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), ZERO, a.extended(i, sign), t::DIFF, t::MAJ_NOT_B);
         }
     }
 
@@ -196,11 +163,7 @@ impl Asm {
     pub fn shl(&mut self, dst: Field, a: Field, s: usize) {
         // High bits first, so dst may be a itself.
         for i in (0..dst.w()).rev() {
-            let src = if i >= s && i - s < a.w() {
-                a.src(i - s)
-            } else {
-                ZERO
-            };
+            let src = if i >= s && i - s < a.w() { a.src(i - s) } else { ZERO };
             self.alu(Dst::Mem(dst.bit(i)), src, ZERO, t::A, t::C);
         }
     }
@@ -209,13 +172,7 @@ impl Asm {
     pub fn shr(&mut self, dst: Field, a: Field, s: usize, sign: Sign) {
         // Low bits first, so dst may be a itself.
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                a.extended(i + s, sign),
-                ZERO,
-                t::A,
-                t::C,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), a.extended(i + s, sign), ZERO, t::A, t::C);
         }
     }
 
@@ -238,13 +195,7 @@ impl Asm {
         self.sec();
         let same = crate::isa::table(|x, y, c| c & (x == y));
         for i in 0..n {
-            self.alu(
-                Dst::None,
-                a.extended(i, sign),
-                b.extended(i, sign),
-                t::C,
-                same,
-            );
+            self.alu(Dst::None, a.extended(i, sign), b.extended(i, sign), t::C, same);
         }
     }
 
@@ -259,11 +210,7 @@ impl Asm {
         }
         // The carry holds ge (Lt, Ge), b >= a (Gt, Le) or eq (Eq, Ne).
         let keep_if_carry = matches!(cond, Cond::Ge | Cond::Le | Cond::Eq);
-        let f = if keep_if_carry {
-            t::A_AND_C
-        } else {
-            t::A_AND_NOT_C
-        };
+        let f = if keep_if_carry { t::A_AND_C } else { t::A_AND_NOT_C };
         self.alu(Dst::Enable, Src::Enable, ZERO, f, t::C);
     }
 
@@ -295,13 +242,7 @@ impl Asm {
     /// `dst := c ? b : a` where the carry is set (bitwise). n cycles.
     fn mux(&mut self, dst: Field, a: Field, b: Field, sign: Sign) {
         for i in 0..dst.w() {
-            self.alu(
-                Dst::Mem(dst.bit(i)),
-                a.extended(i, sign),
-                b.extended(i, sign),
-                t::MUX_C,
-                t::C,
-            );
+            self.alu(Dst::Mem(dst.bit(i)), a.extended(i, sign), b.extended(i, sign), t::MUX_C, t::C);
         }
     }
 
@@ -346,13 +287,7 @@ impl Asm {
                 self.sec();
                 for i in 0..n {
                     let d = high.bit(i);
-                    self.alu(
-                        Dst::Mem(d),
-                        Src::Mem(d),
-                        other.src(i),
-                        t::DIFF,
-                        t::MAJ_NOT_B,
-                    );
+                    self.alu(Dst::Mem(d), Src::Mem(d), other.src(i), t::DIFF, t::MAJ_NOT_B);
                 }
             }
         }
@@ -365,18 +300,13 @@ impl Asm {
     pub fn mul_const(&mut self, dst: Field, a: Field, k: i64, sign: Sign) {
         self.set(dst, 0);
         for (j, digit) in csd(k, dst.w()) {
-            self.listing
-                .comment(format!("{} a << {j}", if digit > 0 { "+" } else { "-" }));
+            self.listing.comment(format!("{} a << {j}", if digit > 0 { "+" } else { "-" }));
             if digit > 0 {
                 self.clc();
             } else {
                 self.sec();
             }
-            let (f, g) = if digit > 0 {
-                (t::SUM, t::MAJ)
-            } else {
-                (t::DIFF, t::MAJ_NOT_B)
-            };
+            let (f, g) = if digit > 0 { (t::SUM, t::MAJ) } else { (t::DIFF, t::MAJ_NOT_B) };
             for i in j..dst.w() {
                 let d = dst.bit(i);
                 self.alu(Dst::Mem(d), Src::Mem(d), a.extended(i - j, sign), f, g);
@@ -390,14 +320,8 @@ impl Asm {
     /// divisor gives all ones and remainder a. 2n² + 7n + 1 cycles.
     pub fn div(&mut self, q: Field, r: Field, a: Field, b: Field, work: Field, trial: Field) {
         let n = a.w();
-        assert!(
-            b.w() == n && q.w() == n && r.w() == n,
-            "div takes fields of one width"
-        );
-        assert!(
-            work.w() > 2 * n && trial.w() > n,
-            "div needs 2n+1 work bits and n+1 trial bits"
-        );
+        assert!(b.w() == n && q.w() == n && r.w() == n, "div takes fields of one width");
+        assert!(work.w() > 2 * n && trial.w() > n, "div needs 2n+1 work bits and n+1 trial bits");
         self.copy(work.sub(0, n), a, Sign::Unsigned);
         self.set(work.sub(n, n + 1), 0);
         for i in (0..n).rev() {
@@ -416,15 +340,8 @@ impl Asm {
     /// 2m + 2 bits (neither overlapping the others). 2m² + 11m + 2 cycles.
     pub fn sqrt(&mut self, root: Field, a: Field, work: Field, trial: Field) {
         let m = root.w();
-        assert_eq!(
-            a.w(),
-            2 * m,
-            "sqrt takes a radicand of twice the root's width"
-        );
-        assert!(
-            work.w() >= 2 * m + 2 && trial.w() >= 2 * m + 2,
-            "sqrt needs 2m+2 work and trial bits"
-        );
+        assert_eq!(a.w(), 2 * m, "sqrt takes a radicand of twice the root's width");
+        assert!(work.w() >= 2 * m + 2 && trial.w() >= 2 * m + 2, "sqrt needs 2m+2 work and trial bits");
         self.copy(work.sub(0, 2 * m), a, Sign::Unsigned);
         self.set(work.sub(2 * m, 2), 0);
         self.set(root, 0);
@@ -441,13 +358,7 @@ impl Asm {
                     _ if i + j - 1 < m => root.src(i + j - 1),
                     _ => ZERO,
                 };
-                self.alu(
-                    Dst::Mem(tr.bit(j)),
-                    window.src(j),
-                    tj,
-                    t::DIFF,
-                    t::MAJ_NOT_B,
-                );
+                self.alu(Dst::Mem(tr.bit(j)), window.src(j), tj, t::DIFF, t::MAJ_NOT_B);
             }
             self.alu(Dst::Mem(root.bit(i)), ZERO, ZERO, t::C, t::C);
             self.mux(window, window, tr, Sign::Unsigned);
@@ -520,18 +431,12 @@ pub fn cost_table() -> String {
         rows.push((name, a.cycles()));
     };
     for n in [8u8, 16, 32] {
-        measure(format!("{n}-bit add"), &|a| {
-            a.add(f(0, n), f(0, n), f(64, n), Sign::Unsigned)
-        });
-        measure(format!("{n}-bit subtract"), &|a| {
-            a.sub(f(0, n), f(0, n), f(64, n), Sign::Unsigned)
-        });
+        measure(format!("{n}-bit add"), &|a| a.add(f(0, n), f(0, n), f(64, n), Sign::Unsigned));
+        measure(format!("{n}-bit subtract"), &|a| a.sub(f(0, n), f(0, n), f(64, n), Sign::Unsigned));
         measure(format!("{n}-bit compare (a < b into enable)"), &|a| {
             a.compare(Cond::Lt, f(0, n), f(64, n), Sign::Signed)
         });
-        measure(format!("{n}-bit min"), &|a| {
-            a.min(f(0, n), f(0, n), f(64, n), Sign::Signed)
-        });
+        measure(format!("{n}-bit min"), &|a| a.min(f(0, n), f(0, n), f(64, n), Sign::Signed));
     }
     for n in [8u8, 16] {
         measure(format!("{n}×{n} → {} multiply, unsigned", 2 * n), &|a| {
@@ -541,39 +446,28 @@ pub fn cost_table() -> String {
             a.mul(f(100, 2 * n), f(0, n), f(64, n), Sign::Signed, 200)
         });
     }
-    measure(
-        "32-bit multiply by the constant 3 (2 signed digits)".into(),
-        &|a| a.mul_const(f(100, 32), f(0, 32), 3, Sign::Signed),
-    );
-    measure(
-        "32-bit multiply by the constant 0x55555555 (16 signed digits)".into(),
-        &|a| a.mul_const(f(100, 32), f(0, 32), 0x5555_5555, Sign::Signed),
-    );
+    measure("32-bit multiply by the constant 3 (2 signed digits)".into(), &|a| {
+        a.mul_const(f(100, 32), f(0, 32), 3, Sign::Signed)
+    });
+    measure("32-bit multiply by the constant 0x55555555 (16 signed digits)".into(), &|a| {
+        a.mul_const(f(100, 32), f(0, 32), 0x5555_5555, Sign::Signed)
+    });
     for n in [8u8, 16] {
         measure(format!("{n}-bit divide (quotient and remainder)"), &|a| {
-            a.div(
-                f(0, n),
-                f(20, n),
-                f(40, n),
-                f(60, n),
-                f(80, 2 * n + 1),
-                f(150, n + 1),
-            )
+            a.div(f(0, n), f(20, n), f(40, n), f(60, n), f(80, 2 * n + 1), f(150, n + 1))
         });
         measure(format!("{}-bit square root", 2 * n), &|a| {
             a.sqrt(f(0, n), f(20, 2 * n), f(60, 2 * n + 2), f(120, 2 * n + 2))
         });
     }
     let table: Vec<i64> = (0..256).map(|i| (i * 37) & 0xff).collect();
-    measure(
-        "256-entry table lookup, 8-bit index and entries".into(),
-        &|a| a.lookup(f(0, 8), f(16, 8), &table, 200),
-    );
+    measure("256-entry table lookup, 8-bit index and entries".into(), &|a| {
+        a.lookup(f(0, 8), f(16, 8), &table, 200)
+    });
     let table16: Vec<i64> = (0..16).map(|i| i * 4097).collect();
-    measure(
-        "16-entry table lookup, 4-bit index, 16-bit entries".into(),
-        &|a| a.lookup(f(0, 16), f(16, 4), &table16, 200),
-    );
+    measure("16-entry table lookup, 4-bit index, 16-bit entries".into(), &|a| {
+        a.lookup(f(0, 16), f(16, 4), &table16, 200)
+    });
     measure("enable push + else + pop".into(), &|a| {
         a.push(200);
         a.else_(200);
@@ -582,10 +476,7 @@ pub fn cost_table() -> String {
     let t = crate::isa::Timing::default();
     let mut out = String::from("| routine | cycles | µs at 40 MHz |\n|---|---|---|\n");
     for (name, c) in rows {
-        out.push_str(&format!(
-            "| {name} | {c} | {:.2} |\n",
-            c as f64 * 1e6 / t.clock_hz as f64
-        ));
+        out.push_str(&format!("| {name} | {c} | {:.2} |\n", c as f64 * 1e6 / t.clock_hz as f64));
     }
     out
 }

@@ -8,8 +8,7 @@
 //! renderer's 416 KB through the cache. Strips run in parallel over cores.
 
 use crate::isa::{
-    tables as t, Dst, Instr, Listing, Qee, Src, Timing, BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS,
-    QEE_BITS,
+    tables as t, Dst, Instr, Listing, Qee, Src, Timing, BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS, QEE_BITS,
 };
 use rayon::prelude::*;
 
@@ -160,29 +159,10 @@ fn plane_of(s: Src) -> u16 {
 /// Appends an op, extending the last one into a run where this ALU op continues it: the same
 /// kernel and masking, every index advancing by a fixed stride of 0 or 1.
 fn push_fused(ops: &mut Vec<Op>, op: Op) {
-    let Op::Alu {
-        k,
-        masked,
-        dst,
-        a,
-        b,
-        ..
-    } = op
-    else {
+    let Op::Alu { k, masked, dst, a, b, .. } = op else {
         return ops.push(op);
     };
-    if let Some(Op::Alu {
-        k: k0,
-        masked: m0,
-        dst: d0,
-        a: a0,
-        b: b0,
-        n,
-        sd,
-        sa,
-        sb,
-    }) = ops.last_mut()
-    {
+    if let Some(Op::Alu { k: k0, masked: m0, dst: d0, a: a0, b: b0, n, sd, sa, sb }) = ops.last_mut() {
         let stride = |start: u16, next: u16, s: u16, n: u16| -> Option<u16> {
             let delta = next.checked_sub(start)?;
             match n {
@@ -194,11 +174,7 @@ fn push_fused(ops: &mut Vec<Op>, op: Op) {
         };
         let enable = ENABLE_PLANE as u16;
         if *k0 == k && *m0 == masked && dst != enable && *d0 != enable && *n < u16::MAX {
-            let strides = (
-                stride(*d0, dst, *sd, *n),
-                stride(*a0, a, *sa, *n),
-                stride(*b0, b, *sb, *n),
-            );
+            let strides = (stride(*d0, dst, *sd, *n), stride(*a0, a, *sa, *n), stride(*b0, b, *sb, *n));
             if let (Some(nd), Some(na), Some(nb)) = strides {
                 (*sd, *sa, *sb) = (nd, na, nb);
                 *n += 1;
@@ -243,44 +219,20 @@ impl Program {
                         Dst::None => (false, SINK_PLANE),
                     };
                     let (k, dst, a, b) = (kernel(f, g), dst as u16, plane_of(a), plane_of(b));
-                    push_fused(
-                        &mut ops,
-                        Op::Alu {
-                            k,
-                            masked,
-                            dst,
-                            a,
-                            b,
-                            n: 1,
-                            sd: 0,
-                            sa: 0,
-                            sb: 0,
-                        },
-                    );
+                    push_fused(&mut ops, Op::Alu { k, masked, dst, a, b, n: 1, sd: 0, sa: 0, sb: 0 });
                 }
                 Instr::Qee(q) => {
                     ops.push(Op::Qee(q));
                     made = 0;
                 }
-                Instr::Store { block, mem } => ops.push(Op::Store {
-                    block: block as usize,
-                    mem: mem as usize,
-                }),
-                Instr::Load { mem, block } => ops.push(Op::Load {
-                    mem: mem as usize,
-                    block: block as usize,
-                }),
+                Instr::Store { block, mem } => {
+                    ops.push(Op::Store { block: block as usize, mem: mem as usize })
+                }
+                Instr::Load { mem, block } => ops.push(Op::Load { mem: mem as usize, block: block as usize }),
             }
         }
-        let alu_ops = listing
-            .instrs()
-            .filter(|o| matches!(o, Instr::Alu { .. }))
-            .count() as u64;
-        Program {
-            ops,
-            cycles: cycles(listing, timing),
-            alu_ops,
-        }
+        let alu_ops = listing.instrs().filter(|o| matches!(o, Instr::Alu { .. })).count() as u64;
+        Program { ops, cycles: cycles(listing, timing), alu_ops }
     }
 }
 
@@ -294,8 +246,7 @@ pub fn cycles(listing: &Listing, timing: &Timing) -> u64 {
     // The memory bits of the transfer in flight and when it completes.
     let mut in_flight: Option<(usize, u64)> = None;
     for i in listing.instrs() {
-        let touches =
-            |bit: usize| matches!(in_flight, Some((m, _)) if (m..m + BS_BLOCK_BITS).contains(&bit));
+        let touches = |bit: usize| matches!(in_flight, Some((m, _)) if (m..m + BS_BLOCK_BITS).contains(&bit));
         match *i {
             Instr::Alu { dst, a, b, .. } => {
                 let mut bits = vec![];
@@ -344,23 +295,11 @@ pub(crate) fn exec(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: us
     let mut carry: Words = (*st.carry).try_into().expect("S words");
     for op in ops {
         match *op {
-            Op::Alu {
-                k,
-                masked,
-                dst,
-                a,
-                b,
-                n,
-                sd,
-                sa,
-                sb,
-            } => {
+            Op::Alu { k, masked, dst, a, b, n, sd, sa, sb } => {
                 let (mut d, mut a, mut b) = (dst as usize * S, a as usize * S, b as usize * S);
                 let (sd, sa, sb) = (sd as usize * S, sa as usize * S, sb as usize * S);
                 // No step of a run writes the enable plane, so it is read once.
-                let en: Words = mem[ENABLE_PLANE * S..ENABLE_PLANE * S + S]
-                    .try_into()
-                    .expect("S words");
+                let en: Words = mem[ENABLE_PLANE * S..ENABLE_PLANE * S + S].try_into().expect("S words");
                 macro_rules! each {
                     (|$x:ident, $y:ident, $z:ident| $r:expr, $nc:expr) => {
                         for _ in 0..n {
@@ -426,13 +365,11 @@ pub(crate) fn exec(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: us
             }
             Op::Store { block, mem: m } => {
                 let dst = block * BS_BLOCK_BITS * S;
-                st.bs[dst..dst + BS_BLOCK_BITS * S]
-                    .copy_from_slice(&mem[m * S..(m + BS_BLOCK_BITS) * S]);
+                st.bs[dst..dst + BS_BLOCK_BITS * S].copy_from_slice(&mem[m * S..(m + BS_BLOCK_BITS) * S]);
             }
             Op::Load { mem: m, block } => {
                 let src = block * BS_BLOCK_BITS * S;
-                mem[m * S..(m + BS_BLOCK_BITS) * S]
-                    .copy_from_slice(&st.bs[src..src + BS_BLOCK_BITS * S]);
+                mem[m * S..(m + BS_BLOCK_BITS) * S].copy_from_slice(&st.bs[src..src + BS_BLOCK_BITS * S]);
             }
         }
     }
@@ -484,12 +421,7 @@ impl Renderer {
             .zip(self.carry.chunks_mut(S))
             .zip(self.bs.chunks_mut(BS_PLANES * S))
             .zip(self.qee.chunks_mut(STRIP_PES))
-            .map(|(((mem, carry), bs), qee)| Strip {
-                mem,
-                carry,
-                bs,
-                qee,
-            })
+            .map(|(((mem, carry), bs), qee)| Strip { mem, carry, bs, qee })
     }
 
     /// Runs a program on every processor, strips in parallel.
@@ -503,17 +435,7 @@ impl Renderer {
             .enumerate()
             .for_each(|(strip, (((mem, carry), bs), qee))| {
                 start(qee, mem);
-                crate::dispatch::exec(
-                    &mut Strip {
-                        mem,
-                        carry,
-                        bs,
-                        qee,
-                    },
-                    &program.ops,
-                    origin,
-                    strip,
-                );
+                crate::dispatch::exec(&mut Strip { mem, carry, bs, qee }, &program.ops, origin, strip);
             });
         self.cycles += program.cycles;
     }
@@ -603,9 +525,7 @@ impl Renderer {
 
     /// A field of every processor, in processor order (row by row).
     pub fn field_image(&self, offset: usize, width: usize, signed: bool) -> Vec<i64> {
-        (0..PES)
-            .map(|pe| self.field(pe, offset, width, signed))
-            .collect()
+        (0..PES).map(|pe| self.field(pe, offset, width, signed)).collect()
     }
 }
 
@@ -627,18 +547,12 @@ impl Frame {
                 regions.push(Renderer::new(((rx * SIDE) as i64, (ry * SIDE) as i64)));
             }
         }
-        Frame {
-            width,
-            height,
-            regions,
-        }
+        Frame { width, height, regions }
     }
 
     /// Runs a program on every region, regions in parallel.
     pub fn run(&mut self, program: &Program) {
-        self.regions
-            .par_iter_mut()
-            .for_each(|r| r.run_serial(program));
+        self.regions.par_iter_mut().for_each(|r| r.run_serial(program));
     }
 
     /// Machine time to run `program` once over the frame with `renderers` Renderers, in
@@ -650,10 +564,7 @@ impl Frame {
 
     fn locate(&self, x: usize, y: usize) -> (usize, usize) {
         let per_row = self.width.div_ceil(SIDE);
-        (
-            (y / SIDE) * per_row + x / SIDE,
-            (y % SIDE) * SIDE + x % SIDE,
-        )
+        ((y / SIDE) * per_row + x / SIDE, (y % SIDE) * SIDE + x % SIDE)
     }
 
     /// A field at screen pixel (x, y).
@@ -693,15 +604,9 @@ mod tests {
 
     #[test]
     fn kernels_match_their_tables() {
-        let mut pairs: Vec<(u8, u8)> = (0..=255u8)
-            .flat_map(|f| [(f, t::C), (f, t::MAJ), (f, t::ZERO), (f, t::A)])
-            .collect();
-        pairs.extend([
-            (t::SUM, t::MAJ),
-            (t::DIFF, t::MAJ_NOT_B),
-            (t::C, t::MAJ_NOT_A),
-            (t::C, t::ONE),
-        ]);
+        let mut pairs: Vec<(u8, u8)> =
+            (0..=255u8).flat_map(|f| [(f, t::C), (f, t::MAJ), (f, t::ZERO), (f, t::A)]).collect();
+        pairs.extend([(t::SUM, t::MAJ), (t::DIFF, t::MAJ_NOT_B), (t::C, t::MAJ_NOT_A), (t::C, t::ONE)]);
         // Processors 0-7 hold every (a, b, c); processor 8+i is processor i, disabled.
         let mut r = Renderer::new((0, 0));
         for pe in 0..16 {
@@ -716,10 +621,7 @@ mod tests {
             for dst in [Dst::Mem(2), Dst::Enable, Dst::None] {
                 let mut run = r.clone();
                 let listing = Listing {
-                    lines: vec![Line::Instr(
-                        Instr::alu(dst, Src::Mem(0), Src::Mem(1), f, g),
-                        None,
-                    )],
+                    lines: vec![Line::Instr(Instr::alu(dst, Src::Mem(0), Src::Mem(1), f, g), None)],
                 };
                 run.run(&Program::new(&listing, &Timing::default()));
                 for pe in 0..16 {

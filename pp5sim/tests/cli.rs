@@ -45,9 +45,7 @@ fn run_reports_cycles_time_and_fields() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     // 4 cycles to load the expression, 16 to copy; 20 regions on 16 renderers: two passes.
     assert!(
-        stdout.contains(
-            "17 instructions, 20 cycles per region; 20 regions on 16 renderer(s): 0.001 ms"
-        ),
+        stdout.contains("17 instructions, 20 cycles per region; 20 regions on 16 renderer(s): 0.001 ms"),
         "{stdout}"
     );
     assert!(stdout.contains("m0:16 at (300, 200) = 700"), "{stdout}");
@@ -59,14 +57,7 @@ fn show_and_costs() {
     let out = pp5sim(&["show", "add", "4"]);
     assert!(out.status.success());
     let listing = text(&out.stdout);
-    assert_eq!(
-        listing
-            .lines()
-            .filter(|l| l.trim_start().starts_with("add"))
-            .count(),
-        4,
-        "{listing}"
-    );
+    assert_eq!(listing.lines().filter(|l| l.trim_start().starts_with("add")).count(), 4, "{listing}");
     pp5sim::isa::parse(&listing).expect("show prints a valid listing");
     let costs = text(&pp5sim(&["costs"]).stdout);
     assert!(costs.contains("| 16-bit add | 17 |"), "{costs}");
@@ -76,19 +67,11 @@ fn show_and_costs() {
 fn errors_are_messages() {
     let out = pp5sim(&["run", "tests/listings/nope.lst"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(
-        text(&out.stderr).contains("cannot read"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert!(text(&out.stderr).contains("cannot read"), "{}", text(&out.stderr));
     let out = pp5sim(&["show", "frob", "8"]);
     assert_eq!(out.status.code(), Some(1));
     let out = pp5sim(&["run", "tests/listings/add8.lst", "--dump", "300:8"]);
-    assert!(
-        text(&out.stderr).contains("inside the 208 bits"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert!(text(&out.stderr).contains("inside the 208 bits"), "{}", text(&out.stderr));
     let out = pp5sim(&[]);
     assert!(text(&out.stderr).contains("usage:"));
 }

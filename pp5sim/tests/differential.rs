@@ -41,14 +41,7 @@ fn routine_listings_agree_with_the_reference() {
     asm.else_(201);
     asm.mul_const(f(120, 24), f(0, 16), -12345, Sign::Signed);
     asm.pop(201);
-    asm.div(
-        f(150, 8),
-        f(158, 8),
-        f(0, 8),
-        f(16, 8),
-        f(166, 17),
-        f(184, 9),
-    );
+    asm.div(f(150, 8), f(158, 8), f(0, 8), f(16, 8), f(166, 17), f(184, 9));
     asm.shl(f(32, 16), f(32, 16), 3);
     asm.shr(f(40, 16), f(40, 16), 2, Sign::Signed);
     let mut rng = Rng(77);

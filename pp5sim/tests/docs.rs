@@ -2,10 +2,9 @@
 
 #[test]
 fn cost_table_in_the_docs_is_current() {
-    let doc = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/pp5.md"),
-    )
-    .expect("docs/pp5.md");
+    let doc =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/pp5.md"))
+            .expect("docs/pp5.md");
     let table = pp5sim::routines::cost_table();
     assert!(
         doc.contains(&table),

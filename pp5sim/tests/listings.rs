@@ -35,50 +35,19 @@ fn malformed_listings_are_errors_with_positions() {
     let cases = [
         ("    add m1, m2\n", "1:15: expected `,`"),
         ("    frob m1\n", "1:5: unknown instruction `frob`"),
-        (
-            "    copy m208, m1\n",
-            "1:10: memory bit 208 is out of range (0 to 207)",
-        ),
-        (
-            "    copy E, x7\n",
-            "1:13: `x7` is not an operand (m0-m207, E, q0-q63, 0 or 1)",
-        ),
-        (
-            "    copy 5, m1\n",
-            "1:10: `5` is not a destination (m0-m207, E or _)",
-        ),
-        (
-            "    alu.9.e8 m1, m2, m3\n",
-            "1:9: `9` is not a two-digit hex truth table",
-        ),
-        (
-            "    store b128, m0\n",
-            "1:11: backing-store block 128 is out of range (0 to 127)",
-        ),
-        (
-            "    load m177, b0\n",
-            "1:10: first memory bit of a block 177 is out of range (0 to 176)",
-        ),
+        ("    copy m208, m1\n", "1:10: memory bit 208 is out of range (0 to 207)"),
+        ("    copy E, x7\n", "1:13: `x7` is not an operand (m0-m207, E, q0-q63, 0 or 1)"),
+        ("    copy 5, m1\n", "1:10: `5` is not a destination (m0-m207, E or _)"),
+        ("    alu.9.e8 m1, m2, m3\n", "1:9: `9` is not a two-digit hex truth table"),
+        ("    store b128, m0\n", "1:11: backing-store block 128 is out of range (0 to 127)"),
+        ("    load m177, b0\n", "1:10: first memory bit of a block 177 is out of range (0 to 176)"),
         ("    qee 1, 2\n", "1:13: expected `,`"),
-        (
-            "    qee 1, 2, 99999999999\n",
-            "1:15: `99999999999` is not a 32-bit integer",
-        ),
-        (
-            "    copy m1, q64\n",
-            "1:14: evaluator bit 64 is out of range (0 to 63)",
-        ),
-        (
-            "; fine\n    add m1, m2, m3 m4\n",
-            "2:20: unexpected text after the instruction",
-        ),
+        ("    qee 1, 2, 99999999999\n", "1:15: `99999999999` is not a 32-bit integer"),
+        ("    copy m1, q64\n", "1:14: evaluator bit 64 is out of range (0 to 63)"),
+        ("; fine\n    add m1, m2, m3 m4\n", "2:20: unexpected text after the instruction"),
     ];
     for (text, want) in cases {
-        assert_eq!(
-            parse(text).map(|_| ()).unwrap_err().to_string(),
-            want,
-            "{text:?}"
-        );
+        assert_eq!(parse(text).map(|_| ()).unwrap_err().to_string(), want, "{text:?}");
     }
 }
 

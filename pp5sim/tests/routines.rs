@@ -48,46 +48,29 @@ fn check(n: usize, sign: Sign, asm: &Asm, pairs: &[(u64, u64)], want: &dyn Fn(i6
             enabled[pe] = rng.chance(80);
             r.set_enable(pe, enabled[pe]);
         }
-        let before: Vec<Vec<bool>> = (0..chunk.len())
-            .map(|pe| (0..MEM_BITS).map(|bit| r.bit(pe, bit)).collect())
-            .collect();
+        let before: Vec<Vec<bool>> =
+            (0..chunk.len()).map(|pe| (0..MEM_BITS).map(|bit| r.bit(pe, bit)).collect()).collect();
         r.run(&program);
         for (pe, &(a, b)) in chunk.iter().enumerate() {
             let (av, bv) = (value(a, n, sign), value(b, n, sign));
             if !enabled[pe] {
                 let after: Vec<bool> = (0..MEM_BITS).map(|bit| r.bit(pe, bit)).collect();
-                assert_eq!(
-                    after, before[pe],
-                    "a disabled processor's memory changed (a={av}, b={bv})"
-                );
-                assert!(
-                    !r.enable(pe),
-                    "a disabled processor was enabled (a={av}, b={bv})"
-                );
+                assert_eq!(after, before[pe], "a disabled processor's memory changed (a={av}, b={bv})");
+                assert!(!r.enable(pe), "a disabled processor was enabled (a={av}, b={bv})");
                 continue;
             }
             let w = want(av, bv);
             for (f, expect) in &w.fields {
                 let got = r.field(pe, f.offset as usize, f.width as usize, false) as u64;
-                assert_eq!(
-                    got,
-                    *expect as u64 & mask(f.width as usize),
-                    "a={av}, b={bv}, field {f:?}"
-                );
+                assert_eq!(got, *expect as u64 & mask(f.width as usize), "a={av}, b={bv}, field {f:?}");
             }
-            assert_eq!(
-                r.enable(pe),
-                w.enable.unwrap_or(true),
-                "enable, a={av}, b={bv}"
-            );
+            assert_eq!(r.enable(pe), w.enable.unwrap_or(true), "enable, a={av}, b={bv}");
         }
     }
 }
 
 fn exhaustive(n: usize) -> Vec<(u64, u64)> {
-    (0..1u64 << n)
-        .flat_map(|a| (0..1u64 << n).map(move |b| (a, b)))
-        .collect()
+    (0..1u64 << n).flat_map(|a| (0..1u64 << n).map(move |b| (a, b))).collect()
 }
 
 fn random_pairs(n: usize, count: usize, seed: u64) -> Vec<(u64, u64)> {
@@ -116,10 +99,7 @@ fn widths() -> Vec<(usize, Vec<(u64, u64)>)> {
 }
 
 fn fields(xs: Vec<(Field, i64)>) -> Want {
-    Want {
-        fields: xs,
-        enable: None,
-    }
+    Want { fields: xs, enable: None }
 }
 
 #[test]
@@ -129,33 +109,23 @@ fn add_sub_neg() {
         for sign in [Sign::Unsigned, Sign::Signed] {
             let mut asm = Asm::new();
             asm.add(d, a, b, sign);
-            check(n, sign, &asm, &pairs, &|x, y| {
-                fields(vec![(d, x.wrapping_add(y))])
-            });
+            check(n, sign, &asm, &pairs, &|x, y| fields(vec![(d, x.wrapping_add(y))]));
             let mut asm = Asm::new();
             asm.sub(d, a, b, sign);
-            check(n, sign, &asm, &pairs, &|x, y| {
-                fields(vec![(d, x.wrapping_sub(y))])
-            });
+            check(n, sign, &asm, &pairs, &|x, y| fields(vec![(d, x.wrapping_sub(y))]));
             let mut asm = Asm::new();
             asm.neg(d, a, sign);
-            check(n, sign, &asm, &pairs, &|x, _| {
-                fields(vec![(d, x.wrapping_neg())])
-            });
+            check(n, sign, &asm, &pairs, &|x, _| fields(vec![(d, x.wrapping_neg())]));
         }
         // In place: a := a + b.
         let mut asm = Asm::new();
         asm.add(a, a, b, Sign::Unsigned);
-        check(n, Sign::Unsigned, &asm, &pairs, &|x, y| {
-            fields(vec![(a, x.wrapping_add(y))])
-        });
+        check(n, Sign::Unsigned, &asm, &pairs, &|x, y| fields(vec![(a, x.wrapping_add(y))]));
         // Add a constant.
         let k = 0x5a5a_5a5a_i64 & mask(n) as i64;
         let mut asm = Asm::new();
         asm.add_const(d, a, k, Sign::Unsigned);
-        check(n, Sign::Unsigned, &asm, &pairs, &|x, _| {
-            fields(vec![(d, x + k)])
-        });
+        check(n, Sign::Unsigned, &asm, &pairs, &|x, _| fields(vec![(d, x + k)]));
     }
 }
 
@@ -166,9 +136,7 @@ fn shifts_by_copying() {
         for s in [0, 1, n / 2, n - 1] {
             let mut asm = Asm::new();
             asm.shl(d, a, s);
-            check(n, Sign::Unsigned, &asm, &pairs, &|x, _| {
-                fields(vec![(d, ((x as u64) << s) as i64)])
-            });
+            check(n, Sign::Unsigned, &asm, &pairs, &|x, _| fields(vec![(d, ((x as u64) << s) as i64)]));
             for sign in [Sign::Unsigned, Sign::Signed] {
                 let mut asm = Asm::new();
                 asm.shr(d, a, s, sign);
@@ -180,9 +148,7 @@ fn shifts_by_copying() {
             }
             let mut asm = Asm::new();
             asm.shl(a, a, s);
-            check(n, Sign::Unsigned, &asm, &pairs, &|x, _| {
-                fields(vec![(a, ((x as u64) << s) as i64)])
-            });
+            check(n, Sign::Unsigned, &asm, &pairs, &|x, _| fields(vec![(a, ((x as u64) << s) as i64)]));
         }
     }
 }
@@ -204,10 +170,7 @@ fn compares_set_enable() {
                         Cond::Eq => x == y,
                         Cond::Ne => x != y,
                     };
-                    Want {
-                        fields: vec![],
-                        enable: Some(holds),
-                    }
+                    Want { fields: vec![], enable: Some(holds) }
                 });
             }
         }
@@ -245,9 +208,7 @@ fn multiply_varying_by_varying() {
     for sign in [Sign::Unsigned, Sign::Signed] {
         let mut asm = Asm::new();
         asm.mul(d, A, B, sign, 200);
-        check(32, sign, &asm, &pairs, &|x, y| {
-            fields(vec![(d, (x as i128 * y as i128) as i64)])
-        });
+        check(32, sign, &asm, &pairs, &|x, y| fields(vec![(d, (x as i128 * y as i128) as i64)]));
     }
 }
 
@@ -260,9 +221,7 @@ fn multiply_by_broadcast_constant() {
             for sign in [Sign::Unsigned, Sign::Signed] {
                 let mut asm = Asm::new();
                 asm.mul_const(d, a, k, sign);
-                check(n, sign, &asm, &pairs, &|x, _| {
-                    fields(vec![(d, x.wrapping_mul(k))])
-                });
+                check(n, sign, &asm, &pairs, &|x, _| fields(vec![(d, x.wrapping_mul(k))]));
             }
         }
     }
@@ -278,14 +237,7 @@ fn divide_and_square_root() {
         let (a, b) = (A.sub(0, n), B.sub(0, n));
         let (q, r) = (Field::new(64, n as u8), Field::new(80, n as u8));
         let mut asm = Asm::new();
-        asm.div(
-            q,
-            r,
-            a,
-            b,
-            Field::new(100, 2 * n as u8 + 1),
-            Field::new(140, n as u8 + 1),
-        );
+        asm.div(q, r, a, b, Field::new(100, 2 * n as u8 + 1), Field::new(140, n as u8 + 1));
         check(n, Sign::Unsigned, &asm, &pairs, &|x, y| {
             if y == 0 {
                 fields(vec![(q, -1), (r, x)])
@@ -298,12 +250,7 @@ fn divide_and_square_root() {
         let m = n / 2;
         let root = Field::new(64, m as u8);
         let mut asm = Asm::new();
-        asm.sqrt(
-            root,
-            A.sub(0, n),
-            Field::new(100, n as u8 + 2),
-            Field::new(140, n as u8 + 2),
-        );
+        asm.sqrt(root, A.sub(0, n), Field::new(100, n as u8 + 2), Field::new(140, n as u8 + 2));
         check(n, Sign::Unsigned, &asm, &pairs, &|x, _| {
             fields(vec![(root, (x as f64).sqrt().floor() as i64)])
         });
@@ -316,9 +263,8 @@ fn table_lookup_by_broadcast_and_compare() {
         let index = A.sub(0, n);
         let d = Field::new(64, 16);
         // A table shorter than the index range: the rest read as 0.
-        let table: Vec<i64> = (0..(1usize << n).saturating_sub(1).max(1))
-            .map(|i| (i as i64 * 2654435761) & 0xffff)
-            .collect();
+        let table: Vec<i64> =
+            (0..(1usize << n).saturating_sub(1).max(1)).map(|i| (i as i64 * 2654435761) & 0xffff).collect();
         let mut asm = Asm::new();
         asm.lookup(d, index, &table, 200);
         check(n, Sign::Unsigned, &asm, &pairs, &|x, _| {
@@ -369,15 +315,7 @@ fn expression_evaluator_delivers_positions() {
     // Load 3x + 5y - 7 into a 20-bit field of every processor of a renderer off the origin.
     let mut asm = Asm::new();
     let f = Field::new(10, 20);
-    asm.load_expression(
-        f,
-        Qee {
-            a: 3,
-            b: 5,
-            c: -7,
-            ..Qee::default()
-        },
-    );
+    asm.load_expression(f, Qee { a: 3, b: 5, c: -7, ..Qee::default() });
     let mut r = Renderer::new((256, 384));
     r.run(&Program::new(&asm.listing, &Timing::default()));
     for pe in [0, 1, 127, 128, 16383, 5000] {
@@ -386,18 +324,8 @@ fn expression_evaluator_delivers_positions() {
     }
     // A quadratic expression: x² + y².
     let mut asm = Asm::new();
-    asm.load_expression(
-        Field::new(0, 24),
-        Qee {
-            d: 1,
-            f: 1,
-            ..Qee::default()
-        },
-    );
+    asm.load_expression(Field::new(0, 24), Qee { d: 1, f: 1, ..Qee::default() });
     let mut r = Renderer::new((0, 0));
     r.run(&Program::new(&asm.listing, &Timing::default()));
-    assert_eq!(
-        r.field(127 * 128 + 100, 0, 24, false),
-        100 * 100 + 127 * 127
-    );
+    assert_eq!(r.field(127 * 128 + 100, 0, 24, false), 100 * 100 + 127 * 127);
 }

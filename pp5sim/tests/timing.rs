@@ -10,10 +10,7 @@ fn cycles_of(text: &str) -> u64 {
 
 #[test]
 fn alu_and_evaluator_costs() {
-    assert_eq!(
-        cycles_of("    add    m0, m1, m2\n    add    m3, m1, m2\n    clc    _\n"),
-        3
-    );
+    assert_eq!(cycles_of("    add    m0, m1, m2\n    add    m3, m1, m2\n    clc    _\n"), 3);
     assert_eq!(cycles_of("    qee    1, 2, 3\n"), 4);
     assert_eq!(cycles_of("    qee    1, 2, 3, 0, 1, 0\n"), 8);
 }
@@ -30,10 +27,7 @@ fn backing_store_transfers_overlap_other_work() {
     // Work touching the stored bits waits for the transfer.
     assert_eq!(cycles_of("    store  b0, m0\n    copy   m5, 1\n"), t + 1);
     assert_eq!(cycles_of("    store  b0, m0\n    copy   m40, m31\n"), t + 1);
-    assert_eq!(
-        cycles_of("    store  b0, m0\n    copy   m40, m32\n"),
-        t.max(2)
-    );
+    assert_eq!(cycles_of("    store  b0, m0\n    copy   m40, m32\n"), t.max(2));
     // Transfers wait for the port.
     assert_eq!(cycles_of("    store  b0, m0\n    load   m64, b1\n"), 2 * t);
 }
@@ -41,14 +35,7 @@ fn backing_store_transfers_overlap_other_work() {
 #[test]
 fn frames_cover_the_screen_in_regions() {
     let mut asm = Asm::new();
-    asm.load_expression(
-        Field::new(0, 16),
-        pp5sim::isa::Qee {
-            a: 1,
-            b: 1000,
-            ..Default::default()
-        },
-    );
+    asm.load_expression(Field::new(0, 16), pp5sim::isa::Qee { a: 1, b: 1000, ..Default::default() });
     let program = Program::new(&asm.listing, &Timing::default());
     for (w, h, regions) in [(640, 512, 20), (1280, 1024, 80), (200, 100, 2)] {
         let mut frame = Frame::new(w, h);

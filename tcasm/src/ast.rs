@@ -36,12 +36,7 @@ pub enum Stmt {
         span: Span,
     },
     /// `keyword name = value, value, ...`: a named constant or parameter list.
-    Def {
-        keyword: Spanned<String>,
-        name: Spanned<String>,
-        values: Vec<Spanned<Arg>>,
-        span: Span,
-    },
+    Def { keyword: Spanned<String>, name: Spanned<String>, values: Vec<Spanned<Arg>>, span: Span },
 }
 
 impl Stmt {

@@ -37,11 +37,11 @@ impl Diags {
         label: impl Into<String>,
     ) -> &mut Diagnostic<FileId> {
         self.list.push(
-            Diagnostic::error()
-                .with_message(message.into())
-                .with_labels(vec![
-                    Label::primary(loc.file, loc.span.clone()).with_message(label.into())
-                ]),
+            Diagnostic::error().with_message(message.into()).with_labels(vec![Label::primary(
+                loc.file,
+                loc.span.clone(),
+            )
+            .with_message(label.into())]),
         );
         self.list.last_mut().expect("just pushed")
     }
@@ -54,11 +54,11 @@ impl Diags {
         label: impl Into<String>,
     ) -> &mut Diagnostic<FileId> {
         self.list.push(
-            Diagnostic::warning()
-                .with_message(message.into())
-                .with_labels(vec![
-                    Label::primary(loc.file, loc.span.clone()).with_message(label.into())
-                ]),
+            Diagnostic::warning().with_message(message.into()).with_labels(vec![Label::primary(
+                loc.file,
+                loc.span.clone(),
+            )
+            .with_message(label.into())]),
         );
         self.list.last_mut().expect("just pushed")
     }
@@ -69,15 +69,13 @@ impl Diags {
 
     /// Orders diagnostics by file and position, keeping the order of those at one place.
     pub fn sort(&mut self) {
-        self.list
-            .sort_by_key(|d| d.labels.first().map(|l| (l.file_id, l.range.start)));
+        self.list.sort_by_key(|d| d.labels.first().map(|l| (l.file_id, l.range.start)));
     }
 }
 
 /// Adds a secondary label to a diagnostic.
 pub fn also(d: &mut Diagnostic<FileId>, loc: &Loc, message: impl Into<String>) {
-    d.labels
-        .push(Label::secondary(loc.file, loc.span.clone()).with_message(message.into()));
+    d.labels.push(Label::secondary(loc.file, loc.span.clone()).with_message(message.into()));
 }
 
 /// Renders diagnostics as plain text, without colour.
@@ -87,8 +85,7 @@ pub fn render(files: &Files, diags: &[Diagnostic<FileId>]) -> String {
     for d in diags {
         let mut w = term::termcolor::NoColor::new(&mut out);
         // Rendering into memory fails only for spans outside their file: a front-end bug.
-        term::emit_to_write_style(&mut w, &config, files, d)
-            .expect("diagnostic spans lie in their files");
+        term::emit_to_write_style(&mut w, &config, files, d).expect("diagnostic spans lie in their files");
     }
     String::from_utf8_lossy(&out).into_owned()
 }

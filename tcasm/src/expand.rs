@@ -38,11 +38,7 @@ impl Loader for FsLoader {
         for path in candidates {
             if let Ok(text) = std::fs::read_to_string(&path) {
                 let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-                return Ok((
-                    key.to_string_lossy().into_owned(),
-                    path.to_string_lossy().into_owned(),
-                    text,
-                ));
+                return Ok((key.to_string_lossy().into_owned(), path.to_string_lossy().into_owned(), text));
             }
         }
         let shown = match from.and_then(|f| Path::new(f).parent()) {
@@ -63,11 +59,7 @@ pub struct MemLoader {
 }
 
 impl Loader for MemLoader {
-    fn load(
-        &mut self,
-        _from: Option<&str>,
-        name: &str,
-    ) -> Result<(String, String, String), String> {
+    fn load(&mut self, _from: Option<&str>, name: &str) -> Result<(String, String, String), String> {
         match self.files.get(name) {
             Some(text) => Ok((name.to_string(), name.to_string(), text.clone())),
             None => Err(format!("cannot read `{name}`: not found")),
@@ -78,8 +70,9 @@ impl Loader for MemLoader {
 /// A literal parameter after expansion.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum LitValue {
-    /// A uniform: changeable per frame without recompiling.
-    Param { name: String, raw: i64 },
+    /// A uniform: changeable per frame without recompiling. `named` where a `param`
+    /// definition gave it its name, not its position in the source.
+    Param { name: String, raw: i64, named: bool },
     /// A compile-time constant.
     Const(i64),
 }
@@ -164,18 +157,14 @@ pub struct Expander<'l> {
 
 impl std::fmt::Debug for Expander<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Expander")
-            .field("items", &self.items.len())
-            .finish()
+        f.debug_struct("Expander").field("items", &self.items.len()).finish()
     }
 }
 
 fn lex_message(e: &LexError) -> (&'static str, &'static str) {
     match e {
         LexError::Unexpected(_) => ("unexpected character", "no token starts with this"),
-        LexError::UnterminatedString(_) => {
-            ("unterminated string", "this string has no closing `\"`")
-        }
+        LexError::UnterminatedString(_) => ("unterminated string", "this string has no closing `\"`"),
     }
 }
 
@@ -214,9 +203,9 @@ impl<'l> Expander<'l> {
         match self.loader.load(None, name) {
             Ok((key, shown, text)) => Some(self.file(key, shown, text)),
             Err(message) => {
-                self.diags.list.push(
-                    codespan_reporting::diagnostic::Diagnostic::error().with_message(message),
-                );
+                self.diags
+                    .list
+                    .push(codespan_reporting::diagnostic::Diagnostic::error().with_message(message));
                 None
             }
         }
@@ -237,28 +226,19 @@ impl<'l> Expander<'l> {
         };
         for e in all {
             let (span, message, label) = match &e {
-                ParseError::InvalidToken { location } => (
-                    *location..*location + 1,
-                    "invalid token".into(),
-                    String::new(),
-                ),
-                ParseError::UnrecognizedEof { location, .. } => (
-                    *location..*location,
-                    "unexpected end of file".into(),
-                    String::new(),
-                ),
-                ParseError::UnrecognizedToken {
-                    token: (l, tok, r),
-                    expected,
-                } => {
+                ParseError::InvalidToken { location } => {
+                    (*location..*location + 1, "invalid token".into(), String::new())
+                }
+                ParseError::UnrecognizedEof { location, .. } => {
+                    (*location..*location, "unexpected end of file".into(), String::new())
+                }
+                ParseError::UnrecognizedToken { token: (l, tok, r), expected } => {
                     let wants = expected_text(expected);
                     (*l..*r, format!("unexpected {}", describe(tok)), wants)
                 }
-                ParseError::ExtraToken { token: (l, tok, r) } => (
-                    *l..*r,
-                    format!("unexpected {}", describe(tok)),
-                    String::new(),
-                ),
+                ParseError::ExtraToken { token: (l, tok, r) } => {
+                    (*l..*r, format!("unexpected {}", describe(tok)), String::new())
+                }
                 ParseError::User { error } => {
                     let (m, l) = lex_message(error);
                     (error.span(), m.to_string(), l.to_string())
@@ -346,23 +326,12 @@ impl<'l> Expander<'l> {
             }
         }
         if let Some(Some((name, m))) = open {
-            self.diags.error(
-                &m.loc,
-                format!("unterminated macro `{name}`"),
-                "this macro has no `endmacro`",
-            );
+            self.diags.error(&m.loc, format!("unterminated macro `{name}`"), "this macro has no `endmacro`");
         }
     }
 
     fn no_operands(&mut self, file: FileId, stmt: &Stmt, what: &str) {
-        if let Stmt::Op {
-            label,
-            args,
-            lits,
-            span,
-            ..
-        } = stmt
-        {
+        if let Stmt::Op { label, args, lits, span, .. } = stmt {
             if label.is_some() || !args.is_empty() || lits.is_some() {
                 self.diags.error(
                     &Loc::new(file, span.clone()),
@@ -374,14 +343,7 @@ impl<'l> Expander<'l> {
     }
 
     fn local(&mut self, file: FileId, stmt: &Stmt, m: &mut Macro) {
-        let Stmt::Op {
-            label,
-            args,
-            lits,
-            span,
-            ..
-        } = stmt
-        else {
+        let Stmt::Op { label, args, lits, span, .. } = stmt else {
             return;
         };
         if label.is_some() || lits.is_some() || args.is_empty() {
@@ -394,9 +356,7 @@ impl<'l> Expander<'l> {
         }
         for a in args {
             match &a.node {
-                Arg::Name(n) if !m.params.contains(n) && !m.locals.contains(n) => {
-                    m.locals.push(n.clone())
-                }
+                Arg::Name(n) if !m.params.contains(n) && !m.locals.contains(n) => m.locals.push(n.clone()),
                 Arg::Name(n) => {
                     self.diags.error(
                         &Loc::new(file, a.span.clone()),
@@ -420,27 +380,16 @@ impl<'l> Expander<'l> {
     }
 
     fn macro_head(&mut self, file: FileId, stmt: &Stmt) -> Option<(String, Macro)> {
-        let Stmt::Op {
-            head,
-            label,
-            args,
-            lits,
-            span,
-        } = stmt
-        else {
+        let Stmt::Op { head, label, args, lits, span } = stmt else {
             return None;
         };
         let loc = Loc::new(file, span.clone());
         let (name, params): (Spanned<String>, &[Spanned<Arg>]) = match (label, args.split_first()) {
             (Some(l), _) => (l.clone(), args),
             (None, Some((first, rest))) => match &first.node {
-                Arg::Name(n) if rest.is_empty() => (
-                    Spanned {
-                        node: n.clone(),
-                        span: first.span.clone(),
-                    },
-                    rest,
-                ),
+                Arg::Name(n) if rest.is_empty() => {
+                    (Spanned { node: n.clone(), span: first.span.clone() }, rest)
+                }
                 _ => {
                     self.diags.error(
                         &loc,
@@ -503,29 +452,13 @@ impl<'l> Expander<'l> {
             out
         };
         let params = names(params, &mut self.diags);
-        let lit_params = lits
-            .as_ref()
-            .map(|(_, l)| names(l, &mut self.diags))
-            .unwrap_or_default();
-        let m = Macro {
-            params,
-            lit_params,
-            locals: Vec::new(),
-            body: Vec::new(),
-            file,
-            loc: name_loc,
-        };
+        let lit_params = lits.as_ref().map(|(_, l)| names(l, &mut self.diags)).unwrap_or_default();
+        let m = Macro { params, lit_params, locals: Vec::new(), body: Vec::new(), file, loc: name_loc };
         Some((name.node.clone(), m))
     }
 
     fn define(&mut self, file: FileId, stmt: &Stmt) {
-        let Stmt::Def {
-            keyword,
-            name,
-            values,
-            span,
-        } = stmt
-        else {
+        let Stmt::Def { keyword, name, values, span } = stmt else {
             return;
         };
         let kind = match keyword.node.as_str() {
@@ -543,11 +476,8 @@ impl<'l> Expander<'l> {
         let name_loc = Loc::new(file, name.span.clone());
         if let Some(old) = self.defs.get(&name.node) {
             let old = old.loc.clone();
-            let d = self.diags.error(
-                &name_loc,
-                format!("`{}` is defined twice", name.node),
-                "redefined here",
-            );
+            let d =
+                self.diags.error(&name_loc, format!("`{}` is defined twice", name.node), "redefined here");
             also(d, &old, "first defined here");
             return;
         }
@@ -590,49 +520,25 @@ impl<'l> Expander<'l> {
                     }
                 },
                 Arg::Str(_) => {
-                    self.diags
-                        .error(&loc, "a string is not a number", "expected a number");
+                    self.diags.error(&loc, "a string is not a number", "expected a number");
                     return;
                 }
             }
         }
-        self.defs.insert(
-            name.node.clone(),
-            Def {
-                kind,
-                values: out,
-                loc: name_loc,
-            },
-        );
+        self.defs.insert(name.node.clone(), Def { kind, values: out, loc: name_loc });
     }
 
     fn include(&mut self, file: FileId, stmt: &Stmt) {
-        let Stmt::Op {
-            label,
-            args,
-            lits,
-            span,
-            ..
-        } = stmt
-        else {
+        let Stmt::Op { label, args, lits, span, .. } = stmt else {
             return;
         };
         let loc = Loc::new(file, span.clone());
         let path = match (label, args.as_slice(), lits) {
-            (
-                None,
-                [Spanned {
-                    node: Arg::Str(p),
-                    span: s,
-                }],
-                None,
-            ) => Spanned {
-                node: p.clone(),
-                span: s.clone(),
-            },
+            (None, [Spanned { node: Arg::Str(p), span: s }], None) => {
+                Spanned { node: p.clone(), span: s.clone() }
+            }
             _ => {
-                self.diags
-                    .error(&loc, "malformed include", "write `include \"FILE.tc\"`");
+                self.diags.error(&loc, "malformed include", "write `include \"FILE.tc\"`");
                 return;
             }
         };
@@ -670,13 +576,7 @@ impl<'l> Expander<'l> {
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default()
                     .chars()
-                    .map(|c| {
-                        if c.is_ascii_alphanumeric() || c == '_' {
-                            c
-                        } else {
-                            '_'
-                        }
-                    })
+                    .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
                     .collect();
                 let s = if s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
                     s
@@ -699,10 +599,7 @@ impl<'l> Expander<'l> {
                 Arg::Number(text) => match parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest) {
                     Ok(raw) => {
                         let name = self.anon_name(&loc);
-                        out.push(Lit {
-                            value: LitValue::Param { name, raw },
-                            loc,
-                        });
+                        out.push(Lit { value: LitValue::Param { name, raw, named: false }, loc });
                     }
                     Err(e) => {
                         self.diags.error(&loc, "bad literal", e.to_string());
@@ -717,19 +614,12 @@ impl<'l> Expander<'l> {
                         for (i, &raw) in d.values.iter().enumerate() {
                             let value = match d.kind {
                                 DefKind::Const => LitValue::Const(raw),
-                                DefKind::Param if many => LitValue::Param {
-                                    name: format!("{n}.{i}"),
-                                    raw,
-                                },
-                                DefKind::Param => LitValue::Param {
-                                    name: n.clone(),
-                                    raw,
-                                },
+                                DefKind::Param if many => {
+                                    LitValue::Param { name: format!("{n}.{i}"), raw, named: true }
+                                }
+                                DefKind::Param => LitValue::Param { name: n.clone(), raw, named: true },
                             };
-                            out.push(Lit {
-                                value,
-                                loc: loc.clone(),
-                            });
+                            out.push(Lit { value, loc: loc.clone() });
                         }
                     } else if subst.regs.contains_key(n) {
                         self.diags.error(
@@ -748,11 +638,7 @@ impl<'l> Expander<'l> {
                     }
                 }
                 Arg::Str(_) => {
-                    self.diags.error(
-                        &loc,
-                        "a string is not a literal parameter",
-                        "expected a number",
-                    );
+                    self.diags.error(&loc, "a string is not a literal parameter", "expected a number");
                     ok = false;
                 }
             }
@@ -763,17 +649,11 @@ impl<'l> Expander<'l> {
     fn operands(&self, file: FileId, args: &[Spanned<Arg>], subst: &Subst) -> Vec<Operand> {
         args.iter()
             .map(|a| {
-                let here = Operand {
-                    arg: a.node.clone(),
-                    loc: Loc::new(file, a.span.clone()),
-                };
+                let here = Operand { arg: a.node.clone(), loc: Loc::new(file, a.span.clone()) };
                 match &a.node {
                     Arg::Name(n) => match (subst.regs.get(n), subst.locals.get(n)) {
                         (Some(op), _) => op.clone(),
-                        (None, Some(renamed)) => Operand {
-                            arg: Arg::Name(renamed.clone()),
-                            ..here
-                        },
+                        (None, Some(renamed)) => Operand { arg: Arg::Name(renamed.clone()), ..here },
                         (None, None) => here,
                     },
                     _ => here,
@@ -784,19 +664,8 @@ impl<'l> Expander<'l> {
 
     fn statement(&mut self, file: FileId, stmt: &Stmt, subst: &Subst, chain: &[(String, Loc)]) {
         let loc = Loc::new(file, stmt.span());
-        let Stmt::Op {
-            head,
-            label,
-            args,
-            lits,
-            ..
-        } = stmt
-        else {
-            self.diags.error(
-                &loc,
-                "definitions belong outside macros",
-                "move this before the macro",
-            );
+        let Stmt::Op { head, label, args, lits, .. } = stmt else {
+            self.diags.error(&loc, "definitions belong outside macros", "move this before the macro");
             return;
         };
         let name = head.node.as_str();
@@ -815,11 +684,7 @@ impl<'l> Expander<'l> {
         }
         if tcodes::find(name).is_none() {
             let suggestion = self.suggest(name);
-            let d = self.diags.error(
-                &head_loc,
-                format!("unknown T-code `{name}`"),
-                "not a T-code or macro",
-            );
+            let d = self.diags.error(&head_loc, format!("unknown T-code `{name}`"), "not a T-code or macro");
             if let Some(s) = suggestion {
                 d.notes.push(format!("did you mean `{s}`?"));
             }
@@ -830,20 +695,14 @@ impl<'l> Expander<'l> {
             let l_loc = Loc::new(file, l.span.clone());
             operands.extend(self.operands(
                 file,
-                &[Spanned {
-                    node: Arg::Name(l.node.clone()),
-                    span: l.span.clone(),
-                }],
+                &[Spanned { node: Arg::Name(l.node.clone()), span: l.span.clone() }],
                 subst,
             ));
             l_loc
         });
         operands.extend(self.operands(file, args, subst));
-        let Some(lits) = self.lits(
-            file,
-            lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]),
-            subst,
-        ) else {
+        let Some(lits) = self.lits(file, lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]), subst)
+        else {
             return;
         };
         self.items.push(Item {
@@ -858,10 +717,7 @@ impl<'l> Expander<'l> {
     }
 
     fn suggest(&self, name: &str) -> Option<String> {
-        let known = tcodes::TCODES
-            .iter()
-            .map(|t| t.name.to_string())
-            .chain(self.macros.keys().cloned());
+        let known = tcodes::TCODES.iter().map(|t| t.name.to_string()).chain(self.macros.keys().cloned());
         known
             .map(|k| (edit_distance(&k, name), k))
             .filter(|(d, k)| *d <= 2 && *d < k.len())
@@ -870,14 +726,7 @@ impl<'l> Expander<'l> {
     }
 
     fn call(&mut self, file: FileId, stmt: &Stmt, subst: &Subst, chain: &[(String, Loc)]) {
-        let Stmt::Op {
-            head,
-            label,
-            args,
-            lits,
-            span,
-        } = stmt
-        else {
+        let Stmt::Op { head, label, args, lits, span } = stmt else {
             return;
         };
         let name = head.node.clone();
@@ -911,11 +760,9 @@ impl<'l> Expander<'l> {
         let m = &self.macros[&name];
         let (nparams, nlits, def_loc) = (m.params.len(), m.lit_params.len(), m.loc.clone());
         let operands = self.operands(file, args, subst);
-        let Some(lit_values) = self.lits(
-            file,
-            lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]),
-            subst,
-        ) else {
+        let Some(lit_values) =
+            self.lits(file, lits.as_ref().map(|(_, l)| l.as_slice()).unwrap_or(&[]), subst)
+        else {
             return;
         };
         if operands.len() != nparams || lit_values.len() != nlits {
@@ -930,11 +777,7 @@ impl<'l> Expander<'l> {
                     if lit_values.len() == 1 { "" } else { "s" }
                 ),
             );
-            also(
-                d,
-                &def_loc,
-                format!("`{name}` takes {nparams} registers and {nlits} literals"),
-            );
+            also(d, &def_loc, format!("`{name}` takes {nparams} registers and {nlits} literals"));
             return;
         }
         if let Some(bad) = operands.iter().find(|o| !matches!(o.arg, Arg::Name(_))) {
@@ -950,11 +793,7 @@ impl<'l> Expander<'l> {
         let inner = Subst {
             regs: m.params.iter().cloned().zip(operands).collect(),
             lits: m.lit_params.iter().cloned().zip(lit_values).collect(),
-            locals: m
-                .locals
-                .iter()
-                .map(|l| (l.clone(), format!("{l}@{name}{}", self.expansions)))
-                .collect(),
+            locals: m.locals.iter().map(|l| (l.clone(), format!("{l}@{name}{}", self.expansions))).collect(),
         };
         let (body, body_file) = (m.body.clone(), m.file);
         let mut chain = chain.to_vec();

@@ -54,16 +54,8 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "texture".into());
-    let name: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let name: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
     let name = if name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
         name
     } else {
@@ -83,11 +75,7 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         None => None,
     };
     ex.diags.sort();
-    Compilation {
-        files: ex.files,
-        diagnostics: ex.diags.list,
-        program,
-    }
+    Compilation { files: ex.files, diagnostics: ex.diags.list, program }
 }
 
 /// Assembles source text held in memory, named `name` in diagnostics; includes resolve

@@ -44,13 +44,7 @@ fn note_expansion(d: &mut codespan_reporting::diagnostic::Diagnostic<usize>, ite
 }
 
 impl Lowerer<'_> {
-    fn error(
-        &mut self,
-        item: &Item,
-        loc: &Loc,
-        message: impl Into<String>,
-        label: impl Into<String>,
-    ) {
+    fn error(&mut self, item: &Item, loc: &Loc, message: impl Into<String>, label: impl Into<String>) {
         let d = self.diags.error(loc, message, label);
         note_expansion(d, item);
     }
@@ -90,12 +84,7 @@ impl Lowerer<'_> {
                 return None;
             }
             Arg::Str(_) => {
-                self.error(
-                    item,
-                    &op.loc,
-                    "expected a register, found a string",
-                    "not a register",
-                );
+                self.error(item, &op.loc, "expected a register, found a string", "not a register");
                 return None;
             }
         };
@@ -164,8 +153,7 @@ impl Lowerer<'_> {
         if registers::output(&name).is_some() {
             self.written.insert(name.clone());
         } else if !self.regs.contains_key(&name) {
-            self.scratch
-                .push((name.clone(), op.loc.clone(), item.expansion.clone()));
+            self.scratch.push((name.clone(), op.loc.clone(), item.expansion.clone()));
         }
         self.regs.insert(name, value);
     }
@@ -173,13 +161,11 @@ impl Lowerer<'_> {
     fn lit(&mut self, lit: &Lit) -> Value {
         match &lit.value {
             LitValue::Const(raw) => self.b.constant(TY, *raw),
-            LitValue::Param { name, raw } => {
+            LitValue::Param { name, raw, .. } => {
                 if let Some(&v) = self.params.get(name) {
                     return v;
                 }
-                let id = self
-                    .b
-                    .declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
+                let id = self.b.declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
                 let v = self.b.param(id);
                 self.params.insert(name.clone(), v);
                 v
@@ -191,19 +177,12 @@ impl Lowerer<'_> {
     fn form(&mut self, item: &Item) -> Option<usize> {
         let t = tcodes::find(&item.op).expect("expansion passes only built-in T-codes");
         if let Some(stray) = &item.stray {
-            self.error(
-                item,
-                stray,
-                "expected `,` after this operand",
-                "missing comma",
-            );
+            self.error(item, stray, "expected `,` after this operand", "missing comma");
             return None;
         }
         let (regs, lits) = (item.operands.len(), item.lits.len());
-        let found = t
-            .forms
-            .iter()
-            .position(|f| f.regs == regs && (f.lits - f.optional..=f.lits).contains(&lits));
+        let found =
+            t.forms.iter().position(|f| f.regs == regs && (f.lits - f.optional..=f.lits).contains(&lits));
         if found.is_none() {
             let forms: Vec<String> = t.forms.iter().map(|f| format!("`{}`", f.syntax)).collect();
             let label = format!(
@@ -211,11 +190,7 @@ impl Lowerer<'_> {
                 if regs == 1 { "" } else { "s" },
                 if lits == 1 { "" } else { "s" }
             );
-            let d = self.diags.error(
-                &item.loc,
-                format!("wrong operands for `{}`", item.op),
-                label,
-            );
+            let d = self.diags.error(&item.loc, format!("wrong operands for `{}`", item.op), label);
             d.notes.push(format!("expected {}", forms.join(" or ")));
             note_expansion(d, item);
         }
@@ -231,6 +206,44 @@ impl Lowerer<'_> {
                 Some(self.lit(&lit))
             }
         }
+    }
+
+    /// Literal `i` as a compile-time count (octaves, iterations): a number written in place
+    /// or a `const`, an integer in `range`. A `param` cannot be one: the count shapes the
+    /// program, which a per-frame uniform must not.
+    fn count(
+        &mut self,
+        item: &Item,
+        i: usize,
+        range: std::ops::RangeInclusive<u32>,
+        what: &str,
+    ) -> Option<u32> {
+        let lit = item.lits.get(i)?.clone();
+        let raw = match &lit.value {
+            LitValue::Const(raw) | LitValue::Param { raw, named: false, .. } => *raw,
+            LitValue::Param { name, .. } => {
+                let message = format!("the number of {what} must be known when compiling");
+                self.error(
+                    item,
+                    &lit.loc,
+                    message,
+                    format!("`{name}` is a per-frame parameter; define it with `const`"),
+                );
+                return None;
+            }
+        };
+        let one = 1i64 << 16;
+        if raw % one != 0 || !range.contains(&((raw / one) as u32)) || raw < 0 {
+            let (lo, hi) = (range.start(), range.end());
+            self.error(
+                item,
+                &lit.loc,
+                format!("bad number of {what}"),
+                format!("expected a whole number from {lo} to {hi}"),
+            );
+            return None;
+        }
+        Some((raw / one) as u32)
     }
 
     fn srcs<const N: usize>(&mut self, item: &Item, first: usize) -> Option<[Value; N]> {
@@ -282,12 +295,7 @@ impl Lowerer<'_> {
                 Some(m) => self.b.binary(BinaryOp::And, m, test),
                 None => test,
             });
-            self.conds.push(Cond {
-                outer,
-                test,
-                in_else: false,
-                loc: item.loc.clone(),
-            });
+            self.conds.push(Cond { outer, test, in_else: false, loc: item.loc.clone() });
             return;
         } else if let Some(c) = cmpop(op) {
             let Some([a, b]) = self.srcs(item, 1) else {
@@ -299,12 +307,7 @@ impl Lowerer<'_> {
             match op {
                 "else" => {
                     match self.conds.last_mut() {
-                        None => self.error(
-                            item,
-                            &item.loc,
-                            "`else` without `if`",
-                            "no conditional is open",
-                        ),
+                        None => self.error(item, &item.loc, "`else` without `if`", "no conditional is open"),
                         Some(c) if c.in_else => {
                             let first = c.loc.clone();
                             let d = self.diags.error(
@@ -329,12 +332,7 @@ impl Lowerer<'_> {
                 }
                 "endif" => {
                     match self.conds.pop() {
-                        None => self.error(
-                            item,
-                            &item.loc,
-                            "`endif` without `if`",
-                            "no conditional is open",
-                        ),
+                        None => self.error(item, &item.loc, "`endif` without `if`", "no conditional is open"),
                         Some(c) => self.mask = c.outer,
                     }
                     return;
@@ -355,14 +353,7 @@ impl Lowerer<'_> {
                     let Some([a]) = self.srcs(item, 1) else {
                         return;
                     };
-                    self.b.unary(
-                        if op == "abs" {
-                            UnaryOp::Abs
-                        } else {
-                            UnaryOp::Neg
-                        },
-                        a,
-                    )
+                    self.b.unary(if op == "abs" { UnaryOp::Abs } else { UnaryOp::Neg }, a)
                 }
                 "sqrt" => {
                     let Some([a]) = self.srcs(item, 1) else {
@@ -393,10 +384,85 @@ impl Lowerer<'_> {
                     self.b.lerp(a, b, t)
                 }
                 "swave" => {
-                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else {
-                        return;
-                    };
+                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else { return };
                     self.b.swave(x, w, phase, freq, duty)
+                }
+                "floor" | "frac" | "sin" | "cos" => {
+                    let Some([x]) = self.srcs(item, 1) else { return };
+                    match op {
+                        "floor" => self.b.floor(x),
+                        "frac" => self.b.frac(x),
+                        "sin" => self.b.sin_turns(x),
+                        _ => {
+                            let quarter = self.b.constant(TY, 1 << 14);
+                            let x = self.b.binary(BinaryOp::AddWrap, x, quarter);
+                            self.b.sin_turns(x)
+                        }
+                    }
+                }
+                "noise" => {
+                    let Some([x, y]) = self.srcs(item, 1) else { return };
+                    self.b.noise2(x, y)
+                }
+                "noise3" => {
+                    let Some([x, y, z]) = self.srcs(item, 1) else { return };
+                    self.b.noise3(x, y, z)
+                }
+                "fnoise" | "fnoise3" => {
+                    let regs = item.operands.len();
+                    let octaves = self.count(item, 0, 1..=8, "octaves");
+                    let srcs: Option<Vec<Value>> = (1..regs).map(|i| self.src(item, i)).collect();
+                    let (Some(octaves), Some(srcs)) = (octaves, srcs) else { return };
+                    let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
+                    let z = (op == "fnoise3").then(|| srcs[2]);
+                    self.b.fnoise(srcs[0], srcs[1], z, srcs[regs - 2], octaves, freq, gain)
+                }
+                "sines" => {
+                    let terms = self.count(item, 0, 1..=8, "terms");
+                    let (Some(terms), Some([x, y])) = (terms, self.srcs(item, 1)) else { return };
+                    let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
+                    self.b.sines(x, y, terms, freq, gain)
+                }
+                "julia" => {
+                    let iterations = self.count(item, 2, 1..=64, "iterations");
+                    let (Some(n), Some([x, y])) = (iterations, self.srcs(item, 1)) else { return };
+                    let (cr, ci) = (self.lit(&item.lits[0]), self.lit(&item.lits[1]));
+                    self.b.julia(x, y, cr, ci, n)
+                }
+                "cells" => {
+                    let Some([x, y]) = self.srcs(item, 1) else { return };
+                    self.b.cells(x, y)
+                }
+                "spline" => {
+                    let Some([x]) = self.srcs(item, 1) else { return };
+                    let knots: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
+                    self.b.spline(x, &knots)
+                }
+                "ctable" | "actable" => {
+                    if item.lits.len() % 3 != 0 {
+                        let n = item.lits.len();
+                        self.error(
+                            item,
+                            &item.loc,
+                            "a colour table needs whole RGB entries",
+                            format!("{n} literals are not a multiple of 3"),
+                        );
+                        return;
+                    }
+                    let x = self.src(item, 3);
+                    let w = if op == "actable" { self.src(item, 4).map(Some) } else { Some(None) };
+                    let (Some(x), Some(w)) = (x, w) else { return };
+                    let lits: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
+                    for c in 0..3 {
+                        let entries: Vec<Value> = lits.iter().skip(c).step_by(3).copied().collect();
+                        let v = match w {
+                            Some(w) => self.b.table_filtered(x, w, &entries),
+                            None => self.b.table(x, &entries),
+                        };
+                        let dest = item.operands[c].clone();
+                        self.write(item, &dest, v);
+                    }
+                    return;
                 }
                 other => unreachable!("T-code `{other}` is in the table but not lowered"),
             }
@@ -425,23 +491,17 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
         l.item(item);
     }
     for c in std::mem::take(&mut l.conds) {
-        l.diags.error(
-            &c.loc,
-            "unterminated conditional",
-            "this `if` has no `endif`",
-        );
+        l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");
     }
-    for (name, loc, expansion) in std::mem::take(&mut l.scratch) {
+    // Reads an error dropped would make these warnings wrong; they wait for a clean file.
+    let scratch = if l.diags.has_errors() { Vec::new() } else { std::mem::take(&mut l.scratch) };
+    for (name, loc, expansion) in scratch {
         // Macro-local registers (renamed `name@macroN`) are the macro's business.
         if !l.read.contains(&name) && !name.contains('@') {
-            let d = l.diags.warning(
-                &loc,
-                format!("`{name}` is written but never read"),
-                "this value is unused",
-            );
+            let d =
+                l.diags.warning(&loc, format!("`{name}` is written but never read"), "this value is unused");
             if let Some(s) = registers::near_miss(&name) {
-                d.notes
-                    .push(format!("did you mean the output register `{s}`?"));
+                d.notes.push(format!("did you mean the output register `{s}`?"));
             }
             for (m, at) in expansion.iter().rev() {
                 also(d, at, format!("in this expansion of macro `{m}`"));
@@ -458,13 +518,8 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
     }
     if !written && !l.diags.has_errors() {
         let file = items.first().map(|i| i.loc.file).unwrap_or(0);
-        let d = l.diags.error(
-            &file_start(file),
-            "the program writes no output register",
-            "nothing to shade",
-        );
-        d.notes
-            .push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
+        let d = l.diags.error(&file_start(file), "the program writes no output register", "nothing to shade");
+        d.notes.push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
     }
     if l.diags.has_errors() {
         return None;

@@ -28,104 +28,30 @@ pub struct OutputReg {
 const ONE: i64 = 1 << 16;
 
 pub const INPUTS: &[InputReg] = &[
-    InputReg {
-        name: "U",
-        doc: "texture coordinate u (after the z divide)",
-    },
-    InputReg {
-        name: "V",
-        doc: "texture coordinate v (after the z divide)",
-    },
-    InputReg {
-        name: "D",
-        doc: "texture scale factor, max(|u_x|+|u_y|, |v_x|+|v_y|)",
-    },
-    InputReg {
-        name: "Time",
-        doc: "time in seconds, for animated textures",
-    },
-    InputReg {
-        name: "N_X",
-        doc: "surface normal, x (eye space)",
-    },
-    InputReg {
-        name: "N_Y",
-        doc: "surface normal, y",
-    },
-    InputReg {
-        name: "N_Z",
-        doc: "surface normal, z",
-    },
-    InputReg {
-        name: "I_Red",
-        doc: "intrinsic colour of the polygon, red",
-    },
-    InputReg {
-        name: "I_Green",
-        doc: "intrinsic colour, green",
-    },
-    InputReg {
-        name: "I_Blue",
-        doc: "intrinsic colour, blue",
-    },
+    InputReg { name: "U", doc: "texture coordinate u (after the z divide)" },
+    InputReg { name: "V", doc: "texture coordinate v (after the z divide)" },
+    InputReg { name: "D", doc: "texture scale factor, max(|u_x|+|u_y|, |v_x|+|v_y|)" },
+    InputReg { name: "Time", doc: "time in seconds, for animated textures" },
+    InputReg { name: "N_X", doc: "surface normal, x (eye space)" },
+    InputReg { name: "N_Y", doc: "surface normal, y" },
+    InputReg { name: "N_Z", doc: "surface normal, z" },
+    InputReg { name: "I_Red", doc: "intrinsic colour of the polygon, red" },
+    InputReg { name: "I_Green", doc: "intrinsic colour, green" },
+    InputReg { name: "I_Blue", doc: "intrinsic colour, blue" },
 ];
 
 pub const OUTPUTS: &[OutputReg] = &[
-    OutputReg {
-        name: "D_Red",
-        default: Default::Input("I_Red"),
-        doc: "diffuse colour, red",
-    },
-    OutputReg {
-        name: "D_Green",
-        default: Default::Input("I_Green"),
-        doc: "diffuse colour, green",
-    },
-    OutputReg {
-        name: "D_Blue",
-        default: Default::Input("I_Blue"),
-        doc: "diffuse colour, blue",
-    },
-    OutputReg {
-        name: "S_Red",
-        default: Default::Raw(ONE),
-        doc: "specular colour, red",
-    },
-    OutputReg {
-        name: "S_Green",
-        default: Default::Raw(ONE),
-        doc: "specular colour, green",
-    },
-    OutputReg {
-        name: "S_Blue",
-        default: Default::Raw(ONE),
-        doc: "specular colour, blue",
-    },
-    OutputReg {
-        name: "Sharpness",
-        default: Default::Raw(16 * ONE),
-        doc: "specular exponent",
-    },
-    OutputReg {
-        name: "Opacity",
-        default: Default::Raw(ONE),
-        doc: "opacity: 0 transparent, 1 opaque",
-    },
-    OutputReg {
-        name: "P_X",
-        default: Default::Input("N_X"),
-        doc: "perturbed normal, x",
-    },
-    OutputReg {
-        name: "P_Y",
-        default: Default::Input("N_Y"),
-        doc: "perturbed normal, y",
-    },
-    OutputReg {
-        name: "P_Z",
-        default: Default::Input("N_Z"),
-        doc: "perturbed normal, z",
-    },
+    OutputReg { name: "D_Red", default: Default::Input("I_Red"), doc: "diffuse colour, red" },
+    OutputReg { name: "D_Green", default: Default::Input("I_Green"), doc: "diffuse colour, green" },
+    OutputReg { name: "D_Blue", default: Default::Input("I_Blue"), doc: "diffuse colour, blue" },
+    OutputReg { name: "S_Red", default: Default::Raw(ONE), doc: "specular colour, red" },
+    OutputReg { name: "S_Green", default: Default::Raw(ONE), doc: "specular colour, green" },
+    OutputReg { name: "S_Blue", default: Default::Raw(ONE), doc: "specular colour, blue" },
+    OutputReg { name: "Sharpness", default: Default::Raw(16 * ONE), doc: "specular exponent" },
+    OutputReg { name: "Opacity", default: Default::Raw(ONE), doc: "opacity: 0 transparent, 1 opaque" },
+    OutputReg { name: "P_X", default: Default::Input("N_X"), doc: "perturbed normal, x" },
+    OutputReg { name: "P_Y", default: Default::Input("N_Y"), doc: "perturbed normal, y" },
+    OutputReg { name: "P_Z", default: Default::Input("N_Z"), doc: "perturbed normal, z" },
 ];
 
 pub fn input(name: &str) -> Option<&'static InputReg> {

@@ -63,8 +63,7 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
     let coord = |p: u32, k: u32| -> i64 {
         let num = (2 * (p as i128 * n as i128 + k as i128) + 1) * s.scale as i128;
         let den = 2 * n as i128 * s.width as i128;
-        num.div_euclid(den)
-            .clamp(i32::MIN as i128, i32::MAX as i128) as i64
+        num.div_euclid(den).clamp(i32::MIN as i128, i32::MAX as i128) as i64
     };
     program
         .inputs
@@ -109,14 +108,7 @@ pub fn shade(
                 match registers::output(name).map(|o| o.default) {
                     Some(Default::Input(input)) => match program.input_id(input) {
                         Some(id) => cols[id.0 as usize].clone(),
-                        None => vec![
-                            if input.starts_with("I_") || input == "N_Z" {
-                                ONE
-                            } else {
-                                0
-                            };
-                            len
-                        ],
+                        None => vec![if input.starts_with("I_") || input == "N_Z" { ONE } else { 0 }; len],
                     },
                     Some(Default::Raw(raw)) => vec![raw; len],
                     None => vec![0; len],
@@ -141,10 +133,7 @@ pub fn shade(
 impl Image {
     /// 8-bit channels, rounded to nearest.
     pub fn to_rgba8(&self) -> Vec<u8> {
-        self.rgba
-            .iter()
-            .map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
-            .collect()
+        self.rgba.iter().map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect()
     }
 
     /// The root-mean-square difference of the colour channels (and opacity, where either
@@ -164,27 +153,16 @@ impl Image {
 
     /// Writes the image as a PNG: RGBA where the program writes opacity, else RGB.
     pub fn write_png(&self, path: &Path) -> Result<(), String> {
-        let file = std::fs::File::create(path)
-            .map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
+        let file =
+            std::fs::File::create(path).map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
-        enc.set_color(if self.alpha {
-            png::ColorType::Rgba
-        } else {
-            png::ColorType::Rgb
-        });
+        enc.set_color(if self.alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
         enc.set_depth(png::BitDepth::Eight);
         let bytes = self.to_rgba8();
-        let data: Vec<u8> = if self.alpha {
-            bytes
-        } else {
-            bytes.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
-        };
-        let mut w = enc
-            .write_header()
-            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
-        w.write_image_data(&data)
-            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
-        w.finish()
-            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+        let data: Vec<u8> =
+            if self.alpha { bytes } else { bytes.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect() };
+        let mut w = enc.write_header().map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        w.write_image_data(&data).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        w.finish().map_err(|e| format!("cannot write `{}`: {e}", path.display()))
     }
 }

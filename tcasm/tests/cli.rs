@@ -29,21 +29,14 @@ fn check_accepts_stdlib_and_rejects_errors_with_exit_code_one() {
     let bad = tcasm(&["check", "tests/errors/many_errors.tc"]);
     assert_eq!(bad.status.code(), Some(1));
     let err = text(&bad.stderr);
-    assert!(
-        err.contains("unknown T-code `frob`") && err.contains("unterminated conditional"),
-        "{err}"
-    );
+    assert!(err.contains("unknown T-code `frob`") && err.contains("unterminated conditional"), "{err}");
 }
 
 #[test]
 fn missing_file_is_an_error_not_a_panic() {
     let out = tcasm(&["check", "no/such/file.tc"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(
-        text(&out.stderr).contains("cannot read `no/such/file.tc`"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert!(text(&out.stderr).contains("cannot read `no/such/file.tc`"), "{}", text(&out.stderr));
 }
 
 #[test]
@@ -51,23 +44,15 @@ fn ir_prints_the_program_text() {
     let out = tcasm(&["ir", "stdlib/stripes.tc"]);
     assert!(out.status.success());
     let ir = text(&out.stdout);
-    assert!(
-        ir.starts_with("program stripes\n") && ir.contains("param duty: s15.16 = 0.25"),
-        "{ir}"
-    );
+    assert!(ir.starts_with("program stripes\n") && ir.contains("param duty: s15.16 = 0.25"), "{ir}");
     let parsed = tcir::text::parse(&ir).expect("the printed IR parses");
     tcir::verify::verify(&parsed).expect("and verifies");
     let spec = text(&tcasm(&["ir", "--specialize", "stdlib/stripes.tc"]).stdout);
-    assert!(
-        !spec.contains("param") && spec.contains("const 0.25"),
-        "{spec}"
-    );
+    assert!(!spec.contains("param") && spec.contains("const 0.25"), "{spec}");
 }
 
 fn read_png(path: &Path) -> (png::OutputInfo, Vec<u8>) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(
-        std::fs::File::open(path).expect("written"),
-    ));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).expect("written")));
     let mut reader = decoder.read_info().expect("a PNG");
     let mut buf = vec![0; reader.output_buffer_size().expect("sized")];
     let info = reader.next_frame(&mut buf).expect("a frame");
@@ -78,24 +63,12 @@ fn read_png(path: &Path) -> (png::OutputInfo, Vec<u8>) {
 #[test]
 fn render_writes_a_png_of_the_requested_size() {
     let out_path = scratch("checker.png");
-    let out = tcasm(&[
-        "render",
-        "stdlib/checker.tc",
-        "-o",
-        out_path.to_str().expect("utf-8"),
-        "--size",
-        "48x32",
-    ]);
+    let out =
+        tcasm(&["render", "stdlib/checker.tc", "-o", out_path.to_str().expect("utf-8"), "--size", "48x32"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let (info, data) = read_png(&out_path);
-    assert_eq!(
-        (info.width, info.height, info.color_type),
-        (48, 32, png::ColorType::Rgb)
-    );
-    assert!(
-        data.contains(&0) && data.contains(&255),
-        "black and white squares"
-    );
+    assert_eq!((info.width, info.height, info.color_type), (48, 32, png::ColorType::Rgb));
+    assert!(data.contains(&0) && data.contains(&255), "black and white squares");
 }
 
 #[test]
@@ -127,30 +100,15 @@ fn render_writes_rgba_where_opacity_is_written_and_takes_parameters() {
     assert_eq!(read_png(&out_path).1[0], 64);
     let out = run(&["--set", "nope=1"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(
-        text(&out.stderr).contains("no parameter `nope`; this program has: k"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert!(text(&out.stderr).contains("no parameter `nope`; this program has: k"), "{}", text(&out.stderr));
 }
 
 #[test]
 fn bad_options_are_messages() {
     let out = tcasm(&["render", "stdlib/checker.tc", "-o", "x.png", "--size", "0"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("is not a size"),
-        "{}",
-        text(&out.stderr)
-    );
-    let out = tcasm(&[
-        "render",
-        "stdlib/checker.tc",
-        "-o",
-        "x.png",
-        "--uv-scale",
-        "huge",
-    ]);
+    assert!(text(&out.stderr).contains("is not a size"), "{}", text(&out.stderr));
+    let out = tcasm(&["render", "stdlib/checker.tc", "-o", "x.png", "--uv-scale", "huge"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(
         text(&out.stderr).contains("--uv-scale: `huge` is not a decimal number"),

@@ -18,18 +18,9 @@ pub enum InterpError {
     #[error("the program has {expected} inputs, {given} columns were given")]
     InputCount { expected: usize, given: usize },
     #[error("input `{name}` has {given} pixels, expected {expected}")]
-    InputLength {
-        name: String,
-        expected: usize,
-        given: usize,
-    },
+    InputLength { name: String, expected: usize, given: usize },
     #[error("input `{name}` at pixel {pixel} holds {raw}, outside its type {ty}")]
-    InputRange {
-        name: String,
-        pixel: usize,
-        raw: i64,
-        ty: String,
-    },
+    InputRange { name: String, pixel: usize, raw: i64, ty: String },
     #[error("the program has {expected} params, {given} values were given")]
     ParamCount { expected: usize, given: usize },
     #[error("param `{name}` holds {raw}, outside its type {ty}")]
@@ -45,10 +36,7 @@ pub struct Outputs {
 
 impl Outputs {
     pub fn get(&self, name: &str) -> Option<&[i64]> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| self.columns[i].as_slice())
+        self.names.iter().position(|n| n == name).map(|i| self.columns[i].as_slice())
     }
 }
 
@@ -64,12 +52,7 @@ impl fmt::Debug for Outputs {
 
 /// Runs `program` over `len` pixels. `inputs` holds one column per program input, in order;
 /// `params` one raw value per parameter.
-pub fn run(
-    program: &Program,
-    params: &[i64],
-    inputs: &[&[i64]],
-    len: usize,
-) -> Result<Outputs, InterpError> {
+pub fn run(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, InterpError> {
     check(program, params, inputs, len)?;
     let n = program.insts.len();
     let mut columns: Vec<Vec<i64>> = program.outputs.iter().map(|_| vec![0; len]).collect();
@@ -127,23 +110,12 @@ pub fn run(
         }
         start += m;
     }
-    Ok(Outputs {
-        names: program.outputs.iter().map(|o| o.name.clone()).collect(),
-        columns,
-    })
+    Ok(Outputs { names: program.outputs.iter().map(|o| o.name.clone()).collect(), columns })
 }
 
-fn check(
-    program: &Program,
-    params: &[i64],
-    inputs: &[&[i64]],
-    len: usize,
-) -> Result<(), InterpError> {
+fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<(), InterpError> {
     if inputs.len() != program.inputs.len() {
-        return Err(InterpError::InputCount {
-            expected: program.inputs.len(),
-            given: inputs.len(),
-        });
+        return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
     }
     for (input, column) in program.inputs.iter().zip(inputs) {
         if column.len() != len {
@@ -163,18 +135,11 @@ fn check(
         }
     }
     if params.len() != program.params.len() {
-        return Err(InterpError::ParamCount {
-            expected: program.params.len(),
-            given: params.len(),
-        });
+        return Err(InterpError::ParamCount { expected: program.params.len(), given: params.len() });
     }
     for (p, &raw) in program.params.iter().zip(params) {
         if !p.ty.contains(raw) {
-            return Err(InterpError::ParamRange {
-                name: p.name.clone(),
-                raw,
-                ty: p.ty.to_string(),
-            });
+            return Err(InterpError::ParamRange { name: p.name.clone(), raw, ty: p.ty.to_string() });
         }
     }
     Ok(())

@@ -175,10 +175,7 @@ pub struct Program {
 
 impl Program {
     pub fn new(name: impl Into<String>) -> Program {
-        Program {
-            name: name.into(),
-            ..Program::default()
-        }
+        Program { name: name.into(), ..Program::default() }
     }
 
     /// The type of a value.
@@ -187,17 +184,11 @@ impl Program {
     }
 
     pub fn input_id(&self, name: &str) -> Option<InputId> {
-        self.inputs
-            .iter()
-            .position(|i| i.name == name)
-            .map(|i| InputId(i as u32))
+        self.inputs.iter().position(|i| i.name == name).map(|i| InputId(i as u32))
     }
 
     pub fn param_id(&self, name: &str) -> Option<ParamId> {
-        self.params
-            .iter()
-            .position(|p| p.name == name)
-            .map(|i| ParamId(i as u32))
+        self.params.iter().position(|p| p.name == name).map(|i| ParamId(i as u32))
     }
 
     pub fn output(&self, name: &str) -> Option<&Output> {
@@ -221,10 +212,7 @@ pub struct Builder {
 
 impl Builder {
     pub fn new(name: impl Into<String>) -> Builder {
-        Builder {
-            program: Program::new(name),
-            consts: Default::default(),
-        }
+        Builder { program: Program::new(name), consts: Default::default() }
     }
 
     pub fn finish(self) -> Program {
@@ -246,10 +234,7 @@ impl Builder {
         if let Some(id) = self.program.input_id(name) {
             return id;
         }
-        self.program.inputs.push(Input {
-            name: name.to_string(),
-            ty,
-        });
+        self.program.inputs.push(Input { name: name.to_string(), ty });
         InputId(self.program.inputs.len() as u32 - 1)
     }
 
@@ -258,11 +243,7 @@ impl Builder {
         if let Some(id) = self.program.param_id(name) {
             return id;
         }
-        self.program.params.push(Param {
-            name: name.to_string(),
-            ty,
-            default,
-        });
+        self.program.params.push(Param { name: name.to_string(), ty, default });
         ParamId(self.program.params.len() as u32 - 1)
     }
 
@@ -332,10 +313,7 @@ impl Builder {
     pub fn output(&mut self, name: &str, value: Value) {
         match self.program.outputs.iter_mut().find(|o| o.name == name) {
             Some(o) => o.value = value,
-            None => self.program.outputs.push(Output {
-                name: name.to_string(),
-                value,
-            }),
+            None => self.program.outputs.push(Output { name: name.to_string(), value }),
         }
     }
 }

@@ -42,18 +42,10 @@ impl Rng {
 /// A random fixed-point format.
 pub fn fixed(rng: &mut Rng) -> Fixed {
     let signed = rng.chance(60);
-    let width = if rng.chance(40) {
-        32
-    } else {
-        rng.range(1, 32) as u32
-    };
+    let width = if rng.chance(40) { 32 } else { rng.range(1, 32) as u32 };
     let bits = width - signed as u32;
     let frac = rng.range(0, bits as i64) as u8;
-    Fixed {
-        signed,
-        int_bits: bits as u8 - frac,
-        frac_bits: frac,
-    }
+    Fixed { signed, int_bits: bits as u8 - frac, frac_bits: frac }
 }
 
 /// A random raw value of `ty`, often at an edge of its range.
@@ -75,20 +67,12 @@ pub fn raw(rng: &mut Rng, ty: Type) -> i64 {
 
 /// Columns of random input values for `program`, `len` pixels each.
 pub fn inputs(rng: &mut Rng, program: &Program, len: usize) -> Vec<Vec<i64>> {
-    program
-        .inputs
-        .iter()
-        .map(|i| (0..len).map(|_| raw(rng, i.ty)).collect())
-        .collect()
+    program.inputs.iter().map(|i| (0..len).map(|_| raw(rng, i.ty)).collect()).collect()
 }
 
 /// Random parameter values for `program`.
 pub fn params(rng: &mut Rng, program: &Program) -> Vec<i64> {
-    program
-        .params
-        .iter()
-        .map(|p| raw(rng, Type::Fixed(p.ty)))
-        .collect()
+    program.params.iter().map(|p| raw(rng, Type::Fixed(p.ty))).collect()
 }
 
 /// How large a generated program is.
@@ -102,12 +86,7 @@ pub struct Shape {
 
 impl Default for Shape {
     fn default() -> Shape {
-        Shape {
-            inputs: 3,
-            params: 2,
-            insts: 24,
-            outputs: 3,
-        }
+        Shape { inputs: 3, params: 2, insts: 24, outputs: 3 }
     }
 }
 
@@ -118,10 +97,8 @@ struct Gen<'a> {
 
 impl Gen<'_> {
     fn pick(&mut self, pred: impl Fn(Type) -> bool) -> Option<Value> {
-        let found: Vec<Value> = (0..self.b.program.insts.len() as u32)
-            .map(Value)
-            .filter(|&v| pred(self.b.ty(v)))
-            .collect();
+        let found: Vec<Value> =
+            (0..self.b.program.insts.len() as u32).map(Value).filter(|&v| pred(self.b.ty(v))).collect();
         (!found.is_empty()).then(|| found[self.rng.below(found.len() as u64) as usize])
     }
 
@@ -165,11 +142,7 @@ impl Gen<'_> {
         let rng_op = self.rng.below(12);
         match rng_op {
             0 => {
-                let ty = if self.rng.chance(15) {
-                    Type::Bool
-                } else {
-                    Type::Fixed(fixed(self.rng))
-                };
+                let ty = if self.rng.chance(15) { Type::Bool } else { Type::Fixed(fixed(self.rng)) };
                 let r = raw(self.rng, ty);
                 self.b.constant(ty, r);
             }
@@ -215,11 +188,7 @@ impl Gen<'_> {
             6 => {
                 let a = self.fixed_value();
                 let n = self.rng.below(self.b.ty(a).width() as u64) as u8;
-                let op = if self.rng.chance(50) {
-                    ShiftOp::Shl
-                } else {
-                    ShiftOp::Shr
-                };
+                let op = if self.rng.chance(50) { ShiftOp::Shl } else { ShiftOp::Shr };
                 self.b.shift(op, a, n);
             }
             7 | 8 => {
@@ -236,11 +205,7 @@ impl Gen<'_> {
             }
             _ => {
                 let a = self.any();
-                let ty = if self.rng.chance(10) {
-                    Type::Bool
-                } else {
-                    Type::Fixed(fixed(self.rng))
-                };
+                let ty = if self.rng.chance(10) { Type::Bool } else { Type::Fixed(fixed(self.rng)) };
                 self.b.convert(a, ty);
             }
         }
@@ -250,16 +215,9 @@ impl Gen<'_> {
 /// A random well-typed program: it passes [`crate::verify`].
 pub fn program(rng: &mut Rng, shape: Shape) -> Program {
     let name = format!("random{}", rng.below(1_000_000));
-    let mut g = Gen {
-        rng,
-        b: Builder::new(name),
-    };
+    let mut g = Gen { rng, b: Builder::new(name) };
     for i in 0..shape.inputs {
-        let ty = if g.rng.chance(10) {
-            Type::Bool
-        } else {
-            Type::Fixed(fixed(g.rng))
-        };
+        let ty = if g.rng.chance(10) { Type::Bool } else { Type::Fixed(fixed(g.rng)) };
         let id = g.b.declare_input(&format!("in{i}"), ty);
         g.b.input(id);
     }

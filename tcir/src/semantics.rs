@@ -53,11 +53,7 @@ fn fixed(ty: Type) -> Fixed {
     match ty {
         Type::Fixed(f) => f,
         // Verified programs never ask for this; a bool reads as the integer 0 or 1.
-        Type::Bool => Fixed {
-            signed: false,
-            int_bits: 1,
-            frac_bits: 0,
-        },
+        Type::Bool => Fixed { signed: false, int_bits: 1, frac_bits: 0 },
     }
 }
 
@@ -118,11 +114,7 @@ pub fn binary(op: BinaryOp, a: i64, b: i64, ta: Type, tb: Type, tr: Type) -> i64
             }
             // floor((a / 2^Fa) / (b / 2^Fb) * 2^Fr) = floor(a * 2^(Fb + Fr - Fa) / b).
             let e = fixed(tb).frac_bits as i32 + r.frac_bits as i32 - fixed(ta).frac_bits as i32;
-            let q = if e >= 0 {
-                div_floor(a << e, b)
-            } else {
-                div_floor(a, b << -e)
-            };
+            let q = if e >= 0 { div_floor(a << e, b) } else { div_floor(a, b << -e) };
             r.saturate(q)
         }
         BinaryOp::Min => a.min(b) as i64,
@@ -214,19 +206,10 @@ mod tests {
         assert_eq!(bin(BinaryOp::Mul, MIN, MIN), MAX);
         assert_eq!(bin(BinaryOp::Mul, -3 * ONE, 2 * ONE), -6 * ONE);
         // Wrapping keeps the low 32 bits of the rounded product.
-        assert_eq!(
-            bin(BinaryOp::MulWrap, 20000 * ONE, 4 * ONE),
-            (80000 - 65536) * ONE
-        );
-        assert_eq!(
-            bin(BinaryOp::MulWrap, 20000 * ONE, 2 * ONE),
-            (40000 - 65536) * ONE
-        );
+        assert_eq!(bin(BinaryOp::MulWrap, 20000 * ONE, 4 * ONE), (80000 - 65536) * ONE);
+        assert_eq!(bin(BinaryOp::MulWrap, 20000 * ONE, 2 * ONE), (40000 - 65536) * ONE);
         // Mixed formats: u0.8 * s15.16 -> u0.8.
-        assert_eq!(
-            binary(BinaryOp::Mul, 128, ONE / 2, t("u0.8"), S16, t("u0.8")),
-            64
-        );
+        assert_eq!(binary(BinaryOp::Mul, 128, ONE / 2, t("u0.8"), S16, t("u0.8")), 64);
     }
 
     #[test]
@@ -239,14 +222,8 @@ mod tests {
         assert_eq!(bin(BinaryOp::Div, 0, 0), 0);
         assert_eq!(bin(BinaryOp::Div, MAX, 1), MAX);
         assert_eq!(bin(BinaryOp::Div, MIN, -ONE), MAX);
-        assert_eq!(
-            binary(BinaryOp::Div, 3, 4, t("u8.0"), t("u8.0"), t("u0.8")),
-            192
-        );
-        assert_eq!(
-            binary(BinaryOp::Div, 200, 1, t("u0.8"), t("u8.0"), t("u0.4")),
-            12
-        );
+        assert_eq!(binary(BinaryOp::Div, 3, 4, t("u8.0"), t("u8.0"), t("u0.8")), 192);
+        assert_eq!(binary(BinaryOp::Div, 200, 1, t("u0.8"), t("u8.0"), t("u0.4")), 12);
     }
 
     #[test]

@@ -93,14 +93,7 @@ impl CmpOp {
             CmpOp::Ne => "cmp.ne",
         }
     }
-    pub const ALL: [CmpOp; 6] = [
-        CmpOp::Lt,
-        CmpOp::Le,
-        CmpOp::Gt,
-        CmpOp::Ge,
-        CmpOp::Eq,
-        CmpOp::Ne,
-    ];
+    pub const ALL: [CmpOp; 6] = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge, CmpOp::Eq, CmpOp::Ne];
 }
 
 fn raw_text(raw: i64, ty: Type) -> String {
@@ -117,13 +110,7 @@ impl fmt::Display for Program {
             writeln!(f, "    input {}: {}", i.name, i.ty)?;
         }
         for p in &self.params {
-            writeln!(
-                f,
-                "    param {}: {} = {}",
-                p.name,
-                p.ty,
-                format_raw(p.default, p.ty.frac_bits)
-            )?;
+            writeln!(f, "    param {}: {} = {}", p.name, p.ty, format_raw(p.default, p.ty.frac_bits))?;
         }
         for (i, inst) in self.insts.iter().enumerate() {
             write!(f, "    {}: {} = ", Value(i as u32), inst.ty)?;
@@ -165,11 +152,7 @@ fn is_name_char(c: char) -> bool {
 
 impl<'a> Line<'a> {
     fn err<T>(&self, message: impl Into<String>) -> Result<T, ParseError> {
-        Err(ParseError {
-            line: self.line,
-            col: self.pos + 1,
-            message: message.into(),
-        })
+        Err(ParseError { line: self.line, col: self.pos + 1, message: message.into() })
     }
 
     fn skip_space(&mut self) {
@@ -280,10 +263,7 @@ impl<'a> Line<'a> {
         self.skip_space();
         let start = self.pos;
         let w = self.take_word("a value")?;
-        let n = w
-            .strip_prefix('v')
-            .and_then(|d| d.parse::<u32>().ok())
-            .filter(|_| !w[1..].starts_with('+'));
+        let n = w.strip_prefix('v').and_then(|d| d.parse::<u32>().ok()).filter(|_| !w[1..].starts_with('+'));
         match n {
             Some(n) if (n as usize) < defined => Ok(Value(n)),
             Some(_) => {
@@ -312,11 +292,7 @@ pub fn parse(text: &str) -> Result<Program, ParseError> {
     for (i, raw_line) in text.lines().enumerate() {
         last_line = i + 1;
         let code = raw_line.split(';').next().unwrap_or("");
-        let mut l = Line {
-            text: code,
-            pos: 0,
-            line: i + 1,
-        };
+        let mut l = Line { text: code, pos: 0, line: i + 1 };
         if l.at_end() {
             continue;
         }
@@ -381,18 +357,10 @@ pub fn parse(text: &str) -> Result<Program, ParseError> {
         }
     }
     if !started {
-        return Err(ParseError {
-            line: 1,
-            col: 1,
-            message: "empty text: expected `program NAME`".into(),
-        });
+        return Err(ParseError { line: 1, col: 1, message: "empty text: expected `program NAME`".into() });
     }
     if !ended {
-        return Err(ParseError {
-            line: last_line + 1,
-            col: 1,
-            message: "missing `end`".into(),
-        });
+        return Err(ParseError { line: last_line + 1, col: 1, message: "missing `end`".into() });
     }
     Ok(program)
 }
@@ -451,15 +419,7 @@ fn parse_op(l: &mut Line<'_>, program: &Program, ty: Type) -> Result<Op, ParseEr
                 l.pos = p;
                 l.err(format!("`{n}` is not a shift amount"))
             })?;
-            Op::Shift(
-                if op == "shl" {
-                    ShiftOp::Shl
-                } else {
-                    ShiftOp::Shr
-                },
-                a,
-                n,
-            )
+            Op::Shift(if op == "shl" { ShiftOp::Shl } else { ShiftOp::Shr }, a, n)
         }
         "select" => {
             let c = l.value(defined)?;

@@ -38,19 +38,11 @@ pub enum TypeError {
 
 impl Fixed {
     /// The language's default register format, signed 16.16 (`s15.16`).
-    pub const DEFAULT: Fixed = Fixed {
-        signed: true,
-        int_bits: 15,
-        frac_bits: 16,
-    };
+    pub const DEFAULT: Fixed = Fixed { signed: true, int_bits: 15, frac_bits: 16 };
 
     /// A checked constructor.
     pub fn new(signed: bool, int_bits: u8, frac_bits: u8) -> Result<Fixed, TypeError> {
-        let f = Fixed {
-            signed,
-            int_bits,
-            frac_bits,
-        };
+        let f = Fixed { signed, int_bits, frac_bits };
         match f.width() {
             0 => Err(TypeError::Empty),
             w if w > MAX_WIDTH => Err(TypeError::TooWide(f.to_string(), w)),
@@ -159,17 +151,13 @@ impl Type {
             _ => return None,
         };
         let (i, f) = s[1..].split_once('.')?;
-        let digits =
-            |t: &str| !t.is_empty() && t.len() <= 3 && t.bytes().all(|b| b.is_ascii_digit());
+        let digits = |t: &str| !t.is_empty() && t.len() <= 3 && t.bytes().all(|b| b.is_ascii_digit());
         if !digits(i) || !digits(f) {
             return None;
         }
         let (i, f): (u32, u32) = (i.parse().ok()?, f.parse().ok()?);
         if i > 255 || f > 255 {
-            return Some(Err(TypeError::TooWide(
-                s.to_string(),
-                signed as u32 + i + f,
-            )));
+            return Some(Err(TypeError::TooWide(s.to_string(), signed as u32 + i + f)));
         }
         Some(Fixed::new(signed, i as u8, f as u8).map(Type::Fixed))
     }
@@ -246,9 +234,7 @@ pub fn parse_decimal(text: &str, ty: Fixed, rounding: Rounding) -> Result<i64, L
         None => (false, text.strip_prefix('+').unwrap_or(text)),
     };
     let (int, frac) = body.split_once('.').unwrap_or((body, ""));
-    if int.is_empty() && frac.is_empty()
-        || !int.bytes().chain(frac.bytes()).all(|b| b.is_ascii_digit())
-    {
+    if int.is_empty() && frac.is_empty() || !int.bytes().chain(frac.bytes()).all(|b| b.is_ascii_digit()) {
         return Err(malformed());
     }
     let out_of_range = || {
@@ -264,11 +250,7 @@ pub fn parse_decimal(text: &str, ty: Fixed, rounding: Rounding) -> Result<i64, L
     if int.len() > 12 || frac.len() > 256 {
         return Err(out_of_range());
     }
-    let whole: u128 = if int.is_empty() {
-        0
-    } else {
-        int.parse().map_err(|_| malformed())?
-    };
+    let whole: u128 = if int.is_empty() { 0 } else { int.parse().map_err(|_| malformed())? };
     // The fraction's bits, by doubling its decimal digits: each doubling carries out the next
     // bit. Exact for any number of digits, with no floating point.
     let mut digits: Vec<u8> = frac.bytes().map(|b| b - b'0').collect();
@@ -330,10 +312,7 @@ mod tests {
 
     #[test]
     fn type_text() {
-        assert_eq!(
-            Type::parse("s33.0"),
-            Some(Err(TypeError::TooWide("s33.0".into(), 34)))
-        );
+        assert_eq!(Type::parse("s33.0"), Some(Err(TypeError::TooWide("s33.0".into(), 34))));
         assert_eq!(Type::parse("u0.0"), Some(Err(TypeError::Empty)));
         assert_eq!(Type::parse("x1.2"), None);
         assert_eq!(Type::parse("bool"), Some(Ok(Type::Bool)));
@@ -342,16 +321,7 @@ mod tests {
     #[test]
     fn decimals_round_trip() {
         let t = Fixed::DEFAULT;
-        for raw in [
-            0,
-            1,
-            -1,
-            32768,
-            -65536,
-            i32::MAX as i64,
-            i32::MIN as i64,
-            12345678,
-        ] {
+        for raw in [0, 1, -1, 32768, -65536, i32::MAX as i64, i32::MIN as i64, 12345678] {
             let s = format_raw(raw, t.frac_bits);
             assert_eq!(parse_decimal(&s, t, Rounding::Exact), Ok(raw), "{s}");
         }
@@ -365,15 +335,9 @@ mod tests {
         assert_eq!(parse_decimal("0.1", t, Rounding::Nearest), Ok(6554));
         assert!(parse_decimal("0.1", t, Rounding::Exact).is_err());
         assert_eq!(parse_decimal("-0.1", t, Rounding::Nearest), Ok(-6554));
-        assert_eq!(
-            parse_decimal("32767.99999", t, Rounding::Nearest),
-            Ok(i32::MAX as i64)
-        );
+        assert_eq!(parse_decimal("32767.99999", t, Rounding::Nearest), Ok(i32::MAX as i64));
         assert!(parse_decimal("32768", t, Rounding::Nearest).is_err());
-        assert_eq!(
-            parse_decimal("-32768", t, Rounding::Nearest),
-            Ok(i32::MIN as i64)
-        );
+        assert_eq!(parse_decimal("-32768", t, Rounding::Nearest), Ok(i32::MIN as i64));
         assert!(parse_decimal("1e5", t, Rounding::Nearest).is_err());
         assert!(parse_decimal(".", t, Rounding::Nearest).is_err());
         assert_eq!(parse_decimal(".5", t, Rounding::Nearest), Ok(32768));

@@ -41,31 +41,21 @@ impl std::error::Error for VerifyError {}
 /// Checks `program`, returning every error found.
 pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
     let mut errors = Vec::new();
-    let mut err =
-        |location: Location, message: String| errors.push(VerifyError { location, message });
+    let mut err = |location: Location, message: String| errors.push(VerifyError { location, message });
 
     let mut names = HashSet::new();
     for (i, input) in program.inputs.iter().enumerate() {
         if !names.insert(&input.name) {
-            err(
-                Location::Input(i),
-                format!("input `{}` is declared twice", input.name),
-            );
+            err(Location::Input(i), format!("input `{}` is declared twice", input.name));
         }
     }
     let mut names = HashSet::new();
     for (i, p) in program.params.iter().enumerate() {
         if !names.insert(&p.name) {
-            err(
-                Location::Param(i),
-                format!("param `{}` is declared twice", p.name),
-            );
+            err(Location::Param(i), format!("param `{}` is declared twice", p.name));
         }
         if !p.ty.contains(p.default) {
-            err(
-                Location::Param(i),
-                format!("default {} is out of range for {}", p.default, p.ty),
-            );
+            err(Location::Param(i), format!("default {} is out of range for {}", p.default, p.ty));
         }
     }
 
@@ -82,22 +72,21 @@ pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
         let problem: Option<String> = match inst.op {
             Op::Input(id) => match program.inputs.get(id.0 as usize) {
                 None => Some(format!("input #{} does not exist", id.0)),
-                Some(input) if input.ty != inst.ty => Some(format!(
-                    "input `{}` has type {}, not {}",
-                    input.name, input.ty, inst.ty
-                )),
+                Some(input) if input.ty != inst.ty => {
+                    Some(format!("input `{}` has type {}, not {}", input.name, input.ty, inst.ty))
+                }
                 Some(_) => None,
             },
             Op::Param(id) => match program.params.get(id.0 as usize) {
                 None => Some(format!("param #{} does not exist", id.0)),
-                Some(p) if Type::Fixed(p.ty) != inst.ty => Some(format!(
-                    "param `{}` has type {}, not {}",
-                    p.name, p.ty, inst.ty
-                )),
+                Some(p) if Type::Fixed(p.ty) != inst.ty => {
+                    Some(format!("param `{}` has type {}, not {}", p.name, p.ty, inst.ty))
+                }
                 Some(_) => None,
             },
-            Op::Const(raw) => (!inst.ty.contains(raw))
-                .then(|| format!("constant {raw} is out of range for {}", inst.ty)),
+            Op::Const(raw) => {
+                (!inst.ty.contains(raw)).then(|| format!("constant {raw} is out of range for {}", inst.ty))
+            }
             Op::Unary(UnaryOp::Sqrt, a) => (!is_fixed(ty(a)) || !is_fixed(inst.ty))
                 .then(|| "sqrt takes and gives fixed-point values".to_string()),
             Op::Unary(op, a) => {
@@ -135,10 +124,7 @@ pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
                 if ty(a) != inst.ty || !is_fixed(inst.ty) {
                     Some("a shift keeps its operand's fixed-point type".to_string())
                 } else if n as u32 >= inst.ty.width() {
-                    Some(format!(
-                        "shift by {n} is not below the width {}",
-                        inst.ty.width()
-                    ))
+                    Some(format!("shift by {n} is not below the width {}", inst.ty.width()))
                 } else {
                     None
                 }
@@ -160,12 +146,7 @@ pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
                 if ty(c) != Type::Bool {
                     Some(format!("select's condition must be bool, not {}", ty(c)))
                 } else if ty(a) != inst.ty || ty(b) != inst.ty {
-                    Some(format!(
-                        "select's arms {} and {} must have its type {}",
-                        ty(a),
-                        ty(b),
-                        inst.ty
-                    ))
+                    Some(format!("select's arms {} and {} must have its type {}", ty(a), ty(b), inst.ty))
                 } else {
                     None
                 }
@@ -180,23 +161,14 @@ pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
     let mut names = HashSet::new();
     for (i, o) in program.outputs.iter().enumerate() {
         if !names.insert(&o.name) {
-            err(
-                Location::Output(i),
-                format!("output `{}` is given twice", o.name),
-            );
+            err(Location::Output(i), format!("output `{}` is given twice", o.name));
         }
         if o.value.index() >= program.insts.len() {
-            err(
-                Location::Output(i),
-                format!("value {} does not exist", o.value),
-            );
+            err(Location::Output(i), format!("value {} does not exist", o.value));
         }
     }
     if program.outputs.is_empty() {
-        err(
-            Location::Program,
-            "a program has at least one output".to_string(),
-        );
+        err(Location::Program, "a program has at least one output".to_string());
     }
 
     if errors.is_empty() {

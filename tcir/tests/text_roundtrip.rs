@@ -8,10 +8,7 @@ use tcir::{text, verify};
 fn generated_programs_round_trip() {
     for seed in 0..2000 {
         let mut rng = Rng::new(seed);
-        let shape = Shape {
-            insts: 1 + (seed as usize % 40),
-            ..Shape::default()
-        };
+        let shape = Shape { insts: 1 + (seed as usize % 40), ..Shape::default() };
         let p = random::program(&mut rng, shape);
         verify::verify(&p).unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{p}"));
         let t = text::print(&p);
@@ -35,27 +32,12 @@ fn malformed_texts_are_errors_with_positions() {
             "program p\n    v0: s99.16 = const 0.0\nend\n",
             "2:9: a fixed-point type has at most 32 bits, `s99.16` has 116",
         ),
-        (
-            "program p\n    v0: s15.16 = const 0.1\nend\n",
-            "2:24: `0.1` has no exact value in s15.16",
-        ),
-        (
-            "program p\n    v0: s15.16 = add v0, v0\nend\n",
-            "2:22: v0 is not defined before this line",
-        ),
-        (
-            "program p\n    v0: s15.16 = frob\nend\n",
-            "2:18: unknown operation `frob`",
-        ),
-        (
-            "program p\n    v0: s15.16 = input X\nend\n",
-            "2:24: input `X` is not declared",
-        ),
+        ("program p\n    v0: s15.16 = const 0.1\nend\n", "2:24: `0.1` has no exact value in s15.16"),
+        ("program p\n    v0: s15.16 = add v0, v0\nend\n", "2:22: v0 is not defined before this line"),
+        ("program p\n    v0: s15.16 = frob\nend\n", "2:18: unknown operation `frob`"),
+        ("program p\n    v0: s15.16 = input X\nend\n", "2:24: input `X` is not declared"),
         ("program p\nend\nmore\n", "3:1: text after `end`"),
-        (
-            "program p\n    v0: bool = const maybe\nend\n",
-            "2:22: a bool constant is `true` or `false`",
-        ),
+        ("program p\n    v0: bool = const maybe\nend\n", "2:22: a bool constant is `true` or `false`"),
     ];
     for (src, want) in cases {
         let got = text::parse(src).map(|_| ()).unwrap_err().to_string();

@@ -14,10 +14,7 @@ pub fn stdlib_textures() -> Vec<PathBuf> {
         .expect("stdlib/ exists")
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "tc"))
-        .filter(|p| {
-            !p.file_stem()
-                .is_some_and(|s| s.to_string_lossy().ends_with("macros"))
-        })
+        .filter(|p| !p.file_stem().is_some_and(|s| s.to_string_lossy().ends_with("macros")))
         .collect();
     files.sort();
     files

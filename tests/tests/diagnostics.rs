@@ -9,11 +9,7 @@ fn corpus() -> MemLoader {
     let mut files = HashMap::new();
     for entry in std::fs::read_dir(&dir).expect("tests/errors exists") {
         let path = entry.expect("readable").path();
-        let name = path
-            .file_name()
-            .expect("a file")
-            .to_string_lossy()
-            .into_owned();
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         files.insert(name, std::fs::read_to_string(&path).expect("utf-8"));
     }
     MemLoader { files }
@@ -22,11 +18,7 @@ fn corpus() -> MemLoader {
 #[test]
 fn error_corpus() {
     insta::glob!("../errors", "*.tc", |path| {
-        let name = path
-            .file_name()
-            .expect("a file")
-            .to_string_lossy()
-            .into_owned();
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let mut loader = corpus();
         let c = tcasm::compile(&mut loader, &name);
         assert!(c.program.is_none(), "{name} should not compile");

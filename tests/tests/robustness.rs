@@ -45,11 +45,7 @@ const WORDS: &[&str] = &[
 ];
 
 fn check(src: &str) {
-    let c = tcasm::compile_str(
-        "fuzz.tc",
-        src,
-        &[("macros.tc", "macro m a\n copy a, U\nendmacro\n")],
-    );
+    let c = tcasm::compile_str("fuzz.tc", src, &[("macros.tc", "macro m a\n copy a, U\nendmacro\n")]);
     // Rendering walks every span: a span outside its file would panic here.
     let _ = c.rendered();
     if let Some(p) = c.program {
@@ -84,8 +80,7 @@ fn random_token_sequences() {
 fn mutated_stdlib_sources() {
     // Deleting and duplicating lines of real programs finds structure errors (a lost
     // `endmacro` or `endif`) that random tokens rarely build.
-    let macros =
-        std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("readable");
+    let macros = std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("readable");
     for path in tcasm_tests::stdlib_textures() {
         let text = std::fs::read_to_string(&path).expect("readable");
         let lines: Vec<&str> = text.lines().chain(macros.lines()).collect();

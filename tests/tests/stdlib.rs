@@ -7,16 +7,9 @@ const ONE: i64 = 1 << 16;
 #[test]
 fn stdlib_ir() {
     for path in tcasm_tests::stdlib_textures() {
-        let name = path
-            .file_name()
-            .expect("a file")
-            .to_string_lossy()
-            .into_owned();
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let program = tcasm_tests::compile_stdlib(&name);
-        insta::assert_snapshot!(
-            format!("ir_{}", name.trim_end_matches(".tc")),
-            program.to_string()
-        );
+        insta::assert_snapshot!(format!("ir_{}", name.trim_end_matches(".tc")), program.to_string());
     }
 }
 
@@ -39,12 +32,8 @@ const PAPER_CHECKER: &str = "# make antialiased square wave in U direction
 
 #[test]
 fn checker_is_the_papers_program() {
-    let text =
-        std::fs::read_to_string(tcasm_tests::root().join("stdlib/checker.tc")).expect("readable");
-    assert!(
-        text.contains(PAPER_CHECKER),
-        "stdlib/checker.tc must hold the paper's fragment verbatim"
-    );
+    let text = std::fs::read_to_string(tcasm_tests::root().join("stdlib/checker.tc")).expect("readable");
+    assert!(text.contains(PAPER_CHECKER), "stdlib/checker.tc must hold the paper's fragment verbatim");
     // The fragment alone, with only a definition of swave_params before it, assembles to the
     // same program.
     let alone = format!("param swave_params = 0.0, 1.0, 0.5\n{PAPER_CHECKER}");
@@ -58,36 +47,18 @@ fn checker_is_the_papers_program() {
 fn checker_renders_black_and_white_squares() {
     let p = tcasm_tests::compile_stdlib("checker.tc");
     // Four texture units over 64 pixels: each square is 8 pixels.
-    let s = Surface {
-        width: 64,
-        height: 64,
-        scale: 4 * ONE,
-        time: 0,
-    };
+    let s = Surface { width: 64, height: 64, scale: 4 * ONE, time: 0 };
     let img = render::shade(&p, &p.default_params(), &s, Sampling::Filtered).expect("renders");
     let at = |x: usize, y: usize| img.rgba[(y * 64 + x) * 4];
-    assert_eq!(
-        (at(3, 3), at(11, 3), at(3, 11), at(11, 11)),
-        (0.0, 1.0, 1.0, 0.0)
-    );
-    assert!(
-        img.rgba.chunks(4).all(|p| p[0] == p[1] && p[1] == p[2]),
-        "grey only"
-    );
+    assert_eq!((at(3, 3), at(11, 3), at(3, 11), at(11, 11)), (0.0, 1.0, 1.0, 0.0));
+    assert!(img.rgba.chunks(4).all(|p| p[0] == p[1] && p[1] == p[2]), "grey only");
     let mean: f64 = img.rgba.chunks(4).map(|p| p[0]).sum::<f64>() / 4096.0;
     assert!((mean - 0.5).abs() < 0.01, "{mean}");
     // Where edges cross pixels (here 4.4 units over 64 pixels), those pixels blend: the
     // texture antialiases rather than aliases, and only edge pixels are grey.
-    let s = Surface {
-        scale: 44 * ONE / 10,
-        ..s
-    };
+    let s = Surface { scale: 44 * ONE / 10, ..s };
     let img = render::shade(&p, &p.default_params(), &s, Sampling::Filtered).expect("renders");
-    let grey = img
-        .rgba
-        .chunks(4)
-        .filter(|p| p[0] > 0.0 && p[0] < 1.0)
-        .count();
+    let grey = img.rgba.chunks(4).filter(|p| p[0] > 0.0 && p[0] < 1.0).count();
     assert!(grey > 0 && grey < 4096 / 4, "{grey} grey pixels");
     let at = |x: usize, y: usize| img.rgba[(y * 64 + x) * 4];
     // u = 0.5 falls in pixel 7 (7.27 pixels per half unit); pixel 3 is inside a square.
@@ -99,24 +70,15 @@ fn checker_renders_black_and_white_squares() {
 fn stripes_duty_cycle_follows_its_literal() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");
     let duty = p.param_id("duty").expect("stripes has a duty parameter");
-    let s = Surface {
-        width: 128,
-        height: 8,
-        scale: 4 * ONE,
-        time: 0,
-    };
+    let s = Surface { width: 128, height: 8, scale: 4 * ONE, time: 0 };
     // The light colour's share of the image is the duty cycle.
     for d in [0.1, 0.25, 0.5, 0.8] {
         let mut params = p.default_params();
         params[duty.0 as usize] = (d * ONE as f64) as i64;
         let img = render::shade(&p, &params, &s, Sampling::Filtered).expect("renders");
         // D_Red runs from 0.12 (dark) to 0.96 (light).
-        let light: f64 = img
-            .rgba
-            .chunks(4)
-            .map(|px| (px[0] - 0.12) / (0.96 - 0.12))
-            .sum::<f64>()
-            / (128.0 * 8.0);
+        let light: f64 =
+            img.rgba.chunks(4).map(|px| (px[0] - 0.12) / (0.96 - 0.12)).sum::<f64>() / (128.0 * 8.0);
         assert!((light - d).abs() < 0.01, "duty {d}: light share {light}");
     }
 }

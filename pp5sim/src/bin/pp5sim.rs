@@ -22,10 +22,7 @@ usage:
 
 fn field_spec(s: &str) -> Result<(usize, usize, bool), String> {
     let parts: Vec<&str> = s.split(':').collect();
-    let num = |t: &str| {
-        t.parse::<usize>()
-            .map_err(|_| format!("`{s}`: expected OFFSET:WIDTH[:s]"))
-    };
+    let num = |t: &str| t.parse::<usize>().map_err(|_| format!("`{s}`: expected OFFSET:WIDTH[:s]"));
     match parts.as_slice() {
         [o, w] => Ok((num(o)?, num(w)?, false)),
         [o, w, "s"] => Ok((num(o)?, num(w)?, true)),
@@ -33,9 +30,7 @@ fn field_spec(s: &str) -> Result<(usize, usize, bool), String> {
     }
     .and_then(|(o, w, sgn)| {
         if w == 0 || w > 64 || o + w > pp5sim::isa::MEM_BITS {
-            Err(format!(
-                "`{s}`: a field is 1 to 64 bits inside the 208 bits of pixel memory"
-            ))
+            Err(format!("`{s}`: a field is 1 to 64 bits inside the 208 bits of pixel memory"))
         } else {
             Ok((o, w, sgn))
         }
@@ -43,9 +38,7 @@ fn field_spec(s: &str) -> Result<(usize, usize, bool), String> {
 }
 
 fn pair(s: &str, sep: char, what: &str) -> Result<(usize, usize), String> {
-    let (a, b) = s
-        .split_once(sep)
-        .ok_or_else(|| format!("{what} `{s}`: expected A{sep}B"))?;
+    let (a, b) = s.split_once(sep).ok_or_else(|| format!("{what} `{s}`: expected A{sep}B"))?;
     match (a.parse(), b.parse()) {
         (Ok(a), Ok(b)) => Ok((a, b)),
         _ => Err(format!("{what} `{s}`: expected two numbers")),
@@ -57,34 +50,24 @@ fn run(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("run") => {
             let path = args.get(1).ok_or(USAGE)?;
-            let text =
-                std::fs::read_to_string(path).map_err(|e| format!("cannot read `{path}`: {e}"))?;
+            let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read `{path}`: {e}"))?;
             let listing = parse(&text).map_err(|e| format!("{path}:{e}"))?;
             let (mut w, mut h, mut renderers, mut at) = (128, 128, 1, None);
             let mut dumps = Vec::new();
             let mut png_out = None;
             let mut i = 2;
             while i < args.len() {
-                let value = || {
-                    args.get(i + 1)
-                        .cloned()
-                        .ok_or_else(|| format!("{} needs a value", args[i]))
-                };
+                let value = || args.get(i + 1).cloned().ok_or_else(|| format!("{} needs a value", args[i]));
                 match args[i].as_str() {
                     "--frame" => (w, h) = pair(&value()?, 'x', "--frame")?,
                     "--renderers" => {
-                        renderers = value()?
-                            .parse()
-                            .map_err(|_| "--renderers: expected a number")?
+                        renderers = value()?.parse().map_err(|_| "--renderers: expected a number")?
                     }
                     "--dump" => dumps.push(field_spec(&value()?)?),
                     "--at" => at = Some(pair(&value()?, ',', "--at")?),
                     "--png" => {
                         let spec = field_spec(&value()?)?;
-                        let file = args
-                            .get(i + 2)
-                            .cloned()
-                            .ok_or("--png needs OFFSET:WIDTH FILE")?;
+                        let file = args.get(i + 2).cloned().ok_or("--png needs OFFSET:WIDTH FILE")?;
                         png_out = Some((spec, file));
                         i += 1;
                     }
@@ -113,10 +96,9 @@ fn run(args: &[String]) -> Result<(), String> {
             );
             for &(o, fw, sgn) in &dumps {
                 match at {
-                    Some((x, y)) if x < w && y < h => println!(
-                        "m{o}:{fw} at ({x}, {y}) = {}",
-                        frame.field(x, y, o, fw, sgn)
-                    ),
+                    Some((x, y)) if x < w && y < h => {
+                        println!("m{o}:{fw} at ({x}, {y}) = {}", frame.field(x, y, o, fw, sgn))
+                    }
                     Some(_) => return Err("--at lies outside the frame".into()),
                     None => {
                         println!("m{o}:{fw}, top-left 8x8:");
@@ -131,16 +113,11 @@ fn run(args: &[String]) -> Result<(), String> {
             }
             if let Some(((o, fw, sgn), file)) = png_out {
                 let img = frame.field_image(o, fw, sgn);
-                let (lo, hi) = img
-                    .iter()
-                    .fold((i64::MAX, i64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+                let (lo, hi) = img.iter().fold((i64::MAX, i64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
                 let span = (hi - lo).max(1) as f64;
-                let bytes: Vec<u8> = img
-                    .iter()
-                    .map(|&v| ((v - lo) as f64 / span * 255.0).round() as u8)
-                    .collect();
-                let f = std::fs::File::create(&file)
-                    .map_err(|e| format!("cannot create `{file}`: {e}"))?;
+                let bytes: Vec<u8> =
+                    img.iter().map(|&v| ((v - lo) as f64 / span * 255.0).round() as u8).collect();
+                let f = std::fs::File::create(&file).map_err(|e| format!("cannot create `{file}`: {e}"))?;
                 let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w as u32, h as u32);
                 enc.set_color(png::ColorType::Grayscale);
                 let mut wr = enc.write_header().map_err(|e| e.to_string())?;
@@ -151,20 +128,13 @@ fn run(args: &[String]) -> Result<(), String> {
             Ok(())
         }
         Some("show") => {
-            let (name, width) = match (args.get(1), args.get(2).and_then(|w| w.parse::<u8>().ok()))
-            {
+            let (name, width) = match (args.get(1), args.get(2).and_then(|w| w.parse::<u8>().ok())) {
                 (Some(n), Some(w)) if (1..=32).contains(&w) => (n.as_str(), w),
-                _ => {
-                    return Err(format!(
-                        "show takes a routine and a width from 1 to 32\n{USAGE}"
-                    ))
-                }
+                _ => return Err(format!("show takes a routine and a width from 1 to 32\n{USAGE}")),
             };
             let (a, b) = (Field::new(0, width), Field::new(64, width));
             let mut asm = Asm::new();
-            asm.comment(format!(
-                "{name}, {width} bits: a = m0.., b = m64..; result at m128.."
-            ));
+            asm.comment(format!("{name}, {width} bits: a = m0.., b = m64..; result at m128.."));
             let d = Field::new(128, width);
             match name {
                 "add" => asm.add(d, a, b, Sign::Unsigned),
@@ -173,11 +143,7 @@ fn run(args: &[String]) -> Result<(), String> {
                 "lt" => asm.compare(Cond::Lt, a, b, Sign::Signed),
                 "min" => asm.min(d, a, b, Sign::Signed),
                 "mul" | "smul" if width <= 16 => {
-                    let sign = if name == "mul" {
-                        Sign::Unsigned
-                    } else {
-                        Sign::Signed
-                    };
+                    let sign = if name == "mul" { Sign::Unsigned } else { Sign::Signed };
                     asm.mul(Field::new(128, 2 * width), a, b, sign, 200)
                 }
                 "div" if width <= 16 => asm.div(

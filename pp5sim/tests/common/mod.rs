@@ -46,21 +46,9 @@ pub fn listing(rng: &mut Rng, len: usize, mem_bits: u64) -> Listing {
                 a: rng.below(2001) as i32 - 1000,
                 b: rng.below(2001) as i32 - 1000,
                 c: rng.next() as i32,
-                d: if rng.chance(30) {
-                    rng.below(21) as i32 - 10
-                } else {
-                    0
-                },
-                e: if rng.chance(30) {
-                    rng.below(21) as i32 - 10
-                } else {
-                    0
-                },
-                f: if rng.chance(30) {
-                    rng.below(21) as i32 - 10
-                } else {
-                    0
-                },
+                d: if rng.chance(30) { rng.below(21) as i32 - 10 } else { 0 },
+                e: if rng.chance(30) { rng.below(21) as i32 - 10 } else { 0 },
+                f: if rng.chance(30) { rng.below(21) as i32 - 10 } else { 0 },
             }),
             1 => Instr::Store {
                 block: rng.below(BS_BLOCKS as u64) as u8,

@@ -12,9 +12,7 @@ use tcir::types::{parse_decimal, Fixed, Rounding};
 /// The T-code toolchain: assemble, inspect and render procedural textures.
 #[derive(Parser, Debug)]
 #[command(name = "tcasm", version, about, long_about = None)]
-#[command(
-    after_help = "Example:\n  tcasm render stdlib/checker.tc -o checker.png --size 256 --uv-scale 4"
-)]
+#[command(after_help = "Example:\n  tcasm render stdlib/checker.tc -o checker.png --size 256 --uv-scale 4")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -100,9 +98,7 @@ fn fixed(what: &str, text: &str) -> Result<i64, String> {
 }
 
 fn compile(source: &Source) -> Result<tcir::Program, ExitCode> {
-    let mut loader = FsLoader {
-        search: source.include.clone(),
-    };
+    let mut loader = FsLoader { search: source.include.clone() };
     let c: Compilation = tcasm::compile(&mut loader, &source.file.to_string_lossy());
     tcasm::diag::emit_stderr(&c.files, &c.diagnostics);
     c.program.ok_or(ExitCode::FAILURE)
@@ -113,9 +109,7 @@ fn stdlib_textures() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
         .unwrap_or_default();
-    files.retain(|p| {
-        p.extension().is_some_and(|e| e == "tc") && !p.to_string_lossy().ends_with("macros.tc")
-    });
+    files.retain(|p| p.extension().is_some_and(|e| e == "tc") && !p.to_string_lossy().ends_with("macros.tc"));
     files.sort();
     files
 }
@@ -128,36 +122,19 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Ir { source, specialize } => {
             let p = compile(&source).map_err(|_| String::new())?;
-            let p = if specialize {
-                tcir::passes::specialize(&p, None)
-            } else {
-                p
-            };
+            let p = if specialize { tcir::passes::specialize(&p, None) } else { p };
             print!("{p}");
             Ok(())
         }
-        Command::Render {
-            source,
-            output,
-            size,
-            uv_scale,
-            time,
-            set,
-            point,
-            supersample,
-        } => {
+        Command::Render { source, output, size, uv_scale, time, set, point, supersample } => {
             let program = compile(&source).map_err(|_| String::new())?;
             let mut params = program.default_params();
             for s in &set {
-                let (name, value) = s
-                    .split_once('=')
-                    .ok_or_else(|| format!("--set `{s}`: write NAME=VALUE"))?;
+                let (name, value) =
+                    s.split_once('=').ok_or_else(|| format!("--set `{s}`: write NAME=VALUE"))?;
                 let id = program.param_id(name).ok_or_else(|| {
                     let names: Vec<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
-                    format!(
-                        "--set: no parameter `{name}`; this program has: {}",
-                        names.join(", ")
-                    )
+                    format!("--set: no parameter `{name}`; this program has: {}", names.join(", "))
                 })?;
                 params[id.0 as usize] = fixed(&format!("--set {name}"), value)?;
             }
@@ -173,8 +150,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 (None, true) => Sampling::Point,
                 (None, false) => Sampling::Filtered,
             };
-            let image =
-                render::shade(&program, &params, &surface, sampling).map_err(|e| e.to_string())?;
+            let image = render::shade(&program, &params, &surface, sampling).map_err(|e| e.to_string())?;
             image.write_png(&output)?;
             eprintln!(
                 "wrote {} ({}x{}, {})",
@@ -186,24 +162,12 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Bench { files, size, runs } => {
-            let files = if files.is_empty() {
-                stdlib_textures()
-            } else {
-                files
-            };
+            let files = if files.is_empty() { stdlib_textures() } else { files };
             println!("{:<16} {:>6} {:>14}", "texture", "insts", "interp Mpx/s");
             for f in files {
-                let program = compile(&Source {
-                    file: f.clone(),
-                    include: vec![],
-                })
-                .map_err(|_| String::new())?;
-                let surface = Surface {
-                    width: size,
-                    height: size,
-                    scale: 8 << 16,
-                    time: 0,
-                };
+                let program =
+                    compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
+                let surface = Surface { width: size, height: size, scale: 8 << 16, time: 0 };
                 let params = program.default_params();
                 let columns = render::surface_inputs(&program, &surface);
                 let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
@@ -211,17 +175,14 @@ fn run(cli: Cli) -> Result<(), String> {
                 let mut times = Vec::new();
                 for _ in 0..runs.max(1) {
                     let t = Instant::now();
-                    let out = tcir::interp::run(&program, &params, &inputs, len)
-                        .map_err(|e| e.to_string())?;
+                    let out =
+                        tcir::interp::run(&program, &params, &inputs, len).map_err(|e| e.to_string())?;
                     times.push(t.elapsed().as_secs_f64());
                     std::hint::black_box(out);
                 }
                 times.sort_by(f64::total_cmp);
                 let median = times[times.len() / 2];
-                let name = f
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default();
+                let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
                 println!(
                     "{:<16} {:>6} {:>14.2}",
                     name,
