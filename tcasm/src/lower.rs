@@ -415,7 +415,8 @@ impl Lowerer<'_> {
                     let (Some(octaves), Some(srcs)) = (octaves, srcs) else { return };
                     let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
                     let z = (op == "fnoise3").then(|| srcs[2]);
-                    self.b.fnoise(srcs[0], srcs[1], z, srcs[regs - 2], octaves, freq, gain)
+                    let octaves = tcir::library::Octaves { count: octaves, freq, gain };
+                    self.b.fnoise(srcs[0], srcs[1], z, srcs[regs - 2], octaves)
                 }
                 "sines" => {
                     let terms = self.count(item, 0, 1..=8, "terms");

@@ -89,6 +89,15 @@ impl Builder {
     }
 }
 
+/// The octaves of fractal noise: how many, the first one's frequency, and the amplitude
+/// ratio from one octave to the next (each doubles the frequency).
+#[derive(Clone, Copy, Debug)]
+pub struct Octaves {
+    pub count: u32,
+    pub freq: Value,
+    pub gain: Value,
+}
+
 /// Constants of the generators, in one place so `docs/semantics.md` can name them.
 pub mod consts {
     /// Multipliers of the lattice hash (odd 32-bit constants with well-mixed bits).
@@ -98,7 +107,7 @@ pub mod consts {
     pub const HASH_MIX: i64 = 0x297a_2d39;
     /// Taylor coefficients of sin(2πx) in x (turns), odd powers 1 to 9.
     pub const SIN_COEFFS: [f64; 5] = [
-        6.283_185_307_179_586,
+        std::f64::consts::TAU,
         -41.341_702_240_399_76,
         81.605_249_276_075_05,
         -76.705_859_753_061_39,
@@ -320,16 +329,8 @@ impl Builder {
     /// frequencies `freq · 2^i` and amplitudes `gain^i`, each scaled by its [`Builder::rolloff`]
     /// for a filter `width` wide. Each octave is offset in space so that octaves do not share
     /// lattice points.
-    pub fn fnoise(
-        &mut self,
-        x: Value,
-        y: Value,
-        z: Option<Value>,
-        width: Value,
-        octaves: u32,
-        freq: Value,
-        gain: Value,
-    ) -> Value {
+    pub fn fnoise(&mut self, x: Value, y: Value, z: Option<Value>, width: Value, octaves: Octaves) -> Value {
+        let Octaves { count: octaves, freq, gain } = octaves;
         let ty = self.ty(x);
         let f = self.fixed_of(x);
         let mut sum = self.c(ty, 0);
