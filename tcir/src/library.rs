@@ -309,17 +309,17 @@ impl Builder {
         self.clamp(r, lo, one)
     }
 
-    /// The roll-off of a noise octave of frequency `freq` for a filter `width` wide: 1 while
-    /// the octave's features span four or more filter widths, falling linearly to 0 at two
-    /// (the Nyquist limit), so the octave fades to its mean before it can alias.
+    /// The roll-off of a noise octave of frequency `freq` for a filter `width` wide:
+    /// `clamp(2 − 2·width·freq, 0, 1)`. Full while a lattice cell spans two or more filter
+    /// widths, falling linearly to 0 where it spans one, so the octave fades to its mean
+    /// about as a box filter of that width would attenuate it, and before it can alias.
     pub fn rolloff(&mut self, width: Value, freq: Value) -> Value {
         let ty = self.ty(width);
         let f = self.fixed_of(width);
         let wf = self.binary_to(BinaryOp::Mul, width, freq, ty);
         let wf = self.unary(crate::ir::UnaryOp::Abs, wf);
-        let four = self.int_const(f, 4);
         let two = self.int_const(f, 2);
-        let t = self.binary_to(BinaryOp::Mul, wf, four, ty);
+        let t = self.binary_to(BinaryOp::Mul, wf, two, ty);
         let r = self.binary(BinaryOp::Sub, two, t);
         let (zero, one) = (self.c(ty, 0), self.int_const(f, 1));
         self.clamp(r, zero, one)
@@ -624,8 +624,9 @@ impl Builder {
     }
 
     /// The antialiased table lookup: the mean of the piecewise-linear table over
-    /// [x − w/2, x + w/2], from the table's integral (a piecewise quadratic) at the ends; a
-    /// zero width is the plain lookup.
+    /// [x − w/2, x + w/2] clipped to the table's domain [0, 1], from the table's integral (a
+    /// piecewise quadratic) at the window's ends; a window of no width inside the domain is
+    /// the plain lookup.
     pub fn table_filtered(&mut self, x: Value, w: Value, entries: &[Value]) -> Value {
         let ty = self.ty(x);
         let f = self.fixed_of(x);
@@ -646,14 +647,17 @@ impl Builder {
         let hw = self.shift(ShiftOp::Shr, wn, 1);
         let a = self.binary(BinaryOp::Sub, xn, hw);
         let b = self.binary(BinaryOp::Add, a, wn);
+        // The input of a table lies in its domain, so the window is clipped to it.
+        let zero = self.c(ty, 0);
+        let a = self.binary(BinaryOp::Max, a, zero);
+        let b = self.binary(BinaryOp::Min, b, n);
         let ia = self.table_integral(a, entries, &prefix);
         let ib = self.table_integral(b, entries, &prefix);
         let area = self.binary(BinaryOp::Sub, ib, ia);
         let width = self.binary(BinaryOp::Sub, b, a);
         let mean = self.binary_to(BinaryOp::Div, area, width, ty);
         let point = self.table(x, entries);
-        let zero = self.c(ty, 0);
-        let none = self.cmp(CmpOp::Eq, width, zero);
+        let none = self.cmp(CmpOp::Le, width, zero);
         self.select(none, point, mean)
     }
 }

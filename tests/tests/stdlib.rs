@@ -82,3 +82,37 @@ fn stripes_duty_cycle_follows_its_literal() {
         assert!((light - d).abs() < 0.01, "duty {d}: light share {light}");
     }
 }
+
+#[test]
+fn every_texture_renders_within_range() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&name);
+        let s = Surface { width: 24, height: 24, scale: 4 * ONE, time: ONE / 3 };
+        let img = render::shade(&p, &p.default_params(), &s, Sampling::Filtered).expect("renders");
+        // Not a flat image: every texture has structure at this scale.
+        let first = &img.rgba[0..3];
+        assert!(img.rgba.chunks(4).any(|px| &px[0..3] != first), "{name} renders flat");
+    }
+}
+
+#[test]
+fn fire_flickers_and_is_transparent_above_the_flame() {
+    let p = tcasm_tests::compile_stdlib("fire.tc");
+    let frame = |time: i64| {
+        let s = Surface { width: 48, height: 48, scale: ONE, time };
+        render::shade(&p, &p.default_params(), &s, Sampling::Filtered).expect("renders")
+    };
+    let (a, b) = (frame(0), frame(ONE / 2));
+    assert!(a.alpha && b.alpha, "fire writes opacity");
+    let changed = a.rgba.iter().zip(&b.rgba).filter(|(x, y)| x != y).count();
+    assert!(changed > a.rgba.len() / 10, "only {changed} channels differ between t = 0 and 0.5");
+    for t in [0, ONE / 4, ONE / 2, 3 * ONE, 100 * ONE] {
+        let img = frame(t);
+        let opacity = |x: usize, y: usize| img.rgba[(y * 48 + x) * 4 + 3];
+        // The flame is below 0.95 of the height: the top rows are clear.
+        assert!((0..48).all(|x| (0..2).all(|y| opacity(x, y) == 0.0)), "flame reaches the top at t = {t}");
+        // At its base, the middle burns.
+        assert!(opacity(24, 47) > 0.9, "no flame at the base at t = {t}");
+    }
+}
