@@ -89,6 +89,17 @@ pub fn shade(
     s: &Surface,
     sampling: Sampling,
 ) -> Result<Image, InterpError> {
+    shade_with_progress(program, params, s, sampling, &mut |_, _| {})
+}
+
+/// [`shade`], reporting `(samples done, samples in all)` after each pass over the image.
+pub fn shade_with_progress(
+    program: &Program,
+    params: &[i64],
+    s: &Surface,
+    sampling: Sampling,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<Image, InterpError> {
     let len = (s.width * s.height) as usize;
     let (n, d) = match sampling {
         Sampling::Filtered => (1, footprint(s)),
@@ -119,6 +130,7 @@ pub fn shade(
                     sum[p * 4 + c] += raw.clamp(0, ONE) as f64 / ONE as f64;
                 }
             }
+            progress(j * n + i + 1, n * n);
         }
     }
     let k = (n * n) as f64;
@@ -151,18 +163,63 @@ impl Image {
         (sum / n.max(1) as f64).sqrt()
     }
 
+    /// The image's bytes as the PNG stores them: RGBA where the program writes opacity,
+    /// else RGB.
+    fn png_data(&self) -> Vec<u8> {
+        let bytes = self.to_rgba8();
+        if self.alpha {
+            bytes
+        } else {
+            bytes.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
+        }
+    }
+
     /// Writes the image as a PNG: RGBA where the program writes opacity, else RGB.
     pub fn write_png(&self, path: &Path) -> Result<(), String> {
-        let file =
-            std::fs::File::create(path).map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
-        enc.set_color(if self.alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
-        enc.set_depth(png::BitDepth::Eight);
-        let bytes = self.to_rgba8();
-        let data: Vec<u8> =
-            if self.alpha { bytes } else { bytes.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect() };
-        let mut w = enc.write_header().map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
-        w.write_image_data(&data).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
-        w.finish().map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+        write_animation(path, std::slice::from_ref(self), 1)
+    }
+}
+
+/// Writes frames as an animated PNG (a plain PNG for one frame), `fps` frames a second,
+/// looping forever.
+pub fn write_animation(path: &Path, frames: &[Image], fps: u16) -> Result<(), String> {
+    let first = frames.first().ok_or("no frames to write")?;
+    let fail = |e: &dyn std::fmt::Display| format!("cannot write `{}`: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), first.width, first.height);
+    enc.set_color(if first.alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
+    enc.set_depth(png::BitDepth::Eight);
+    if frames.len() > 1 {
+        enc.set_animated(frames.len() as u32, 0).map_err(|e| fail(&e))?;
+        enc.set_frame_delay(1, fps.max(1)).map_err(|e| fail(&e))?;
+    }
+    let mut w = enc.write_header().map_err(|e| fail(&e))?;
+    for f in frames {
+        w.write_image_data(&f.png_data()).map_err(|e| fail(&e))?;
+    }
+    w.finish().map_err(|e| fail(&e))
+}
+
+/// How a texture file asks to be viewed: a comment line `# view: uv-scale=4 time=0.5`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct View {
+    pub uv_scale: Option<String>,
+    pub time: Option<String>,
+}
+
+impl View {
+    /// Reads the first `# view:` line of a source text, if any.
+    pub fn of_source(text: &str) -> View {
+        let mut v = View::default();
+        if let Some(line) = text.lines().find_map(|l| l.trim_start().strip_prefix("# view:")) {
+            for word in line.split_whitespace() {
+                match word.split_once('=') {
+                    Some(("uv-scale", x)) => v.uv_scale = Some(x.to_string()),
+                    Some(("time", x)) => v.time = Some(x.to_string()),
+                    _ => {}
+                }
+            }
+        }
+        v
     }
 }

@@ -129,3 +129,46 @@ fn help_names_every_command() {
         assert!(render.contains(opt), "{render}");
     }
 }
+
+#[test]
+fn render_writes_animations_of_time() {
+    let out_path = scratch("fire.png");
+    let out = tcasm(&[
+        "render",
+        "stdlib/fire.tc",
+        "-o",
+        out_path.to_str().expect("utf-8"),
+        "--size",
+        "16",
+        "--frames",
+        "6",
+        "--fps",
+        "24",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("6 frames at 24 fps"), "{}", text(&out.stderr));
+    let decoder =
+        png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out_path).expect("written")));
+    let mut reader = decoder.read_info().expect("a PNG");
+    let control = reader.info().animation_control().expect("an animated PNG");
+    assert_eq!((control.num_frames, control.num_plays), (6, 0));
+    let mut frames = Vec::new();
+    for _ in 0..6 {
+        let mut buf = vec![0; reader.output_buffer_size().expect("sized")];
+        reader.next_frame(&mut buf).expect("a frame");
+        frames.push(buf);
+    }
+    assert!(frames.windows(2).all(|w| w[0] != w[1]), "every frame of the fire differs from the last");
+}
+
+#[test]
+fn gallery_renders_every_texture() {
+    let dir = scratch("gallery-out");
+    let out = tcasm(&["gallery", dir.to_str().expect("utf-8"), "--size", "12"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let md = std::fs::read_to_string(dir.join("gallery.md")).expect("written");
+    for t in ["checker", "stripes", "fire", "marble", "julia"] {
+        assert!(md.contains(&format!("![{t}](gallery/{t}.png)")), "{md}");
+        assert!(dir.join("gallery").join(format!("{t}.png")).exists());
+    }
+}

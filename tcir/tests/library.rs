@@ -49,7 +49,7 @@ fn points(n: usize, span: f64) -> (Vec<i64>, Vec<i64>) {
 #[test]
 fn sine_is_within_its_bound_at_every_phase() {
     let xs: Vec<i64> = (0..ONE).chain([-ONE / 3, 5 * ONE + 123, -7 * ONE - 1]).collect();
-    let s = eval(1, &[xs.clone()], |b, v| b.sin_turns(v[0]));
+    let s = eval(1, std::slice::from_ref(&xs), |b, v| b.sin_turns(v[0]));
     let mut worst = 0f64;
     for (&x, &y) in xs.iter().zip(&s) {
         let want = (std::f64::consts::TAU * real(x)).sin();
@@ -134,7 +134,8 @@ const NOISE3_PINNED: [i64; 3] = [0, 3315, 5610];
 
 #[test]
 fn rolloff_fades_octaves_before_they_alias() {
-    let ws: Vec<i64> = [0.0, 0.5, 0.625, 0.75, 1.0, 3.0, -0.75].iter().map(|w| (w * ONE as f64) as i64).collect();
+    let ws: Vec<i64> =
+        [0.0, 0.5, 0.625, 0.75, 1.0, 3.0, -0.75].iter().map(|w| (w * ONE as f64) as i64).collect();
     let r = eval(1, &[ws], |b, v| {
         let f = k(b, 1.0);
         b.rolloff(v[0], f)
@@ -203,7 +204,7 @@ fn spline_passes_through_its_inner_knots() {
     let xs: Vec<i64> = (0..=spans as i64).map(|j| j * ONE / spans as i64).chain([-ONE, 5 * ONE]).collect();
     // x = j/spans for j = 1, 2 is not exact in 16 fraction bits; use the knot positions the
     // raw values stand for.
-    let out = eval(1, &[xs.clone()], |b, v| {
+    let out = eval(1, std::slice::from_ref(&xs), |b, v| {
         let ks: Vec<Value> = knots.iter().map(|&c| k(b, c)).collect();
         b.spline(v[0], &ks)
     });
@@ -220,7 +221,7 @@ fn spline_passes_through_its_inner_knots() {
 fn tables_interpolate_and_filter() {
     let entries = [0.0, 1.0, 0.5, 0.75];
     let xs: Vec<i64> = vec![0, ONE / 3, ONE / 6, ONE, -ONE, 2 * ONE, ONE / 2];
-    let plain = eval(1, &[xs.clone()], |b, v| {
+    let plain = eval(1, std::slice::from_ref(&xs), |b, v| {
         let es: Vec<Value> = entries.iter().map(|&c| k(b, c)).collect();
         b.table(v[0], &es)
     });

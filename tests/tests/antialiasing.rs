@@ -51,7 +51,9 @@ fn antialiasing_beats_point_sampling_threefold() {
 /// point sampling, where a pixel covers many texels; milder scales are printed for the record.
 #[test]
 fn noise_rolloff_and_filtered_colour_tables_beat_point_sampling() {
-    println!("| texture | technique | texture units per 64 px (on 32×32) | RMS filtered | RMS point | ratio |");
+    println!(
+        "| texture | technique | texture units per 64 px (on 32×32) | RMS filtered | RMS point | ratio |"
+    );
     println!("|---|---|---|---|---|---|");
     let cases: [(&str, &str, &[i64], &[i64]); 4] = [
         ("grass.tc", "noise roll-off", &[16, 32], &[64, 128]),
@@ -66,7 +68,9 @@ fn noise_rolloff_and_filtered_colour_tables_beat_point_sampling() {
             let (filtered, point) = measure_on(texture, 32, units);
             let ratio = point / filtered.max(1e-9);
             let note = if minified.contains(&units) { "" } else { " (mild)" };
-            println!("| {texture} | {technique} | {units}{note} | {filtered:.4} | {point:.4} | {ratio:.1}× |");
+            println!(
+                "| {texture} | {technique} | {units}{note} | {filtered:.4} | {point:.4} | {ratio:.1}× |"
+            );
             if minified.contains(&units) {
                 assert!(ratio >= 3.0, "{texture} at {units}: filtered {filtered}, point {point}");
             }

@@ -31,3 +31,19 @@ fn error_corpus() {
 fn corpus_is_large_enough() {
     assert!(corpus().files.len() >= 25);
 }
+
+#[test]
+fn warnings_leave_the_program_compiled() {
+    let c =
+        tcasm::compile_str("typo.tc", "set R; 0.5\ncopy D_Red, R\ncopy D_green, R\ncopy D_Blue, R\n", &[]);
+    assert!(c.program.is_some(), "a warning is not an error");
+    insta::assert_snapshot!(c.rendered(), @r"
+    warning: `D_green` is written but never read
+      ┌─ typo.tc:3:6
+      │
+    3 │ copy D_green, R
+      │      ^^^^^^^ this value is unused
+      │
+      = did you mean the output register `D_Green`?
+    ");
+}

@@ -207,14 +207,19 @@ fn counts_are_compile_time_whole_numbers() {
     let e = bad("julia D_Red, U, V; 0, 0, 100");
     assert!(e.contains("expected a whole number from 1 to 64"), "{e}");
     // A const and a number in place both work, and make no parameter.
-    let c = tcasm::compile_str("t.tc", "const n = 3\nfnoise D_Red, U, V, D; n, 1, 0.5\nsines D_Green, U, V; 2, 1, 0.5", &[]);
+    let c = tcasm::compile_str(
+        "t.tc",
+        "const n = 3\nfnoise D_Red, U, V, D; n, 1, 0.5\nsines D_Green, U, V; 2, 1, 0.5",
+        &[],
+    );
     let p = c.program.expect("compiles");
     assert!(p.params.iter().all(|q| !q.name.starts_with("L2C23") && q.name != "n"), "{:?}", p.params);
 }
 
 #[test]
 fn colour_tables_and_splines() {
-    let e = tcasm::compile_str("t.tc", "ctable R, G, B, U; 1, 2, 3, 4, 5, 6, 7\ncopy D_Red, R", &[]).rendered();
+    let e =
+        tcasm::compile_str("t.tc", "ctable R, G, B, U; 1, 2, 3, 4, 5, 6, 7\ncopy D_Red, R", &[]).rendered();
     assert!(e.contains("a colour table needs whole RGB entries"), "{e}");
     // Entries at the ends, exactly; each channel its own column of the table.
     let src = "ctable D_Red, D_Green, D_Blue, U; 0, 0.5, 1, 1, 0.25, 0";
@@ -224,7 +229,10 @@ fn colour_tables_and_splines() {
     assert_eq!(run_output(src, &[("U", &u)], "D_Blue"), [ONE, 0, ONE, ONE / 2]);
     // The antialiased table at zero width is the plain one.
     let a = "actable D_Red, D_Green, D_Blue, U, V; 0, 0.5, 1, 1, 0.25, 0";
-    assert_eq!(run_output(a, &[("U", &u), ("V", &[0; 4])], "D_Green"), [ONE / 2, ONE / 4, ONE / 2, 3 * ONE / 8]);
+    assert_eq!(
+        run_output(a, &[("U", &u), ("V", &[0; 4])], "D_Green"),
+        [ONE / 2, ONE / 4, ONE / 2, 3 * ONE / 8]
+    );
     // Catmull-Rom through 0, 1, 2, 3: a straight line from 1 to 2.
     let sp = "spline D_Red, U; 0, 1, 2, 3";
     assert_eq!(run(sp, &[("U", &[0, ONE / 2, ONE, 2 * ONE])]), [ONE, 3 * ONE / 2, 2 * ONE, 2 * ONE]);

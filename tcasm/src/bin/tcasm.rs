@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use tcasm::expand::FsLoader;
-use tcasm::render::{self, Sampling, Surface};
+use tcasm::render::{self, Sampling, Surface, View};
 use tcasm::Compilation;
 use tcir::types::{parse_decimal, Fixed, Rounding};
 
@@ -53,12 +53,20 @@ enum Command {
         #[arg(long, default_value = "256", value_parser = parse_size)]
         size: (u32, u32),
         /// Texture units across the image's width (U runs from 0 to this; V likewise, with
-        /// square pixels). D is this divided by the width.
-        #[arg(long, default_value = "4")]
-        uv_scale: String,
-        /// The value of the Time register, in seconds.
-        #[arg(long, default_value = "0")]
-        time: String,
+        /// square pixels). D is this divided by the width. Default: the file's `# view:`
+        /// line, else 4.
+        #[arg(long)]
+        uv_scale: Option<String>,
+        /// The value of the Time register, in seconds (of the first frame). Default: the
+        /// file's `# view:` line, else 0.
+        #[arg(long)]
+        time: Option<String>,
+        /// Render this many frames, Time advancing 1/FPS each, into an animated PNG.
+        #[arg(long, value_name = "N")]
+        frames: Option<u32>,
+        /// Frames per second of an animation.
+        #[arg(long, default_value = "12", value_name = "F")]
+        fps: u16,
         /// Set a uniform parameter: `NAME=VALUE` (see `tcasm ir` for the names).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
@@ -68,6 +76,14 @@ enum Command {
         /// Average N×N point samples per pixel (a reference image for antialiasing).
         #[arg(long, value_name = "N")]
         supersample: Option<u32>,
+    },
+    /// Render every stdlib texture into DIR/gallery/ and write DIR/gallery.md.
+    Gallery {
+        /// The folder to write into (the repository's `docs` for its gallery).
+        dir: PathBuf,
+        /// Pixels on a side of each picture.
+        #[arg(long, default_value = "128")]
+        size: u32,
     },
     /// Measure the interpreter's throughput on texture files (median of several runs).
     Bench {
@@ -126,7 +142,7 @@ fn run(cli: Cli) -> Result<(), String> {
             print!("{p}");
             Ok(())
         }
-        Command::Render { source, output, size, uv_scale, time, set, point, supersample } => {
+        Command::Render { source, output, size, uv_scale, time, set, point, supersample, frames, fps } => {
             let program = compile(&source).map_err(|_| String::new())?;
             let mut params = program.default_params();
             for s in &set {
@@ -138,6 +154,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 })?;
                 params[id.0 as usize] = fixed(&format!("--set {name}"), value)?;
             }
+            let view = View::of_source(&std::fs::read_to_string(&source.file).unwrap_or_default());
+            let uv_scale = uv_scale.or(view.uv_scale).unwrap_or_else(|| "4".into());
+            let time = time.or(view.time).unwrap_or_else(|| "0".into());
             let surface = Surface {
                 width: size.0,
                 height: size.1,
@@ -150,15 +169,81 @@ fn run(cli: Cli) -> Result<(), String> {
                 (None, true) => Sampling::Point,
                 (None, false) => Sampling::Filtered,
             };
-            let image = render::shade(&program, &params, &surface, sampling).map_err(|e| e.to_string())?;
-            image.write_png(&output)?;
-            eprintln!(
-                "wrote {} ({}x{}, {})",
-                output.display(),
-                size.0,
-                size.1,
-                if image.alpha { "RGBA" } else { "RGB" }
+            let count = frames.unwrap_or(1);
+            if !(1..=10_000).contains(&count) || fps == 0 {
+                return Err("--frames: from 1 to 10000, at an --fps of at least 1".into());
+            }
+            let samples = match sampling {
+                Sampling::Super(n) => n * n,
+                _ => 1,
+            };
+            let bar = indicatif::ProgressBar::new(u64::from(count) * u64::from(samples));
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed} [{bar:40}] {pos}/{len} passes, {eta} left",
+                )
+                .map_err(|e| e.to_string())?
+                .progress_chars("=> "),
             );
+            let mut images = Vec::new();
+            for k in 0..count {
+                // Frame k shows time + k / fps, rounded down to the register's 1/65536 s.
+                let t = surface.time + ((k as i64) << 16) / fps as i64;
+                let frame = Surface { time: t, ..surface };
+                let image =
+                    render::shade_with_progress(&program, &params, &frame, sampling, &mut |done, _| {
+                        bar.set_position(u64::from(k) * u64::from(samples) + u64::from(done))
+                    })
+                    .map_err(|e| e.to_string())?;
+                images.push(image);
+            }
+            bar.finish_and_clear();
+            render::write_animation(&output, &images, fps)?;
+            let kind = if images[0].alpha { "RGBA" } else { "RGB" };
+            let what = if count > 1 { format!("{count} frames at {fps} fps, ") } else { String::new() };
+            eprintln!("wrote {} ({}{}x{}, {kind})", output.display(), what, size.0, size.1);
+            Ok(())
+        }
+        Command::Gallery { dir, size } => {
+            let pictures = dir.join("gallery");
+            std::fs::create_dir_all(&pictures)
+                .map_err(|e| format!("cannot create `{}`: {e}", pictures.display()))?;
+            let mut md = String::from(
+                "# Gallery\n\nEvery stdlib texture, rendered by the reference interpreter on a flat surface at the\n\
+                 scale and time its `# view:` line asks for. Regenerate with\n\n\
+                 ```\ncargo run --release -p tcasm -- gallery docs\n```\n\n| texture | | what it is |\n|---|---|---|\n",
+            );
+            for f in stdlib_textures() {
+                let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let text =
+                    std::fs::read_to_string(&f).map_err(|e| format!("cannot read `{}`: {e}", f.display()))?;
+                let program =
+                    compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
+                let view = View::of_source(&text);
+                let surface = Surface {
+                    width: size,
+                    height: size,
+                    scale: fixed("view", view.uv_scale.as_deref().unwrap_or("4"))?,
+                    time: fixed("view", view.time.as_deref().unwrap_or("0"))?,
+                };
+                let image = render::shade(&program, &program.default_params(), &surface, Sampling::Filtered)
+                    .map_err(|e| e.to_string())?;
+                image.write_png(&pictures.join(format!("{name}.png")))?;
+                // The description: the file's opening comment, up to its first blank line.
+                let about: Vec<&str> = text
+                    .lines()
+                    .take_while(|l| l.starts_with('#') && !l.starts_with("# view:"))
+                    .map(|l| l.trim_start_matches('#').trim())
+                    .collect();
+                md.push_str(&format!(
+                    "| `{name}.tc` | ![{name}](gallery/{name}.png) | {} |\n",
+                    about.join(" ").replace('|', "\\|")
+                ));
+                eprintln!("rendered {name}");
+            }
+            let path = dir.join("gallery.md");
+            std::fs::write(&path, md).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+            eprintln!("wrote {}", path.display());
             Ok(())
         }
         Command::Bench { files, size, runs } => {
