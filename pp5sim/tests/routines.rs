@@ -246,6 +246,19 @@ fn divide_and_square_root() {
             }
         });
     }
+    // 32 bits: the memory holds a, b, q, work and trial only if the remainder reuses a's
+    // field, which the routine allows (it copies a out first).
+    let pairs = random_pairs(32, PES, 3232);
+    let (q, r) = (Field::new(64, 32), A);
+    let mut asm = Asm::new();
+    asm.div(q, r, A, B, Field::new(96, 65), Field::new(161, 33));
+    check(32, Sign::Unsigned, &asm, &pairs, &|x, y| {
+        if y == 0 {
+            fields(vec![(q, -1), (r, x)])
+        } else {
+            fields(vec![(q, x / y), (r, x % y)])
+        }
+    });
     for (n, pairs) in widths().into_iter().filter(|(n, _)| n % 2 == 0) {
         let m = n / 2;
         let root = Field::new(64, m as u8);
