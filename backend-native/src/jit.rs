@@ -1,0 +1,108 @@
+//! The boundary between Rust and generated code: the only module of this crate with
+//! `unsafe`. It owns the JIT memory, and calls kernels only on buffers it has checked.
+#![allow(unsafe_code)]
+
+use crate::lower::{self, Helpers};
+use crate::CompileError;
+use cranelift_codegen::ir::types;
+use cranelift_codegen::ir::{AbiParam, Signature};
+use cranelift_codegen::settings::{self, Configurable};
+use cranelift_jit::{JITBuilder, JITModule};
+use cranelift_module::{Linkage, Module};
+use tcir::Program;
+
+/// A compiled kernel: `(inputs, outputs, params, count)`.
+pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i32, *const i32, i64);
+
+/// JIT memory holding one kernel; freed when dropped.
+pub(crate) struct Code {
+    module: Option<JITModule>,
+    pub(crate) func: KernelFn,
+}
+
+impl std::fmt::Debug for Code {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Code").finish_non_exhaustive()
+    }
+}
+
+impl Drop for Code {
+    fn drop(&mut self) {
+        if let Some(module) = self.module.take() {
+            // SAFETY: the only pointer into this memory is `func`, which dies with `self`;
+            // `Kernel` hands out no copies that outlive it (tiles run inside its methods).
+            unsafe { module.free_memory() };
+        }
+    }
+}
+
+fn err(e: impl std::fmt::Display) -> CompileError {
+    CompileError::Cranelift(e.to_string())
+}
+
+/// Compiles `program` (verified) into machine code for this processor.
+pub(crate) fn compile(program: &Program) -> Result<Code, CompileError> {
+    let mut flags = settings::builder();
+    flags.set("opt_level", "speed").map_err(err)?;
+    flags.set("is_pic", "false").map_err(err)?;
+    let isa = cranelift_native::builder()
+        .map_err(|e| CompileError::Cranelift(e.to_string()))?
+        .finish(settings::Flags::new(flags))
+        .map_err(err)?;
+    let mut jb = JITBuilder::with_isa(isa, cranelift_module::default_libcall_names());
+    jb.symbol("tc_binary", crate::helpers::binary as *const u8);
+    jb.symbol("tc_unary", crate::helpers::unary as *const u8);
+    let mut module = JITModule::new(jb);
+    let ptr = module.target_config().pointer_type();
+    let call_conv = module.target_config().default_call_conv;
+
+    let helper_sig = |n: usize| {
+        let mut s = Signature::new(call_conv);
+        for _ in 0..n {
+            s.params.push(AbiParam::new(types::I64));
+        }
+        s.returns.push(AbiParam::new(types::I64));
+        s
+    };
+    let binary = module.declare_function("tc_binary", Linkage::Import, &helper_sig(6)).map_err(err)?;
+    let unary = module.declare_function("tc_unary", Linkage::Import, &helper_sig(4)).map_err(err)?;
+
+    let mut ctx = module.make_context();
+    ctx.func.signature = lower::signature(ptr, call_conv);
+    let helpers = Helpers {
+        binary: module.declare_func_in_func(binary, &mut ctx.func),
+        unary: module.declare_func_in_func(unary, &mut ctx.func),
+    };
+    lower::build(&mut ctx.func, program, helpers, module.target_config());
+    let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
+    module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
+    module.clear_context(&mut ctx);
+    module.finalize_definitions().map_err(err)?;
+    let code = module.get_finalized_function(id);
+    // SAFETY: `code` is the finalized machine code of a function built with exactly the
+    // signature `KernelFn` describes (lower::signature, the platform's default calling
+    // convention), and it stays mapped until `Code` is dropped.
+    let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
+    Ok(Code { module: Some(module), func })
+}
+
+/// Runs a kernel over `count` pixels (a multiple of 4) of checked buffers.
+pub(crate) fn call(
+    func: KernelFn,
+    inputs: &[&[i32]],
+    outputs: &mut [&mut [i32]],
+    params: &[i32],
+    count: usize,
+) {
+    assert!(count % 4 == 0, "kernels run four pixels at a time");
+    assert!(inputs.iter().all(|c| c.len() >= count) && outputs.iter().all(|c| c.len() >= count));
+    let ins: Vec<*const i32> = inputs.iter().map(|c| c.as_ptr()).collect();
+    let outs: Vec<*mut i32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
+    // SAFETY: the kernel reads `count` i32 values from each input pointer and writes
+    // `count` to each output pointer, one pointer per program input and output (the
+    // caller passes exactly those), and reads one i32 per parameter; every slice was just
+    // checked to hold `count` values, and the output slices are exclusively borrowed. It
+    // touches no other memory: its only other effects are calls to `helpers`, which are
+    // pure functions of their arguments.
+    unsafe { func(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }
+}

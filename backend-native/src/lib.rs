@@ -1,0 +1,189 @@
+//! `backend-native`: T-code programs compiled by Cranelift into SIMD kernels.
+//!
+//! A kernel runs a program over structure-of-arrays buffers, four pixels to a 128-bit
+//! vector, and computes exactly the bits `tcir::interp` does. Uniform parameters are passed
+//! at call time, so changing a literal needs no recompilation. [`Kernel::run_parallel`]
+//! splits a frame into tiles over all cores.
+//!
+//! Buffers hold each pixel's raw value as an `i32`: the value itself for types up to 31
+//! bits, the bit pattern for 32-bit unsigned types, and 0 or 1 for `bool`.
+
+mod helpers;
+mod jit;
+mod lower;
+
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+use tcir::{Program, Type};
+
+/// Why a program cannot be compiled.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CompileError {
+    #[error("the program does not verify: {0}")]
+    Invalid(String),
+    #[error("code generation failed: {0}")]
+    Cranelift(String),
+}
+
+/// Why a kernel cannot run on the given buffers.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RunError {
+    #[error("the program has {expected} inputs, {given} columns were given")]
+    InputCount { expected: usize, given: usize },
+    #[error("input `{name}` has {given} pixels, expected {expected}")]
+    InputLength { name: String, expected: usize, given: usize },
+    #[error("the program has {expected} params, {given} values were given")]
+    ParamCount { expected: usize, given: usize },
+    #[error("param `{name}` holds {raw}, outside its type {ty}")]
+    ParamRange { name: String, raw: i64, ty: String },
+}
+
+/// A compiled program.
+#[derive(Debug)]
+pub struct Kernel {
+    code: jit::Code,
+    program: Program,
+    /// How long compilation took.
+    pub compile_time: Duration,
+}
+
+/// Pixels a tile of [`Kernel::run_parallel`] covers: large enough to amortize the split,
+/// small enough to balance the cores.
+const TILE: usize = 16 * 1024;
+
+/// Compiles a program.
+pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
+    tcir::verify::verify(program).map_err(|errors| {
+        CompileError::Invalid(errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))
+    })?;
+    let start = Instant::now();
+    let code = jit::compile(program)?;
+    Ok(Kernel { code, program: program.clone(), compile_time: start.elapsed() })
+}
+
+/// A raw value as a buffer holds it.
+pub fn to_lane(raw: i64) -> i32 {
+    raw as i32
+}
+
+/// A buffer's `i32` as the canonical raw value of `ty` (as `tcir::interp` holds it).
+pub fn from_lane(v: i32, ty: Type) -> i64 {
+    match ty {
+        Type::Fixed(f) if !f.signed && f.width() == 32 => v as u32 as i64,
+        _ => v as i64,
+    }
+}
+
+impl Kernel {
+    pub fn program(&self) -> &Program {
+        &self.program
+    }
+
+    fn check(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<i32>, RunError> {
+        let p = &self.program;
+        if inputs.len() != p.inputs.len() {
+            return Err(RunError::InputCount { expected: p.inputs.len(), given: inputs.len() });
+        }
+        for (input, c) in p.inputs.iter().zip(inputs) {
+            if c.len() != len {
+                return Err(RunError::InputLength {
+                    name: input.name.clone(),
+                    expected: len,
+                    given: c.len(),
+                });
+            }
+        }
+        if params.len() != p.params.len() {
+            return Err(RunError::ParamCount { expected: p.params.len(), given: params.len() });
+        }
+        for (q, &raw) in p.params.iter().zip(params) {
+            if !q.ty.contains(raw) {
+                return Err(RunError::ParamRange { name: q.name.clone(), raw, ty: q.ty.to_string() });
+            }
+        }
+        Ok(params.iter().map(|&r| to_lane(r)).collect())
+    }
+
+    /// Runs over `len` pixels on the calling thread. Returns one column per output.
+    pub fn run(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<Vec<i32>>, RunError> {
+        let params = self.check(params, inputs, len)?;
+        let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
+        let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
+        run_span(self.code.func, inputs, &mut views, &params, len);
+        Ok(outs)
+    }
+
+    /// Runs over `len` pixels, tiles spread over all cores.
+    pub fn run_parallel(
+        &self,
+        params: &[i64],
+        inputs: &[&[i32]],
+        len: usize,
+    ) -> Result<Vec<Vec<i32>>, RunError> {
+        let params = self.check(params, inputs, len)?;
+        let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
+        let func = self.code.func;
+        // Split every output column into tiles, then run tile t of all columns together.
+        let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
+        for column in outs.iter_mut() {
+            for (t, chunk) in column.chunks_mut(TILE).enumerate() {
+                tiles[t].push(chunk);
+            }
+        }
+        tiles.par_iter_mut().enumerate().for_each(|(t, outputs)| {
+            let start = t * TILE;
+            let end = (start + TILE).min(len);
+            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
+            run_span(func, &ins, outputs, &params, end - start);
+        });
+        Ok(outs)
+    }
+
+    /// Runs on interpreter-style buffers (canonical `i64` columns) and returns its outputs:
+    /// the form differential tests compare.
+    pub fn run_canonical(
+        &self,
+        params: &[i64],
+        inputs: &[&[i64]],
+        len: usize,
+    ) -> Result<tcir::interp::Outputs, RunError> {
+        let cols: Vec<Vec<i32>> = inputs.iter().map(|c| c.iter().map(|&r| to_lane(r)).collect()).collect();
+        let refs: Vec<&[i32]> = cols.iter().map(|c| c.as_slice()).collect();
+        let outs = self.run(params, &refs, len)?;
+        let p = &self.program;
+        Ok(tcir::interp::Outputs {
+            names: p.outputs.iter().map(|o| o.name.clone()).collect(),
+            columns: outs
+                .iter()
+                .zip(&p.outputs)
+                .map(|(c, o)| c.iter().map(|&v| from_lane(v, p.ty(o.value))).collect())
+                .collect(),
+        })
+    }
+}
+
+/// Runs the kernel over the whole vectors of a span, then its last 1 to 3 pixels through
+/// padded copies.
+fn run_span(func: jit::KernelFn, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], len: usize) {
+    let body = len / 4 * 4;
+    if body > 0 {
+        let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[..body]).collect();
+        let mut outs: Vec<&mut [i32]> = outputs.iter_mut().map(|c| &mut c[..body]).collect();
+        jit::call(func, &ins, &mut outs, params, body);
+    }
+    if body < len {
+        let pad = |c: &[i32]| {
+            let mut v = [0i32; 4];
+            v[..len - body].copy_from_slice(&c[body..len]);
+            v
+        };
+        let ins: Vec<[i32; 4]> = inputs.iter().map(|c| pad(c)).collect();
+        let in_refs: Vec<&[i32]> = ins.iter().map(|c| c.as_slice()).collect();
+        let mut tail: Vec<[i32; 4]> = outputs.iter().map(|_| [0; 4]).collect();
+        let mut tail_refs: Vec<&mut [i32]> = tail.iter_mut().map(|c| c.as_mut_slice()).collect();
+        jit::call(func, &in_refs, &mut tail_refs, params, 4);
+        for (o, t) in outputs.iter_mut().zip(&tail) {
+            o[body..len].copy_from_slice(&t[..len - body]);
+        }
+    }
+}

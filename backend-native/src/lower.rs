@@ -1,0 +1,547 @@
+//! IR → Cranelift: one function whose loop runs the program over four pixels at a time.
+//!
+//! Every value lives in an `i32x4`: lane `k` holds pixel `k`'s raw value in canonical form
+//! (sign-extended when signed, zero-extended when unsigned; a `u?.?` of 32 bits as its bit
+//! pattern). A `bool` is a lane mask, all ones or all zeros, so `select` is `bitselect`.
+//! Each primitive is lowered to vector instructions computing exactly the bits
+//! `tcir::semantics` defines; the few whose exact result needs more than 64 bits (division,
+//! square root, a product of two 32-bit unsigned values) call that definition itself, lane
+//! by lane.
+
+use cranelift_codegen::cursor::{Cursor, FuncCursor};
+use cranelift_codegen::ir::condcodes::IntCC;
+use cranelift_codegen::ir::{
+    types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
+    Type as ClType, Value as ClValue,
+};
+use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use std::collections::HashMap;
+use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
+
+const V: ClType = types::I32X4;
+const W: ClType = types::I64X2;
+
+/// The host functions a kernel may call: each takes raw operands, the packed types, and
+/// returns the raw result (see [`helpers`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Helpers {
+    pub binary: FuncRef,
+    pub unary: FuncRef,
+}
+
+/// Packs a type for the helpers: `signed << 16 | int_bits << 8 | frac_bits`; `bool` is
+/// 0xffff_ffff.
+pub(crate) fn pack(t: Type) -> i64 {
+    match t {
+        Type::Bool => 0xffff_ffff,
+        Type::Fixed(f) => ((f.signed as i64) << 16) | ((f.int_bits as i64) << 8) | f.frac_bits as i64,
+    }
+}
+
+/// The kernel's signature: `(inputs: *const *const i32, outputs: *const *mut i32,
+/// params: *const i32, count: i64)`, `count` a multiple of 4.
+pub(crate) fn signature(ptr: ClType, call_conv: CallConv) -> Signature {
+    let mut sig = Signature::new(call_conv);
+    for _ in 0..3 {
+        sig.params.push(AbiParam::new(ptr));
+    }
+    sig.params.push(AbiParam::new(types::I64));
+    sig
+}
+
+struct Lowering<'a, 'b> {
+    b: FunctionBuilder<'b>,
+    program: &'a Program,
+    helpers: Helpers,
+    /// Splatted constants, made once in the entry block.
+    splats: HashMap<i32, ClValue>,
+    splats64: HashMap<i64, ClValue>,
+    in_entry: bool,
+}
+
+fn fixed(t: Type) -> Fixed {
+    t.fixed().expect("a verified program gives fixed-point operands here")
+}
+
+impl Lowering<'_, '_> {
+    /// A splatted `i32` constant; built in the entry block so the loop does not rebuild it.
+    fn splat(&mut self, v: i64) -> ClValue {
+        let v = v as i32;
+        if let Some(&s) = self.splats.get(&v) {
+            return s;
+        }
+        let s = self.hoisted(types::I32, v as i64);
+        self.splats.insert(v, s);
+        s
+    }
+
+    fn splat64(&mut self, v: i64) -> ClValue {
+        if let Some(&s) = self.splats64.get(&v) {
+            return s;
+        }
+        let s = self.hoisted(types::I64, v);
+        self.splats64.insert(v, s);
+        s
+    }
+
+    /// A splat of `v` in the entry block, before its jump into the loop: the constant is
+    /// computed once per call, not once per four pixels.
+    fn hoisted(&mut self, lane: ClType, v: i64) -> ClValue {
+        let vector = if lane == types::I32 { V } else { W };
+        if self.in_entry {
+            let c = self.b.ins().iconst(lane, v);
+            return self.b.ins().splat(vector, c);
+        }
+        let entry = self.b.func.layout.entry_block().expect("an entry block");
+        let jump = self.b.func.layout.last_inst(entry).expect("the entry block ends in its jump");
+        let mut pos = FuncCursor::new(self.b.func).at_inst(jump);
+        let c = pos.ins().iconst(lane, v);
+        pos.ins().splat(vector, c)
+    }
+
+    /// Wraps a value (exact in an `i32`) to the low `width` bits of `t`.
+    fn wrap(&mut self, v: ClValue, t: Fixed) -> ClValue {
+        let w = t.width();
+        if w >= 32 {
+            return v;
+        }
+        if t.signed {
+            let s = self.b.ins().ishl_imm_u(v, (32 - w) as i64);
+            self.b.ins().sshr_imm_u(s, (32 - w) as i64)
+        } else {
+            let m = self.splat(((1u64 << w) - 1) as i64);
+            self.b.ins().band(v, m)
+        }
+    }
+
+    /// Clamps a canonical value of `from` to [lo, hi] (given as exact integers), skipping
+    /// the bounds `from` cannot pass.
+    fn clamp(&mut self, v: ClValue, from: Fixed, lo: i128, hi: i128) -> ClValue {
+        let (fmin, fmax) = (from.min_raw() as i128, from.max_raw() as i128);
+        let unsigned32 = !from.signed && from.width() == 32;
+        let mut v = v;
+        if lo > fmin {
+            let c = self.splat(lo as i64);
+            v = if unsigned32 { self.b.ins().umax(v, c) } else { self.b.ins().smax(v, c) };
+        }
+        if hi < fmax {
+            let c = self.splat(hi as i64);
+            v = if unsigned32 { self.b.ins().umin(v, c) } else { self.b.ins().smin(v, c) };
+        }
+        v
+    }
+
+    /// `shifted` is `v << k` where `v` (canonical in `from`) lies in [lo, hi]; outside it,
+    /// the result type's minimum or maximum.
+    fn saturate_shifted(
+        &mut self,
+        v: ClValue,
+        shifted: ClValue,
+        from: Fixed,
+        lo: i128,
+        hi: i128,
+        r: Fixed,
+    ) -> ClValue {
+        let (fmin, fmax) = (from.min_raw() as i128, from.max_raw() as i128);
+        let unsigned32 = !from.signed && from.width() == 32;
+        let mut out = shifted;
+        if hi < fmax {
+            let h = self.splat(hi as i64);
+            let cc = if unsigned32 { IntCC::UnsignedGreaterThan } else { IntCC::SignedGreaterThan };
+            let over = self.b.ins().icmp(cc, v, h);
+            let max = self.splat(r.max_raw());
+            out = self.b.ins().bitselect(over, max, out);
+        }
+        if lo > fmin {
+            let l = self.splat(lo as i64);
+            let cc = if unsigned32 { IntCC::UnsignedLessThan } else { IntCC::SignedLessThan };
+            let under = self.b.ins().icmp(cc, v, l);
+            let min = self.splat(r.min_raw());
+            out = self.b.ins().bitselect(under, min, out);
+        }
+        out
+    }
+
+    fn add_sub(&mut self, op: BinaryOp, a: ClValue, b: ClValue, t: Fixed) -> ClValue {
+        let add = matches!(op, BinaryOp::Add | BinaryOp::AddWrap);
+        let r = if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) };
+        if matches!(op, BinaryOp::AddWrap | BinaryOp::SubWrap) {
+            return self.wrap(r, t);
+        }
+        let w = t.width();
+        match (t.signed, w) {
+            (true, 32) => {
+                // Overflow where the operands' signs make it possible and the result's sign
+                // is wrong; the saturated value has the first operand's sign.
+                let x1 = self.b.ins().bxor(a, r);
+                let x2 = if add { self.b.ins().bxor(b, r) } else { self.b.ins().bxor(a, b) };
+                let both = self.b.ins().band(x1, x2);
+                let ovf = self.b.ins().sshr_imm_u(both, 31);
+                let sign = self.b.ins().sshr_imm_u(a, 31);
+                let max = self.splat(i32::MAX as i64);
+                let sat = self.b.ins().bxor(sign, max);
+                self.b.ins().bitselect(ovf, sat, r)
+            }
+            (true, _) => self.clamp(r, Fixed::DEFAULT, t.min_raw() as i128, t.max_raw() as i128),
+            (false, 32) => {
+                if add {
+                    let carry = self.b.ins().icmp(IntCC::UnsignedLessThan, r, a);
+                    self.b.ins().bor(r, carry)
+                } else {
+                    let borrow = self.b.ins().icmp(IntCC::UnsignedLessThan, a, b);
+                    self.b.ins().band_not(r, borrow)
+                }
+            }
+            (false, _) => {
+                if add {
+                    let m = self.splat(t.max_raw());
+                    self.b.ins().umin(r, m)
+                } else {
+                    let z = self.splat(0);
+                    self.b.ins().smax(r, z)
+                }
+            }
+        }
+    }
+
+    /// A 64-bit lane vector from two lanes of `v`: signed or zero extension by `t`.
+    fn widen(&mut self, v: ClValue, t: Fixed, high: bool) -> ClValue {
+        match (t.signed, high) {
+            (true, false) => self.b.ins().swiden_low(v),
+            (true, true) => self.b.ins().swiden_high(v),
+            (false, false) => self.b.ins().uwiden_low(v),
+            (false, true) => self.b.ins().uwiden_high(v),
+        }
+    }
+
+    /// Clamps 64-bit lanes (signed) to [lo, hi].
+    fn clamp64(&mut self, v: ClValue, lo: i64, hi: i64) -> ClValue {
+        let (l, h) = (self.splat64(lo), self.splat64(hi));
+        let below = self.b.ins().icmp(IntCC::SignedLessThan, v, l);
+        let v = self.b.ins().bitselect(below, l, v);
+        let above = self.b.ins().icmp(IntCC::SignedGreaterThan, v, h);
+        self.b.ins().bitselect(above, h, v)
+    }
+
+    /// Joins the low halves of the 64-bit lanes of `lo` and `hi` into one `i32x4`.
+    fn narrow(&mut self, lo: ClValue, hi: ClValue) -> ClValue {
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let a = self.b.ins().bitcast(types::I8X16, flags, lo);
+        let c = self.b.ins().bitcast(types::I8X16, flags, hi);
+        let mut mask = Vec::with_capacity(16);
+        for base in [0u8, 8, 16, 24] {
+            mask.extend(base..base + 4);
+        }
+        let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
+        let s = self.b.ins().shuffle(a, c, imm);
+        self.b.ins().bitcast(V, flags, s)
+    }
+
+    fn mul(&mut self, op: BinaryOp, a: ClValue, b: ClValue, ta: Fixed, tb: Fixed, tr: Fixed) -> ClValue {
+        let k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
+        let halves: Vec<ClValue> = [false, true]
+            .iter()
+            .map(|&high| {
+                let (x, y) = (self.widen(a, ta, high), self.widen(b, tb, high));
+                let p = self.b.ins().imul(x, y);
+                if k >= 0 {
+                    // Exact in i64: at most one operand is a 32-bit unsigned value, so
+                    // |p| < 2^63; shifting right by 63 or more leaves the sign.
+                    let p = self.b.ins().sshr_imm_u(p, k.min(63));
+                    match op {
+                        BinaryOp::Mul => self.clamp64(p, tr.min_raw(), tr.max_raw()),
+                        _ => p,
+                    }
+                } else {
+                    let s = -k;
+                    match op {
+                        BinaryOp::Mul => {
+                            // Products past [lo, hi] overflow the shift: they saturate.
+                            let lo = (-((-(tr.min_raw() as i128)) >> s)) as i64;
+                            let hi = ((tr.max_raw() as i128) >> s) as i64;
+                            let shifted = self.b.ins().ishl_imm_u(p, s);
+                            let (l, h) = (self.splat64(lo), self.splat64(hi));
+                            let (min, max) = (self.splat64(tr.min_raw()), self.splat64(tr.max_raw()));
+                            let over = self.b.ins().icmp(IntCC::SignedGreaterThan, p, h);
+                            let out = self.b.ins().bitselect(over, max, shifted);
+                            let under = self.b.ins().icmp(IntCC::SignedLessThan, p, l);
+                            self.b.ins().bitselect(under, min, out)
+                        }
+                        _ => self.b.ins().ishl_imm_u(p, s),
+                    }
+                }
+            })
+            .collect();
+        let r = self.narrow(halves[0], halves[1]);
+        if op == BinaryOp::MulWrap {
+            self.wrap(r, tr)
+        } else {
+            r
+        }
+    }
+
+    /// Calls a helper lane by lane: `f(a, b, ta, tb, tr, op)` or `f(a, ta, tr, op)`.
+    fn per_lane(&mut self, f: FuncRef, args: &[(ClValue, Type)], tr: Type, op: i64) -> ClValue {
+        let mut out = self.splat(0);
+        for lane in 0..4u8 {
+            let mut call_args = Vec::new();
+            for &(v, t) in args {
+                let x = self.b.ins().extractlane(v, lane);
+                let wide = match t {
+                    Type::Fixed(f) if !f.signed => self.b.ins().uextend(types::I64, x),
+                    _ => self.b.ins().sextend(types::I64, x),
+                };
+                call_args.push(wide);
+            }
+            for &(_, t) in args {
+                call_args.push(self.b.ins().iconst(types::I64, pack(t)));
+            }
+            call_args.push(self.b.ins().iconst(types::I64, pack(tr)));
+            call_args.push(self.b.ins().iconst(types::I64, op));
+            let call = self.b.ins().call(f, &call_args);
+            let r = self.b.inst_results(call)[0];
+            let r = self.b.ins().ireduce(types::I32, r);
+            out = self.b.ins().insertlane(out, r, lane);
+        }
+        out
+    }
+
+    fn convert(&mut self, a: ClValue, ta: Type, tr: Type) -> ClValue {
+        match (ta, tr) {
+            (_, Type::Bool) => {
+                let z = self.splat(0);
+                self.b.ins().icmp(IntCC::NotEqual, a, z)
+            }
+            (Type::Bool, Type::Fixed(r)) => {
+                let one = self.splat(r.one_raw());
+                self.b.ins().band(a, one)
+            }
+            (Type::Fixed(f), Type::Fixed(r)) => {
+                let k = r.frac_bits as i64 - f.frac_bits as i64;
+                if k >= 0 {
+                    // Values past [lo, hi] overflow the shift: they saturate to the ends.
+                    let lo = -((-(r.min_raw() as i128)) >> k);
+                    let hi = (r.max_raw() as i128) >> k;
+                    if k == 0 {
+                        return self.clamp(a, f, lo, hi);
+                    }
+                    let shifted = if k >= 32 { self.splat(0) } else { self.b.ins().ishl_imm_u(a, k) };
+                    self.saturate_shifted(a, shifted, f, lo, hi, r)
+                } else {
+                    let s = -k;
+                    let shifted = if s >= 32 {
+                        if f.signed {
+                            self.b.ins().sshr_imm_u(a, 31)
+                        } else {
+                            self.splat(0)
+                        }
+                    } else if f.signed {
+                        self.b.ins().sshr_imm_u(a, s)
+                    } else {
+                        self.b.ins().ushr_imm_u(a, s)
+                    };
+                    // The shifted value fits a signed i32 whatever `f` was.
+                    let domain = Fixed { signed: true, int_bits: 31, frac_bits: 0 };
+                    let lo = (r.min_raw() as i128).max(i32::MIN as i128);
+                    let hi = (r.max_raw() as i128).min(i32::MAX as i128);
+                    self.clamp(shifted, domain, lo, hi)
+                }
+            }
+        }
+    }
+
+    fn inst(&mut self, v: Value, vals: &[ClValue], inputs: &[ClValue], params: &[ClValue]) -> ClValue {
+        let inst = &self.program.insts[v.index()];
+        let ty = inst.ty;
+        let arg = |x: Value| vals[x.index()];
+        let tyof = |x: Value| self.program.ty(x);
+        match inst.op {
+            Op::Input(id) => inputs[id.0 as usize],
+            Op::Param(id) => params[id.0 as usize],
+            Op::Const(raw) => {
+                let raw = if ty == Type::Bool { -raw } else { raw };
+                self.splat(raw)
+            }
+            Op::Unary(op, a) => {
+                let x = arg(a);
+                match (op, ty) {
+                    (UnaryOp::Not, Type::Bool) => self.b.ins().bnot(x),
+                    (UnaryOp::Not, Type::Fixed(f)) => {
+                        let n = self.b.ins().bnot(x);
+                        self.wrap(n, f)
+                    }
+                    (UnaryOp::Neg | UnaryOp::Abs, Type::Fixed(f)) if !f.signed => {
+                        if op == UnaryOp::Neg {
+                            self.splat(0)
+                        } else {
+                            x
+                        }
+                    }
+                    (UnaryOp::Neg | UnaryOp::Abs, Type::Fixed(f)) => {
+                        let r = if op == UnaryOp::Neg { self.b.ins().ineg(x) } else { self.b.ins().iabs(x) };
+                        if f.width() == 32 {
+                            let min = self.splat(i32::MIN as i64);
+                            let is_min = self.b.ins().icmp(IntCC::Equal, x, min);
+                            let max = self.splat(i32::MAX as i64);
+                            self.b.ins().bitselect(is_min, max, r)
+                        } else {
+                            let max = self.splat(f.max_raw());
+                            self.b.ins().smin(r, max)
+                        }
+                    }
+                    (UnaryOp::Sqrt, _) => self.per_lane(self.helpers.unary, &[(x, tyof(a))], ty, 0),
+                    (_, Type::Bool) => unreachable!("verified: only not takes a bool"),
+                }
+            }
+            Op::Binary(op, a, b) => {
+                let (x, y) = (arg(a), arg(b));
+                match op {
+                    BinaryOp::Add | BinaryOp::Sub | BinaryOp::AddWrap | BinaryOp::SubWrap => {
+                        self.add_sub(op, x, y, fixed(ty))
+                    }
+                    BinaryOp::Mul | BinaryOp::MulWrap => {
+                        let (ta, tb) = (fixed(tyof(a)), fixed(tyof(b)));
+                        let wide_unsigned = |t: Fixed| !t.signed && t.width() == 32;
+                        if wide_unsigned(ta) && wide_unsigned(tb) {
+                            self.per_lane(
+                                self.helpers.binary,
+                                &[(x, tyof(a)), (y, tyof(b))],
+                                ty,
+                                crate::helpers::op_code(op),
+                            )
+                        } else {
+                            self.mul(op, x, y, ta, tb, fixed(ty))
+                        }
+                    }
+                    BinaryOp::Div => self.per_lane(
+                        self.helpers.binary,
+                        &[(x, tyof(a)), (y, tyof(b))],
+                        ty,
+                        crate::helpers::op_code(op),
+                    ),
+                    BinaryOp::Min | BinaryOp::Max => {
+                        let f = fixed(ty);
+                        match (op, f.signed) {
+                            (BinaryOp::Min, true) => self.b.ins().smin(x, y),
+                            (BinaryOp::Min, false) => self.b.ins().umin(x, y),
+                            (_, true) => self.b.ins().smax(x, y),
+                            (_, false) => self.b.ins().umax(x, y),
+                        }
+                    }
+                    BinaryOp::And => self.b.ins().band(x, y),
+                    BinaryOp::Or => self.b.ins().bor(x, y),
+                    BinaryOp::Xor => self.b.ins().bxor(x, y),
+                }
+            }
+            Op::Shift(op, a, n) => {
+                let x = arg(a);
+                let f = fixed(ty);
+                match op {
+                    ShiftOp::Shl => {
+                        let s = self.b.ins().ishl_imm_u(x, n as i64);
+                        self.wrap(s, f)
+                    }
+                    ShiftOp::Shr if f.signed => self.b.ins().sshr_imm_u(x, n as i64),
+                    ShiftOp::Shr => self.b.ins().ushr_imm_u(x, n as i64),
+                }
+            }
+            Op::Cmp(op, a, b) => {
+                let signed = fixed(tyof(a)).signed;
+                let cc = match (op, signed) {
+                    (CmpOp::Eq, _) => IntCC::Equal,
+                    (CmpOp::Ne, _) => IntCC::NotEqual,
+                    (CmpOp::Lt, true) => IntCC::SignedLessThan,
+                    (CmpOp::Le, true) => IntCC::SignedLessThanOrEqual,
+                    (CmpOp::Gt, true) => IntCC::SignedGreaterThan,
+                    (CmpOp::Ge, true) => IntCC::SignedGreaterThanOrEqual,
+                    (CmpOp::Lt, false) => IntCC::UnsignedLessThan,
+                    (CmpOp::Le, false) => IntCC::UnsignedLessThanOrEqual,
+                    (CmpOp::Gt, false) => IntCC::UnsignedGreaterThan,
+                    (CmpOp::Ge, false) => IntCC::UnsignedGreaterThanOrEqual,
+                };
+                self.b.ins().icmp(cc, arg(a), arg(b))
+            }
+            Op::Select(c, a, b) => self.b.ins().bitselect(arg(c), arg(a), arg(b)),
+            Op::Convert(a) => self.convert(arg(a), tyof(a), ty),
+        }
+    }
+}
+
+/// Builds the kernel function of `program`.
+pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, config: TargetFrontendConfig) {
+    let ptr = config.pointer_type();
+    let mut fbc = FunctionBuilderContext::new();
+    let mut b = FunctionBuilder::new(func, &mut fbc);
+    let entry = b.create_block();
+    let header = b.create_block();
+    let body = b.create_block();
+    let exit = b.create_block();
+    b.append_block_params_for_function_params(entry);
+    b.append_block_param(header, types::I64);
+    b.switch_to_block(entry);
+    let [ins_ptr, outs_ptr, params_ptr, count] = b.block_params(entry)[..] else {
+        unreachable!("the signature has four parameters")
+    };
+    let flags = MemFlagsData::new();
+    let input_bases: Vec<ClValue> =
+        (0..program.inputs.len()).map(|i| b.ins().load(ptr, flags, ins_ptr, (i * 8) as i32)).collect();
+    let output_bases: Vec<ClValue> =
+        (0..program.outputs.len()).map(|i| b.ins().load(ptr, flags, outs_ptr, (i * 8) as i32)).collect();
+    let params: Vec<ClValue> = (0..program.params.len())
+        .map(|i| {
+            let raw = b.ins().load(types::I32, flags, params_ptr, (i * 4) as i32);
+            b.ins().splat(V, raw)
+        })
+        .collect();
+    let mut l =
+        Lowering { b, program, helpers, splats: HashMap::new(), splats64: HashMap::new(), in_entry: true };
+    let zero = l.b.ins().iconst(types::I64, 0);
+    l.b.ins().jump(header, &[zero.into()]);
+    l.in_entry = false;
+
+    l.b.switch_to_block(header);
+    let i = l.b.block_params(header)[0];
+    let more = l.b.ins().icmp(IntCC::SignedLessThan, i, count);
+    l.b.ins().brif(more, body, &[], exit, &[]);
+
+    l.b.switch_to_block(body);
+    let offset = l.b.ins().imul_imm_u(i, 4);
+    let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
+    let inputs: Vec<ClValue> = input_bases
+        .iter()
+        .zip(&program.inputs)
+        .map(|(&base, input)| {
+            let addr = l.b.ins().iadd(base, offset);
+            let v = l.b.ins().load(V, flags, addr, 0);
+            if input.ty == Type::Bool {
+                // Raw 0 or 1 becomes a lane mask.
+                let z = l.splat(0);
+                l.b.ins().isub(z, v)
+            } else {
+                v
+            }
+        })
+        .collect();
+    let mut vals: Vec<ClValue> = Vec::with_capacity(program.insts.len());
+    for k in 0..program.insts.len() {
+        let v = l.inst(Value(k as u32), &vals, &inputs, &params);
+        vals.push(v);
+    }
+    for (o, &base) in program.outputs.iter().zip(&output_bases) {
+        let mut v = vals[o.value.index()];
+        if program.ty(o.value) == Type::Bool {
+            let one = l.splat(1);
+            v = l.b.ins().band(v, one);
+        }
+        let addr = l.b.ins().iadd(base, offset);
+        l.b.ins().store(flags, v, addr, 0);
+    }
+    let next = l.b.ins().iadd_imm_u(i, 4);
+    l.b.ins().jump(header, &[next.into()]);
+
+    l.b.switch_to_block(exit);
+    l.b.ins().return_(&[]);
+    l.b.seal_all_blocks();
+    l.b.finalize(config);
+}

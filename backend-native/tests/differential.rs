@@ -1,0 +1,49 @@
+//! Bit-exactness: kernels against the interpreter on random programs (every primitive,
+//! random formats from 1 to 32 bits, edge-heavy values, odd lengths).
+
+use tcir::random::{self, Rng, Shape};
+
+fn agree(seed: u64, shape: Shape, len: usize) {
+    let mut rng = Rng::new(seed);
+    let p = random::program(&mut rng, shape);
+    let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
+    let cols = random::inputs(&mut rng, &p, len);
+    let params = random::params(&mut rng, &p);
+    let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+    let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+    let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+    if got != want {
+        for (k, (g, w)) in got.columns.iter().zip(&want.columns).enumerate() {
+            if let Some(px) = (0..len).find(|&i| g[i] != w[i]) {
+                let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
+                panic!(
+                    "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}",
+                    want.names[k], g[px], w[px]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn ten_thousand_random_programs_agree_with_the_interpreter() {
+    // NATIVE_DIFF_PROGRAMS raises the count for a longer run.
+    let count: u64 =
+        std::env::var("NATIVE_DIFF_PROGRAMS").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
+    for seed in 0..count {
+        let shape = Shape {
+            inputs: 1 + (seed as usize % 4),
+            params: seed as usize % 3,
+            insts: 1 + (seed as usize % 40),
+            outputs: 1 + (seed as usize % 4),
+        };
+        agree(seed, shape, [1, 2, 3, 4, 5, 7, 17, 64, 130][seed as usize % 9]);
+    }
+}
+
+#[test]
+fn long_programs_agree_with_the_interpreter() {
+    for seed in 0..100 {
+        agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts: 300, outputs: 4 }, 37);
+    }
+}

@@ -1,0 +1,63 @@
+//! Every stdlib texture through the native backend gives the interpreter's bits, on random
+//! inputs (U, V, D, time, normals, colours) and odd buffer lengths, on one core and on all.
+
+use tcir::random::Rng;
+
+#[test]
+fn stdlib_textures_are_bit_exact_on_random_inputs() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&name);
+        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        for (seed, len) in [(1u64, 1usize), (2, 3), (3, 1000), (4, 16 * 1024 + 5)] {
+            let mut rng = Rng::new(seed * 7919 + name.len() as u64);
+            // Texture-like inputs most of the time, any s15.16 value some of the time.
+            let cols: Vec<Vec<i64>> = p
+                .inputs
+                .iter()
+                .map(|_| {
+                    (0..len)
+                        .map(|_| {
+                            if rng.chance(85) {
+                                rng.range(-8 << 16, 8 << 16)
+                            } else {
+                                tcir::random::raw(&mut rng, tcir::Type::DEFAULT)
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let params = p.default_params();
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+            let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+            assert_eq!(got, want, "{name}, {len} pixels");
+            // The parallel run gives the same bits.
+            let lanes: Vec<Vec<i32>> =
+                cols.iter().map(|c| c.iter().map(|&r| backend_native::to_lane(r)).collect()).collect();
+            let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
+            assert_eq!(
+                kernel.run_parallel(&params, &lane_refs, len).expect("runs"),
+                kernel.run(&params, &lane_refs, len).expect("runs"),
+                "{name}: parallel and serial runs differ"
+            );
+        }
+    }
+}
+
+#[test]
+fn uniforms_change_without_recompiling() {
+    let p = tcasm_tests::compile_stdlib("stripes.tc");
+    let kernel = backend_native::compile(&p).expect("compiles");
+    let duty = p.param_id("duty").expect("a duty parameter").0 as usize;
+    let u: Vec<i64> = (0..64).map(|i| i * 4096).collect();
+    let d = vec![0i64; 64];
+    let cols: Vec<&[i64]> =
+        p.inputs.iter().map(|i| if i.name == "U" { u.as_slice() } else { d.as_slice() }).collect();
+    for value in [0, 1 << 14, 1 << 15, 3 << 14, 1 << 16] {
+        let mut params = p.default_params();
+        params[duty] = value;
+        let want = tcir::interp::run(&p, &params, &cols, 64).expect("runs");
+        assert_eq!(kernel.run_canonical(&params, &cols, 64).expect("runs"), want);
+    }
+}
