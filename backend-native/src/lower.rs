@@ -281,6 +281,53 @@ impl Lowering<'_, '_> {
         }
     }
 
+    /// `div` lane by lane in scalar 64-bit code: floor((a << e) / b), saturated, with the
+    /// definition's results for a zero divisor. No call, so no vector register is spilled.
+    fn div_inline(&mut self, x: ClValue, y: ClValue, ta: Fixed, tb: Fixed, tr: Fixed, e: i64) -> ClValue {
+        let mut out = self.splat(0);
+        for lane in 0..4u8 {
+            let extend = |b: &mut FunctionBuilder<'_>, v: ClValue, t: Fixed| {
+                let l = b.ins().extractlane(v, lane);
+                if t.signed {
+                    b.ins().sextend(types::I64, l)
+                } else {
+                    b.ins().uextend(types::I64, l)
+                }
+            };
+            let a = extend(&mut self.b, x, ta);
+            let d = extend(&mut self.b, y, tb);
+            let n = self.b.ins().ishl_imm_u(a, e);
+            let zero = self.b.ins().iconst(types::I64, 0);
+            let one = self.b.ins().iconst(types::I64, 1);
+            let d_is_zero = self.b.ins().icmp(IntCC::Equal, d, zero);
+            let safe_d = self.b.ins().select(d_is_zero, one, d);
+            let q = self.b.ins().sdiv(n, safe_d);
+            let r = self.b.ins().srem(n, safe_d);
+            // Round towards −∞: one less where there is a remainder of the other sign.
+            let has_r = self.b.ins().icmp(IntCC::NotEqual, r, zero);
+            let signs = self.b.ins().bxor(n, safe_d);
+            let differ = self.b.ins().icmp(IntCC::SignedLessThan, signs, zero);
+            let adjust = self.b.ins().band(has_r, differ);
+            let adjust = self.b.ins().uextend(types::I64, adjust);
+            let q = self.b.ins().isub(q, adjust);
+            let (min, max) = (
+                self.b.ins().iconst(types::I64, tr.min_raw()),
+                self.b.ins().iconst(types::I64, tr.max_raw()),
+            );
+            let q = self.b.ins().smax(q, min);
+            let q = self.b.ins().smin(q, max);
+            // a / 0: the maximum for a > 0, the minimum for a < 0, 0 for 0.
+            let pos = self.b.ins().icmp(IntCC::SignedGreaterThan, a, zero);
+            let neg = self.b.ins().icmp(IntCC::SignedLessThan, a, zero);
+            let by_zero = self.b.ins().select(neg, min, zero);
+            let by_zero = self.b.ins().select(pos, max, by_zero);
+            let q = self.b.ins().select(d_is_zero, by_zero, q);
+            let q = self.b.ins().ireduce(types::I32, q);
+            out = self.b.ins().insertlane(out, q, lane);
+        }
+        out
+    }
+
     /// Calls a helper lane by lane: `f(a, b, ta, tb, tr, op)` or `f(a, ta, tr, op)`.
     fn per_lane(&mut self, f: FuncRef, args: &[(ClValue, Type)], tr: Type, op: i64) -> ClValue {
         let mut out = self.splat(0);
@@ -414,12 +461,17 @@ impl Lowering<'_, '_> {
                             self.mul(op, x, y, ta, tb, fixed(ty))
                         }
                     }
-                    BinaryOp::Div => self.per_lane(
-                        self.helpers.binary,
-                        &[(x, tyof(a)), (y, tyof(b))],
-                        ty,
-                        crate::helpers::op_code(op),
-                    ),
+                    BinaryOp::Div => {
+                        let (ta, tb, tr) = (fixed(tyof(a)), fixed(tyof(b)), fixed(ty));
+                        let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
+                        // Inline where the scaled dividend fits 63 bits; else the definition.
+                        if (0..=31).contains(&e) && ta.width() as i64 + e <= 62 {
+                            self.div_inline(x, y, ta, tb, tr, e)
+                        } else {
+                            let args = [(x, tyof(a)), (y, tyof(b))];
+                            self.per_lane(self.helpers.binary, &args, ty, crate::helpers::op_code(op))
+                        }
+                    }
                     BinaryOp::Min | BinaryOp::Max => {
                         let f = fixed(ty);
                         match (op, f.signed) {

@@ -7,6 +7,7 @@
 //! together, and no input makes the assembler panic.
 
 pub mod ast;
+pub mod competitors;
 pub mod diag;
 pub mod expand;
 pub mod lexer;

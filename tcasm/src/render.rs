@@ -4,7 +4,7 @@
 
 use crate::registers::{self, Default};
 use std::path::Path;
-use tcir::interp::{self, InterpError};
+use tcir::interp;
 use tcir::Program;
 
 const ONE: i64 = 1 << 16;
@@ -82,24 +82,29 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
         .collect()
 }
 
-/// Runs `program` over the surface and returns the shaded image.
-pub fn shade(
-    program: &Program,
-    params: &[i64],
-    s: &Surface,
-    sampling: Sampling,
-) -> Result<Image, InterpError> {
-    shade_with_progress(program, params, s, sampling, &mut |_, _| {})
+/// What runs a program over the pixels.
+#[derive(Clone, Copy, Debug)]
+pub enum Engine<'a> {
+    /// The reference interpreter.
+    Interp,
+    /// A kernel compiled by the native backend (bit-exact with the interpreter).
+    Native(&'a backend_native::Kernel),
+}
+
+/// Runs `program` over the surface with the interpreter and returns the shaded image.
+pub fn shade(program: &Program, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, String> {
+    shade_with_progress(program, Engine::Interp, params, s, sampling, &mut |_, _| {})
 }
 
 /// [`shade`], reporting `(samples done, samples in all)` after each pass over the image.
 pub fn shade_with_progress(
     program: &Program,
+    engine: Engine<'_>,
     params: &[i64],
     s: &Surface,
     sampling: Sampling,
     progress: &mut dyn FnMut(u32, u32),
-) -> Result<Image, InterpError> {
+) -> Result<Image, String> {
     let len = (s.width * s.height) as usize;
     let (n, d) = match sampling {
         Sampling::Filtered => (1, footprint(s)),
@@ -111,7 +116,10 @@ pub fn shade_with_progress(
         for i in 0..n {
             let cols = inputs(program, s, n, (i, j), d);
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let out = interp::run(program, params, &refs, len)?;
+            let out = match engine {
+                Engine::Interp => interp::run(program, params, &refs, len).map_err(|e| e.to_string())?,
+                Engine::Native(k) => k.run_canonical(params, &refs, len).map_err(|e| e.to_string())?,
+            };
             let channel = |name: &str| -> Vec<i64> {
                 if let Some(c) = out.get(name) {
                     return c.to_vec();

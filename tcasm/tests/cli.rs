@@ -172,3 +172,24 @@ fn gallery_renders_every_texture() {
         assert!(dir.join("gallery").join(format!("{t}.png")).exists());
     }
 }
+
+#[test]
+fn native_and_interpreter_renders_are_identical() {
+    for texture in ["stdlib/checker.tc", "stdlib/fire.tc", "stdlib/marble.tc"] {
+        let (a, b) = (scratch("native.png"), scratch("interp.png"));
+        for (path, backend) in [(&a, "native"), (&b, "interp")] {
+            let out = tcasm(&[
+                "render",
+                texture,
+                "-o",
+                path.to_str().expect("utf-8"),
+                "--size",
+                "40x24",
+                "--backend",
+                backend,
+            ]);
+            assert!(out.status.success(), "{}", text(&out.stderr));
+        }
+        assert_eq!(read_png(&a).1, read_png(&b).1, "{texture}");
+    }
+}

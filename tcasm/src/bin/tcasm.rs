@@ -27,6 +27,12 @@ struct Source {
     include: Vec<PathBuf>,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum BackendChoice {
+    Native,
+    Interp,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Check a file and report every error in it (exit code 1 on errors).
@@ -76,6 +82,10 @@ enum Command {
         /// Average N×N point samples per pixel (a reference image for antialiasing).
         #[arg(long, value_name = "N")]
         supersample: Option<u32>,
+        /// What runs the program: the native backend's compiled kernel (the default; it
+        /// gives the interpreter's bits), or the reference interpreter.
+        #[arg(long, value_enum, default_value = "native")]
+        backend: BackendChoice,
     },
     /// Render every stdlib texture into DIR/gallery/ and write DIR/gallery.md.
     Gallery {
@@ -85,7 +95,8 @@ enum Command {
         #[arg(long, default_value = "128")]
         size: u32,
     },
-    /// Measure the interpreter's throughput on texture files (median of several runs).
+    /// Measure throughput on texture files, side by side: the interpreter, the native
+    /// backend on one core and on all, and hand-written Rust where it exists (medians).
     Bench {
         /// Texture files (default: every stdlib texture).
         files: Vec<PathBuf>,
@@ -130,6 +141,59 @@ fn stdlib_textures() -> Vec<PathBuf> {
     files
 }
 
+/// The median wall time of `runs` calls of `f`, after one call to warm up.
+fn median_secs<T>(runs: usize, mut f: impl FnMut() -> T) -> f64 {
+    f();
+    let mut times: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// The hand-written Rust version of a texture, ready to run on its input columns, where
+/// one exists.
+fn competitor<'a>(name: &str, p: &tcir::Program, lanes: &'a [Vec<i32>]) -> Option<Box<dyn FnMut() + 'a>> {
+    use tcasm::competitors::{self, CheckerParams, StripesParams};
+    let col = |n: &str| p.input_id(n).map(|id| lanes[id.0 as usize].as_slice());
+    let param = |n: &str| p.param_id(n).map(|id| p.params[id.0 as usize].default as i32);
+    let len = lanes.first().map(|c| c.len()).unwrap_or(0);
+    match name {
+        "checker" => {
+            let (u, v, d) = (col("U")?, col("V")?, col("D")?);
+            let params = CheckerParams {
+                phase: param("swave_params.0")?,
+                freq: param("swave_params.1")?,
+                duty: param("swave_params.2")?,
+            };
+            let mut out = vec![0; len];
+            Some(Box::new(move || competitors::checker(u, v, d, params, std::hint::black_box(&mut out))))
+        }
+        "stripes" => {
+            let (u, d) = (col("U")?, col("D")?);
+            let params = StripesParams {
+                phase: param("L8C16")?,
+                freq: param("freq")?,
+                duty: param("duty")?,
+                dark: [param("L9C9")?, param("L9C15")?, param("L9C21")?],
+                light: [param("L9C27")?, param("L9C33")?, param("L9C39")?],
+            };
+            let (mut r, mut g, mut b) = (vec![0; len], vec![0; len], vec![0; len]);
+            Some(Box::new(move || competitors::stripes(u, d, params, [&mut r, &mut g, &mut b])))
+        }
+        "noise" => {
+            let (u, v, d) = (col("U")?, col("V")?, col("D")?);
+            let mut out = vec![0; len];
+            Some(Box::new(move || competitors::noise(u, v, d, std::hint::black_box(&mut out))))
+        }
+        _ => None,
+    }
+}
+
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Check { source } => {
@@ -142,7 +206,19 @@ fn run(cli: Cli) -> Result<(), String> {
             print!("{p}");
             Ok(())
         }
-        Command::Render { source, output, size, uv_scale, time, set, point, supersample, frames, fps } => {
+        Command::Render {
+            source,
+            output,
+            size,
+            uv_scale,
+            time,
+            set,
+            point,
+            supersample,
+            frames,
+            fps,
+            backend,
+        } => {
             let program = compile(&source).map_err(|_| String::new())?;
             let mut params = program.default_params();
             for s in &set {
@@ -185,16 +261,28 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| e.to_string())?
                 .progress_chars("=> "),
             );
+            let kernel = match backend {
+                BackendChoice::Native => Some(backend_native::compile(&program).map_err(|e| e.to_string())?),
+                BackendChoice::Interp => None,
+            };
+            let engine = match &kernel {
+                Some(k) => render::Engine::Native(k),
+                None => render::Engine::Interp,
+            };
             let mut images = Vec::new();
             for k in 0..count {
                 // Frame k shows time + k / fps, rounded down to the register's 1/65536 s.
                 let t = surface.time + ((k as i64) << 16) / fps as i64;
                 let frame = Surface { time: t, ..surface };
-                let image =
-                    render::shade_with_progress(&program, &params, &frame, sampling, &mut |done, _| {
-                        bar.set_position(u64::from(k) * u64::from(samples) + u64::from(done))
-                    })
-                    .map_err(|e| e.to_string())?;
+                let image = render::shade_with_progress(
+                    &program,
+                    engine,
+                    &params,
+                    &frame,
+                    sampling,
+                    &mut |done, _| bar.set_position(u64::from(k) * u64::from(samples) + u64::from(done)),
+                )
+                .map_err(|e| e.to_string())?;
                 images.push(image);
             }
             bar.finish_and_clear();
@@ -248,31 +336,61 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Bench { files, size, runs } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
-            println!("{:<16} {:>6} {:>14}", "texture", "insts", "interp Mpx/s");
+            println!(
+                "{:<10} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+                "texture",
+                "insts",
+                "jit ms",
+                "interp",
+                "native1",
+                "nativeN",
+                "rust1",
+                "nat1/intp",
+                "nat1/rust"
+            );
+            println!(
+                "{:<10} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9}",
+                "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
+            );
             for f in files {
                 let program =
                     compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
-                let surface = Surface { width: size, height: size, scale: 8 << 16, time: 0 };
+                let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let kernel = backend_native::compile(&program).map_err(|e| e.to_string())?;
+                let surface = Surface { width: size, height: size, scale: 8 << 16, time: 1 << 15 };
                 let params = program.default_params();
                 let columns = render::surface_inputs(&program, &surface);
                 let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+                let lanes: Vec<Vec<i32>> =
+                    columns.iter().map(|c| c.iter().map(|&v| backend_native::to_lane(v)).collect()).collect();
+                let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
                 let len = (size * size) as usize;
-                let mut times = Vec::new();
-                for _ in 0..runs.max(1) {
-                    let t = Instant::now();
-                    let out =
-                        tcir::interp::run(&program, &params, &inputs, len).map_err(|e| e.to_string())?;
-                    times.push(t.elapsed().as_secs_f64());
-                    std::hint::black_box(out);
-                }
-                times.sort_by(f64::total_cmp);
-                let median = times[times.len() / 2];
-                let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let rate = |secs: f64| len as f64 / secs / 1e6;
+                let interp = median_secs(runs.clamp(1, 5), || {
+                    std::hint::black_box(tcir::interp::run(&program, &params, &inputs, len).map(|_| ()))
+                });
+                let native1 = median_secs(runs, || {
+                    std::hint::black_box(kernel.run(&params, &lane_refs, len).map(|_| ()))
+                });
+                let native_n = median_secs(runs, || {
+                    std::hint::black_box(kernel.run_parallel(&params, &lane_refs, len).map(|_| ()))
+                });
+                let rust = competitor(&name, &program, &lanes).map(|run| median_secs(runs, run));
+                let (rust_text, vs_rust) = match rust {
+                    Some(r) => (format!("{:.2}", rate(r)), format!("{:.2}x", r / native1)),
+                    None => ("-".into(), "-".into()),
+                };
                 println!(
-                    "{:<16} {:>6} {:>14.2}",
+                    "{:<10} {:>6} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
                     name,
                     program.insts.len(),
-                    (size * size) as f64 / median / 1e6
+                    kernel.compile_time.as_secs_f64() * 1e3,
+                    rate(interp),
+                    rate(native1),
+                    rate(native_n),
+                    rust_text,
+                    interp / native1,
+                    vs_rust
                 );
             }
             Ok(())
