@@ -36,14 +36,7 @@ impl Diags {
         message: impl Into<String>,
         label: impl Into<String>,
     ) -> &mut Diagnostic<FileId> {
-        self.list.push(
-            Diagnostic::error().with_message(message.into()).with_labels(vec![Label::primary(
-                loc.file,
-                loc.span.clone(),
-            )
-            .with_message(label.into())]),
-        );
-        self.list.last_mut().expect("just pushed")
+        self.push(Diagnostic::error(), loc, message.into(), label.into())
     }
 
     /// Adds a warning: the program still compiles.
@@ -53,13 +46,18 @@ impl Diags {
         message: impl Into<String>,
         label: impl Into<String>,
     ) -> &mut Diagnostic<FileId> {
-        self.list.push(
-            Diagnostic::warning().with_message(message.into()).with_labels(vec![Label::primary(
-                loc.file,
-                loc.span.clone(),
-            )
-            .with_message(label.into())]),
-        );
+        self.push(Diagnostic::warning(), loc, message.into(), label.into())
+    }
+
+    fn push(
+        &mut self,
+        d: Diagnostic<FileId>,
+        loc: &Loc,
+        message: String,
+        label: String,
+    ) -> &mut Diagnostic<FileId> {
+        let primary = Label::primary(loc.file, loc.span.clone()).with_message(label);
+        self.list.push(d.with_message(message).with_labels(vec![primary]));
         self.list.last_mut().expect("just pushed")
     }
 

@@ -526,6 +526,19 @@ impl Builder {
         (index, passed)
     }
 
+    /// Where x (clamped to [0, 1]) falls among `spans` equal segments: the fraction of its
+    /// segment it has covered, and the boundaries it has passed (for [`Builder::pick`]).
+    fn unit_segment(&mut self, x: Value, spans: usize) -> (Value, Vec<Value>) {
+        let ty = self.ty(x);
+        let f = self.fixed_of(x);
+        let (zero, one) = (self.c(ty, 0), self.int_const(f, 1));
+        let x = self.clamp(x, zero, one);
+        let n = self.int_const(f, spans as i64);
+        let pos = self.binary_to(BinaryOp::Mul, x, n, ty);
+        let (index, passed) = self.segment(pos, spans);
+        (self.binary(BinaryOp::Sub, pos, index), passed)
+    }
+
     /// Picks `values[i + offset]` for the segment i that `passed` describes.
     fn pick(&mut self, passed: &[Value], values: &[Value], offset: usize) -> Value {
         let mut v = values[offset];
@@ -540,13 +553,7 @@ impl Builder {
     pub fn spline(&mut self, x: Value, knots: &[Value]) -> Value {
         let ty = self.ty(x);
         let f = self.fixed_of(x);
-        let spans = knots.len() - 3;
-        let (zero, one) = (self.c(ty, 0), self.int_const(f, 1));
-        let x = self.clamp(x, zero, one);
-        let n = self.int_const(f, spans as i64);
-        let pos = self.binary_to(BinaryOp::Mul, x, n, ty);
-        let (index, passed) = self.segment(pos, spans);
-        let t = self.binary(BinaryOp::Sub, pos, index);
+        let (t, passed) = self.unit_segment(x, knots.len() - 3);
         let p: Vec<Value> = (0..4).map(|k| self.pick(&passed, knots, k)).collect();
         // 2·p(t) = 2p1 + (p2 − p0)t + (2p0 − 5p1 + 4p2 − p3)t² + (3p1 − p0 − 3p2 + p3)t³.
         let k = |b: &mut Builder, n: i64| b.int_const(f, n);
@@ -576,15 +583,7 @@ impl Builder {
     /// A piecewise-linear table lookup: `entries` (at least two) spaced evenly over x in
     /// [0, 1], x clamped to that range.
     pub fn table(&mut self, x: Value, entries: &[Value]) -> Value {
-        let ty = self.ty(x);
-        let f = self.fixed_of(x);
-        let spans = entries.len() - 1;
-        let (zero, one) = (self.c(ty, 0), self.int_const(f, 1));
-        let x = self.clamp(x, zero, one);
-        let n = self.int_const(f, spans as i64);
-        let pos = self.binary_to(BinaryOp::Mul, x, n, ty);
-        let (index, passed) = self.segment(pos, spans);
-        let t = self.binary(BinaryOp::Sub, pos, index);
+        let (t, passed) = self.unit_segment(x, entries.len() - 1);
         let a = self.pick(&passed, entries, 0);
         let b = self.pick(&passed, entries, 1);
         self.lerp(a, b, t)
