@@ -328,6 +328,43 @@ impl Lowering<'_, '_> {
         out
     }
 
+    /// `sqrt` lane by lane in scalar code: isqrt(a << e), saturated; 0 where a ≤ 0. The root
+    /// of an integer below 2^52 is taken in f64 (correctly rounded, so within one of the
+    /// integer root) and then made exact by integer comparison: the bits are the
+    /// definition's, and no call spills the vector registers.
+    fn sqrt_inline(&mut self, x: ClValue, ta: Fixed, tr: Fixed, e: i64) -> ClValue {
+        let mut out = self.splat(0);
+        for lane in 0..4u8 {
+            let l = self.b.ins().extractlane(x, lane);
+            let a = if ta.signed {
+                self.b.ins().sextend(types::I64, l)
+            } else {
+                self.b.ins().uextend(types::I64, l)
+            };
+            let zero = self.b.ins().iconst(types::I64, 0);
+            let positive = self.b.ins().icmp(IntCC::SignedGreaterThan, a, zero);
+            let a = self.b.ins().select(positive, a, zero);
+            let n = self.b.ins().ishl_imm_u(a, e);
+            let nf = self.b.ins().fcvt_from_sint(types::F64, n);
+            let rf = self.b.ins().sqrt(nf);
+            let r = self.b.ins().fcvt_to_sint_sat(types::I64, rf);
+            // r is within one of isqrt(n): step down if r² > n, up if (r + 1)² ≤ n.
+            let rr = self.b.ins().imul(r, r);
+            let over = self.b.ins().icmp(IntCC::SignedGreaterThan, rr, n);
+            let down = self.b.ins().uextend(types::I64, over);
+            let r = self.b.ins().isub(r, down);
+            let r1 = self.b.ins().iadd_imm_u(r, 1);
+            let rr1 = self.b.ins().imul(r1, r1);
+            let under = self.b.ins().icmp(IntCC::SignedLessThanOrEqual, rr1, n);
+            let r = self.b.ins().select(under, r1, r);
+            let max = self.b.ins().iconst(types::I64, tr.max_raw());
+            let r = self.b.ins().smin(r, max);
+            let r = self.b.ins().ireduce(types::I32, r);
+            out = self.b.ins().insertlane(out, r, lane);
+        }
+        out
+    }
+
     /// Calls a helper lane by lane: `f(a, b, ta, tb, tr, op)` or `f(a, ta, tr, op)`.
     fn per_lane(&mut self, f: FuncRef, args: &[(ClValue, Type)], tr: Type, op: i64) -> ClValue {
         let mut out = self.splat(0);
@@ -437,7 +474,16 @@ impl Lowering<'_, '_> {
                             self.b.ins().smin(r, max)
                         }
                     }
-                    (UnaryOp::Sqrt, _) => self.per_lane(self.helpers.unary, &[(x, tyof(a))], ty, 0),
+                    (UnaryOp::Sqrt, _) => {
+                        let (ta, tr) = (fixed(tyof(a)), fixed(ty));
+                        let e = 2 * tr.frac_bits as i64 - ta.frac_bits as i64;
+                        // Inline where the scaled radicand stays below 2^52; else the definition.
+                        if (0..=31).contains(&e) && ta.width() as i64 + e <= 52 {
+                            self.sqrt_inline(x, ta, tr, e)
+                        } else {
+                            self.per_lane(self.helpers.unary, &[(x, tyof(a))], ty, 0)
+                        }
+                    }
                     (_, Type::Bool) => unreachable!("verified: only not takes a bool"),
                 }
             }

@@ -47,3 +47,39 @@ fn long_programs_agree_with_the_interpreter() {
         agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts: 300, outputs: 4 }, 37);
     }
 }
+
+/// `sqrt` and `div` between many formats, on values at the range edges and around perfect
+/// squares, where the inline code's fix-ups matter.
+#[test]
+fn sqrt_and_div_agree_across_formats() {
+    use tcir::{BinaryOp, Builder, Type};
+    let mut rng = Rng::new(77);
+    for case in 0..600 {
+        let (ta, tb, tr) = (random::fixed(&mut rng), random::fixed(&mut rng), random::fixed(&mut rng));
+        let mut b = Builder::new("t");
+        let (ia, ib) = (b.declare_input("a", Type::Fixed(ta)), b.declare_input("b", Type::Fixed(tb)));
+        let (a, d) = (b.input(ia), b.input(ib));
+        let s = b.sqrt(a, Type::Fixed(tr));
+        let q = b.binary_to(BinaryOp::Div, a, d, Type::Fixed(tr));
+        b.output("s", s);
+        b.output("q", q);
+        let p = b.finish();
+        let kernel = backend_native::compile(&p).expect("compiles");
+        let mut xs: Vec<i64> = (0..40).map(|_| random::raw(&mut rng, Type::Fixed(ta))).collect();
+        for k in [1i64, 2, 3, 1 << 10, 46340, 65535, 3037000499] {
+            for v in [k * k - 1, k * k, k * k + 1] {
+                if ta.contains(v) {
+                    xs.push(v);
+                }
+            }
+        }
+        let ds: Vec<i64> = (0..xs.len()).map(|_| random::raw(&mut rng, Type::Fixed(tb))).collect();
+        let cols: [&[i64]; 2] = [&xs, &ds];
+        let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
+        assert_eq!(
+            kernel.run_canonical(&[], &cols, xs.len()).expect("runs"),
+            want,
+            "case {case}: {ta} / {tb} -> {tr}"
+        );
+    }
+}
