@@ -35,19 +35,26 @@ impl Loader for FsLoader {
             None => candidates.push(PathBuf::from(name)),
         }
         candidates.extend(self.search.iter().map(|d| d.join(name)));
+        // The first candidate's error is the one to report: it is where the file belongs.
+        let mut first_error = None;
         for path in candidates {
-            if let Ok(text) = std::fs::read_to_string(&path) {
-                let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-                return Ok((key.to_string_lossy().into_owned(), path.to_string_lossy().into_owned(), text));
+            match std::fs::read_to_string(&path) {
+                Ok(text) => {
+                    let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+                    return Ok((
+                        key.to_string_lossy().into_owned(),
+                        path.to_string_lossy().into_owned(),
+                        text,
+                    ));
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
             }
         }
-        let shown = match from.and_then(|f| Path::new(f).parent()) {
-            Some(dir) if !dir.as_os_str().is_empty() => dir.join(name),
-            _ => PathBuf::from(name),
-        };
-        Err(match std::fs::read_to_string(&shown) {
-            Err(e) => format!("cannot read `{name}`: {}", e.kind()),
-            Ok(_) => format!("cannot read `{name}`"),
+        Err(match first_error {
+            Some(e) => format!("cannot read `{name}`: {}", e.kind()),
+            None => format!("cannot read `{name}`"),
         })
     }
 }
