@@ -32,10 +32,9 @@ pub enum RunError {
     InputCount { expected: usize, given: usize },
     #[error("input `{name}` has {given} pixels, expected {expected}")]
     InputLength { name: String, expected: usize, given: usize },
-    #[error("the program has {expected} params, {given} values were given")]
-    ParamCount { expected: usize, given: usize },
-    #[error("param `{name}` holds {raw}, outside its type {ty}")]
-    ParamRange { name: String, raw: i64, ty: String },
+    /// Parameters of the wrong count or range, as the interpreter reports them.
+    #[error(transparent)]
+    Params(#[from] tcir::interp::InterpError),
 }
 
 /// A compiled program.
@@ -93,14 +92,7 @@ impl Kernel {
                 });
             }
         }
-        if params.len() != p.params.len() {
-            return Err(RunError::ParamCount { expected: p.params.len(), given: params.len() });
-        }
-        for (q, &raw) in p.params.iter().zip(params) {
-            if !q.ty.contains(raw) {
-                return Err(RunError::ParamRange { name: q.name.clone(), raw, ty: q.ty.to_string() });
-            }
-        }
+        tcir::interp::check_params(p, params)?;
         Ok(params.iter().map(|&r| to_lane(r)).collect())
     }
 

@@ -113,6 +113,20 @@ pub fn run(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> 
     Ok(Outputs { names: program.outputs.iter().map(|o| o.name.clone()).collect(), columns })
 }
 
+/// Checks one raw value per parameter, each in its type's range: what every engine needs
+/// before it runs a program.
+pub fn check_params(program: &Program, params: &[i64]) -> Result<(), InterpError> {
+    if params.len() != program.params.len() {
+        return Err(InterpError::ParamCount { expected: program.params.len(), given: params.len() });
+    }
+    for (p, &raw) in program.params.iter().zip(params) {
+        if !p.ty.contains(raw) {
+            return Err(InterpError::ParamRange { name: p.name.clone(), raw, ty: p.ty.to_string() });
+        }
+    }
+    Ok(())
+}
+
 fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<(), InterpError> {
     if inputs.len() != program.inputs.len() {
         return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
@@ -134,13 +148,6 @@ fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Re
             });
         }
     }
-    if params.len() != program.params.len() {
-        return Err(InterpError::ParamCount { expected: program.params.len(), given: params.len() });
-    }
-    for (p, &raw) in program.params.iter().zip(params) {
-        if !p.ty.contains(raw) {
-            return Err(InterpError::ParamRange { name: p.name.clone(), raw, ty: p.ty.to_string() });
-        }
-    }
+    check_params(program, params)?;
     Ok(())
 }
