@@ -40,8 +40,9 @@ fn err(e: impl std::fmt::Display) -> CompileError {
     CompileError::Cranelift(e.to_string())
 }
 
-/// Compiles `program` (verified) into machine code for this processor.
-pub(crate) fn compile(program: &Program) -> Result<Code, CompileError> {
+/// Compiles `program` (verified) into machine code for this processor, with its listing
+/// where asked for.
+pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Option<String>), CompileError> {
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").map_err(err)?;
     flags.set("is_pic", "false").map_err(err)?;
@@ -74,8 +75,10 @@ pub(crate) fn compile(program: &Program) -> Result<Code, CompileError> {
         unary: module.declare_func_in_func(unary, &mut ctx.func),
     };
     lower::build(&mut ctx.func, program, helpers, module.target_config());
+    ctx.set_disasm(disassemble);
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
+    let listing = ctx.compiled_code().and_then(|c| c.vcode.clone()).filter(|_| disassemble);
     module.clear_context(&mut ctx);
     module.finalize_definitions().map_err(err)?;
     let code = module.get_finalized_function(id);
@@ -83,7 +86,7 @@ pub(crate) fn compile(program: &Program) -> Result<Code, CompileError> {
     // signature `KernelFn` describes (lower::signature, the platform's default calling
     // convention), and it stays mapped until `Code` is dropped.
     let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
-    Ok(Code { module: Some(module), func })
+    Ok((Code { module: Some(module), func }, listing))
 }
 
 /// Runs a kernel over `count` pixels (a multiple of 4) of checked buffers.

@@ -42,7 +42,8 @@ pub enum RunError {
 pub struct Kernel {
     code: jit::Code,
     program: Program,
-    /// How long compilation took.
+    disassembly: Option<String>,
+    /// How long compilation took (the optimizer's passes included).
     pub compile_time: Duration,
 }
 
@@ -50,14 +51,42 @@ pub struct Kernel {
 /// small enough to balance the cores.
 const TILE: usize = 16 * 1024;
 
-/// Compiles a program.
+/// How a program is compiled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// Run `tcir::passes::optimize` first (the default). Off, the kernel computes the
+    /// program exactly as written, which isolates the backend in differential tests.
+    pub optimize: bool,
+    /// Keep a listing of the generated machine code ([`Kernel::disassembly`]).
+    pub disassemble: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { optimize: true, disassemble: false }
+    }
+}
+
+/// Compiles a program with the default [`Options`].
 pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
+    compile_with(program, Options::default())
+}
+
+/// Compiles a program.
+pub fn compile_with(program: &Program, options: Options) -> Result<Kernel, CompileError> {
     tcir::verify::verify(program).map_err(|errors| {
         CompileError::Invalid(errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))
     })?;
     let start = Instant::now();
-    let code = jit::compile(program)?;
-    Ok(Kernel { code, program: program.clone(), compile_time: start.elapsed() })
+    let optimized;
+    let body = if options.optimize {
+        optimized = tcir::passes::optimize(program);
+        &optimized
+    } else {
+        program
+    };
+    let (code, disassembly) = jit::compile(body, options.disassemble)?;
+    Ok(Kernel { code, program: program.clone(), disassembly, compile_time: start.elapsed() })
 }
 
 /// A raw value as a buffer holds it.
@@ -76,6 +105,12 @@ pub fn from_lane(v: i32, ty: Type) -> i64 {
 impl Kernel {
     pub fn program(&self) -> &Program {
         &self.program
+    }
+
+    /// The generated code as Cranelift's listing of it (x86-64 instructions, virtual
+    /// register names resolved), where compiled with [`Options::disassemble`].
+    pub fn disassembly(&self) -> Option<&str> {
+        self.disassembly.as_deref()
     }
 
     fn check(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<i32>, RunError> {

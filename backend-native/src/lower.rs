@@ -17,6 +17,7 @@ use cranelift_codegen::ir::{
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use std::collections::HashMap;
+use tcir::passes::ranges::{self, Range};
 use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
 
 const V: ClType = types::I32X4;
@@ -53,6 +54,10 @@ pub(crate) fn signature(ptr: ClType, call_conv: CallConv) -> Signature {
 struct Lowering<'a, 'b> {
     b: FunctionBuilder<'b>,
     program: &'a Program,
+    /// Every value's range: where it shows a bound cannot be passed, no code checks it.
+    ranges: Vec<Range>,
+    /// How many low bits of each value are known to be zero.
+    low_zeros: Vec<u32>,
     helpers: Helpers,
     /// Splatted constants, made once in the entry block.
     splats: HashMap<i32, ClValue>,
@@ -118,8 +123,15 @@ impl Lowering<'_, '_> {
     /// Clamps a canonical value of `from` to [lo, hi] (given as exact integers), skipping
     /// the bounds `from` cannot pass.
     fn clamp(&mut self, v: ClValue, from: Fixed, lo: i128, hi: i128) -> ClValue {
-        let (fmin, fmax) = (from.min_raw() as i128, from.max_raw() as i128);
-        let unsigned32 = !from.signed && from.width() == 32;
+        let known = Range::new(from.min_raw() as i128, from.max_raw() as i128);
+        self.clamp_known(v, known, lo, hi)
+    }
+
+    /// Clamps a lane value known to lie in `known` (a range of `i32`s, or of `u32`s read as
+    /// their bit patterns) to [lo, hi], checking only the bounds it can pass.
+    fn clamp_known(&mut self, v: ClValue, known: Range, lo: i128, hi: i128) -> ClValue {
+        let (fmin, fmax) = (known.lo, known.hi);
+        let unsigned32 = fmax > i32::MAX as i128;
         let mut v = v;
         if lo > fmin {
             let c = self.splat(lo as i64);
@@ -132,19 +144,19 @@ impl Lowering<'_, '_> {
         v
     }
 
-    /// `shifted` is `v << k` where `v` (canonical in `from`) lies in [lo, hi]; outside it,
-    /// the result type's minimum or maximum.
+    /// `shifted` is `v << k` where `v` (known to lie in `known`) lies in [lo, hi]; outside
+    /// it, the result type's minimum or maximum.
     fn saturate_shifted(
         &mut self,
         v: ClValue,
         shifted: ClValue,
-        from: Fixed,
+        known: Range,
         lo: i128,
         hi: i128,
         r: Fixed,
     ) -> ClValue {
-        let (fmin, fmax) = (from.min_raw() as i128, from.max_raw() as i128);
-        let unsigned32 = !from.signed && from.width() == 32;
+        let (fmin, fmax) = (known.lo, known.hi);
+        let unsigned32 = fmax > i32::MAX as i128;
         let mut out = shifted;
         if hi < fmax {
             let h = self.splat(hi as i64);
@@ -163,9 +175,13 @@ impl Lowering<'_, '_> {
         out
     }
 
-    fn add_sub(&mut self, op: BinaryOp, a: ClValue, b: ClValue, t: Fixed) -> ClValue {
+    fn add_sub(&mut self, op: BinaryOp, a: ClValue, b: ClValue, t: Fixed, fits: bool) -> ClValue {
         let add = matches!(op, BinaryOp::Add | BinaryOp::AddWrap);
         let r = if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) };
+        if fits {
+            // The exact result is in range: nothing to saturate or wrap.
+            return r;
+        }
         if matches!(op, BinaryOp::AddWrap | BinaryOp::SubWrap) {
             return self.wrap(r, t);
         }
@@ -215,15 +231,6 @@ impl Lowering<'_, '_> {
         }
     }
 
-    /// Clamps 64-bit lanes (signed) to [lo, hi].
-    fn clamp64(&mut self, v: ClValue, lo: i64, hi: i64) -> ClValue {
-        let (l, h) = (self.splat64(lo), self.splat64(hi));
-        let below = self.b.ins().icmp(IntCC::SignedLessThan, v, l);
-        let v = self.b.ins().bitselect(below, l, v);
-        let above = self.b.ins().icmp(IntCC::SignedGreaterThan, v, h);
-        self.b.ins().bitselect(above, h, v)
-    }
-
     /// Joins the low halves of the 64-bit lanes of `lo` and `hi` into one `i32x4`.
     fn narrow(&mut self, lo: ClValue, hi: ClValue) -> ClValue {
         let flags = MemFlagsData::new().with_endianness(Endianness::Little);
@@ -238,47 +245,135 @@ impl Lowering<'_, '_> {
         self.b.ins().bitcast(V, flags, s)
     }
 
-    fn mul(&mut self, op: BinaryOp, a: ClValue, b: ClValue, ta: Fixed, tb: Fixed, tr: Fixed) -> ClValue {
-        let k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
+    /// A product, rounded down to the result's fraction bits (`k` of them dropped, or `-k`
+    /// added), saturated or wrapped. The operands' ranges choose the machine arithmetic:
+    /// a product that fits 32 bits is one `pmulld`; otherwise each pair of lanes is
+    /// multiplied exactly in 64 bits (`pmuldq`), and only the bounds the product can pass
+    /// are checked.
+    fn mul(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue) -> ClValue {
+        let Op::Binary(op, ..) = self.program.insts[v.index()].op else { unreachable!("a product") };
+        let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
+        let mut k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
+        let (mut ra, mut rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let (mut x, mut y) = (x, y);
+        // An operand that is a multiple of 2^n (a floor, a shifted value) is divided by it
+        // first, exactly, and the product needs n fewer bits: `floor(x) * d` becomes one
+        // 32-bit multiply.
+        if k > 0 {
+            for (v, t, r, z) in [
+                (&mut x, ta, &mut ra, self.low_zeros[a.index()]),
+                (&mut y, tb, &mut rb, self.low_zeros[b.index()]),
+            ] {
+                let n = (z as i64).min(k).min(31);
+                if n > 0 {
+                    *v = if t.signed {
+                        self.b.ins().sshr_imm_u(*v, n)
+                    } else {
+                        self.b.ins().ushr_imm_u(*v, n)
+                    };
+                    *r = r.shifted_right(n as u32);
+                    k -= n;
+                }
+            }
+        }
+        let corners = [ra.lo * rb.lo, ra.lo * rb.hi, ra.hi * rb.lo, ra.hi * rb.hi];
+        let product = Range::new(*corners.iter().min().unwrap(), *corners.iter().max().unwrap());
+        let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
+        let wrap = op == BinaryOp::MulWrap;
+        let fits =
+            ranges::fits(self.program, &self.ranges, &self.program.insts[v.index()].op, Type::Fixed(tr));
+
+        // The low 32 bits of the product are the product modulo 2^32, whatever the operands.
+        if k == 0 && (wrap || fits) {
+            let p = self.b.ins().imul(x, y);
+            return if fits { p } else { self.wrap(p, tr) };
+        }
+        if (0..=31).contains(&k) {
+            let signed = product.within(Range::new(i32::MIN as i128, i32::MAX as i128));
+            let unsigned = k > 0 && product.within(Range::new(0, u32::MAX as i128));
+            if signed || unsigned {
+                let p = self.b.ins().imul(x, y);
+                let q = if signed { self.b.ins().sshr_imm_u(p, k) } else { self.b.ins().ushr_imm_u(p, k) };
+                let known = product.shifted_right(k as u32);
+                return if fits {
+                    q
+                } else if wrap {
+                    self.wrap(q, tr)
+                } else {
+                    self.clamp_known(q, known, tmin, tmax)
+                };
+            }
+        }
+
         let halves: Vec<ClValue> = [false, true]
             .iter()
             .map(|&high| {
-                let (x, y) = (self.widen(a, ta, high), self.widen(b, tb, high));
+                let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
+                // Exact in i64: at most one operand is a 32-bit unsigned value, so |p| < 2^63.
                 let p = self.b.ins().imul(x, y);
                 if k >= 0 {
-                    // Exact in i64: at most one operand is a 32-bit unsigned value, so
-                    // |p| < 2^63; shifting right by 63 or more leaves the sign.
-                    let p = self.b.ins().sshr_imm_u(p, k.min(63));
-                    match op {
-                        BinaryOp::Mul => self.clamp64(p, tr.min_raw(), tr.max_raw()),
-                        _ => p,
+                    // Bits k.. of the product: a logical shift gives the low 32 of them
+                    // exactly, and the bounds are compared on the product itself.
+                    let q = if k <= 32 {
+                        self.b.ins().ushr_imm_u(p, k)
+                    } else {
+                        self.b.ins().sshr_imm_u(p, k.min(63))
+                    };
+                    if wrap || fits {
+                        return q;
                     }
+                    // floor(p / 2^k) > max exactly when p > max·2^k + 2^k − 1.
+                    let above = (tmax << k) + (1i128 << k) - 1;
+                    let below = (tmin << k) - 1;
+                    self.saturate64(p, q, product, below, above, tmin, tmax)
                 } else {
                     let s = -k;
-                    match op {
-                        BinaryOp::Mul => {
-                            // Products past [lo, hi] overflow the shift: they saturate.
-                            let lo = (-((-(tr.min_raw() as i128)) >> s)) as i64;
-                            let hi = ((tr.max_raw() as i128) >> s) as i64;
-                            let shifted = self.b.ins().ishl_imm_u(p, s);
-                            let (l, h) = (self.splat64(lo), self.splat64(hi));
-                            let (min, max) = (self.splat64(tr.min_raw()), self.splat64(tr.max_raw()));
-                            let over = self.b.ins().icmp(IntCC::SignedGreaterThan, p, h);
-                            let out = self.b.ins().bitselect(over, max, shifted);
-                            let under = self.b.ins().icmp(IntCC::SignedLessThan, p, l);
-                            self.b.ins().bitselect(under, min, out)
-                        }
-                        _ => self.b.ins().ishl_imm_u(p, s),
+                    let shifted = self.b.ins().ishl_imm_u(p, s);
+                    if wrap || fits {
+                        return shifted;
                     }
+                    // Products past [lo, hi] overflow the shift: they saturate.
+                    let lo = -((-tmin) >> s);
+                    let hi = tmax >> s;
+                    self.saturate64(p, shifted, product, lo - 1, hi, tmin, tmax)
                 }
             })
             .collect();
         let r = self.narrow(halves[0], halves[1]);
-        if op == BinaryOp::MulWrap {
+        if wrap && !fits {
             self.wrap(r, tr)
         } else {
             r
         }
+    }
+
+    /// `q` where `below < p <= above`, else `max` (above) or `min` (at or below): 64-bit
+    /// lanes, only the bounds the product's range can pass checked.
+    #[allow(clippy::too_many_arguments)]
+    fn saturate64(
+        &mut self,
+        p: ClValue,
+        q: ClValue,
+        product: Range,
+        below: i128,
+        above: i128,
+        min: i128,
+        max: i128,
+    ) -> ClValue {
+        let mut out = q;
+        if product.hi > above {
+            let h = self.splat64(above as i64);
+            let over = self.b.ins().icmp(IntCC::SignedGreaterThan, p, h);
+            let m = self.splat64(max as i64);
+            out = self.b.ins().bitselect(over, m, out);
+        }
+        if product.lo <= below {
+            let l = self.splat64(below as i64 + 1);
+            let under = self.b.ins().icmp(IntCC::SignedLessThan, p, l);
+            let m = self.splat64(min as i64);
+            out = self.b.ins().bitselect(under, m, out);
+        }
+        out
     }
 
     /// `div` lane by lane in scalar 64-bit code: floor((a << e) / b), saturated, with the
@@ -302,7 +397,9 @@ impl Lowering<'_, '_> {
             let d_is_zero = self.b.ins().icmp(IntCC::Equal, d, zero);
             let safe_d = self.b.ins().select(d_is_zero, one, d);
             let q = self.b.ins().sdiv(n, safe_d);
-            let r = self.b.ins().srem(n, safe_d);
+            // The remainder from the quotient: one multiply, not a second division.
+            let qd = self.b.ins().imul(q, safe_d);
+            let r = self.b.ins().isub(n, qd);
             // Round towards −∞: one less where there is a remainder of the other sign.
             let has_r = self.b.ins().icmp(IntCC::NotEqual, r, zero);
             let signs = self.b.ins().bxor(n, safe_d);
@@ -391,7 +488,8 @@ impl Lowering<'_, '_> {
         out
     }
 
-    fn convert(&mut self, a: ClValue, ta: Type, tr: Type) -> ClValue {
+    /// A conversion of `a` (in range `ra`); `fits` where no value can saturate.
+    fn convert(&mut self, a: ClValue, ta: Type, tr: Type, ra: Range, fits: bool) -> ClValue {
         match (ta, tr) {
             (_, Type::Bool) => {
                 let z = self.splat(0);
@@ -408,10 +506,13 @@ impl Lowering<'_, '_> {
                     let lo = -((-(r.min_raw() as i128)) >> k);
                     let hi = (r.max_raw() as i128) >> k;
                     if k == 0 {
-                        return self.clamp(a, f, lo, hi);
+                        return if fits { a } else { self.clamp_known(a, ra, lo, hi) };
                     }
                     let shifted = if k >= 32 { self.splat(0) } else { self.b.ins().ishl_imm_u(a, k) };
-                    self.saturate_shifted(a, shifted, f, lo, hi, r)
+                    if fits {
+                        return shifted;
+                    }
+                    self.saturate_shifted(a, shifted, ra, lo, hi, r)
                 } else {
                     let s = -k;
                     let shifted = if s >= 32 {
@@ -425,20 +526,28 @@ impl Lowering<'_, '_> {
                     } else {
                         self.b.ins().ushr_imm_u(a, s)
                     };
+                    if fits {
+                        return shifted;
+                    }
                     // The shifted value fits a signed i32 whatever `f` was.
-                    let domain = Fixed { signed: true, int_bits: 31, frac_bits: 0 };
                     let lo = (r.min_raw() as i128).max(i32::MIN as i128);
                     let hi = (r.max_raw() as i128).min(i32::MAX as i128);
-                    self.clamp(shifted, domain, lo, hi)
+                    self.clamp_known(shifted, ra.shifted_right(s as u32), lo, hi)
                 }
             }
         }
     }
 
-    fn inst(&mut self, v: Value, vals: &[ClValue], inputs: &[ClValue], params: &[ClValue]) -> ClValue {
+    fn inst(
+        &mut self,
+        v: Value,
+        vals: &[Option<ClValue>],
+        inputs: &[ClValue],
+        params: &[ClValue],
+    ) -> ClValue {
         let inst = &self.program.insts[v.index()];
         let ty = inst.ty;
-        let arg = |x: Value| vals[x.index()];
+        let arg = |x: Value| vals[x.index()].expect("operands are lowered first");
         let tyof = |x: Value| self.program.ty(x);
         match inst.op {
             Op::Input(id) => inputs[id.0 as usize],
@@ -464,7 +573,9 @@ impl Lowering<'_, '_> {
                     }
                     (UnaryOp::Neg | UnaryOp::Abs, Type::Fixed(f)) => {
                         let r = if op == UnaryOp::Neg { self.b.ins().ineg(x) } else { self.b.ins().iabs(x) };
-                        if f.width() == 32 {
+                        if ranges::fits(self.program, &self.ranges, &inst.op, ty) {
+                            r
+                        } else if f.width() == 32 {
                             let min = self.splat(i32::MIN as i64);
                             let is_min = self.b.ins().icmp(IntCC::Equal, x, min);
                             let max = self.splat(i32::MAX as i64);
@@ -491,7 +602,8 @@ impl Lowering<'_, '_> {
                 let (x, y) = (arg(a), arg(b));
                 match op {
                     BinaryOp::Add | BinaryOp::Sub | BinaryOp::AddWrap | BinaryOp::SubWrap => {
-                        self.add_sub(op, x, y, fixed(ty))
+                        let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
+                        self.add_sub(op, x, y, fixed(ty), fits)
                     }
                     BinaryOp::Mul | BinaryOp::MulWrap => {
                         let (ta, tb) = (fixed(tyof(a)), fixed(tyof(b)));
@@ -504,7 +616,7 @@ impl Lowering<'_, '_> {
                                 crate::helpers::op_code(op),
                             )
                         } else {
-                            self.mul(op, x, y, ta, tb, fixed(ty))
+                            self.mul(v, a, b, x, y)
                         }
                     }
                     BinaryOp::Div => {
@@ -561,7 +673,10 @@ impl Lowering<'_, '_> {
                 self.b.ins().icmp(cc, arg(a), arg(b))
             }
             Op::Select(c, a, b) => self.b.ins().bitselect(arg(c), arg(a), arg(b)),
-            Op::Convert(a) => self.convert(arg(a), tyof(a), ty),
+            Op::Convert(a) => {
+                let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
+                self.convert(arg(a), tyof(a), ty, self.ranges[a.index()], fits)
+            }
         }
     }
 }
@@ -592,8 +707,29 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
             b.ins().splat(V, raw)
         })
         .collect();
-    let mut l =
-        Lowering { b, program, helpers, splats: HashMap::new(), splats64: HashMap::new(), in_entry: true };
+    let ranges = ranges::ranges(program);
+    let low_zeros = ranges::low_zeros(program, &ranges);
+    let mut l = Lowering {
+        b,
+        program,
+        ranges,
+        low_zeros,
+        helpers,
+        splats: HashMap::new(),
+        splats64: HashMap::new(),
+        in_entry: true,
+    };
+    // Values that depend on no input are the same for every pixel: computed once per call,
+    // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
+    let mut uniform = vec![false; program.insts.len()];
+    let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
+    for (k, inst) in program.insts.iter().enumerate() {
+        uniform[k] = !matches!(inst.op, Op::Input(_)) && inst.op.args().iter().all(|a| uniform[a.index()]);
+        if uniform[k] {
+            let v = l.inst(Value(k as u32), &vals, &[], &params);
+            vals[k] = Some(v);
+        }
+    }
     let zero = l.b.ins().iconst(types::I64, 0);
     l.b.ins().jump(header, &[zero.into()]);
     l.in_entry = false;
@@ -621,11 +757,13 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
             }
         })
         .collect();
-    let mut vals: Vec<ClValue> = Vec::with_capacity(program.insts.len());
     for k in 0..program.insts.len() {
-        let v = l.inst(Value(k as u32), &vals, &inputs, &params);
-        vals.push(v);
+        if !uniform[k] {
+            let v = l.inst(Value(k as u32), &vals, &inputs, &params);
+            vals[k] = Some(v);
+        }
     }
+    let vals: Vec<ClValue> = vals.into_iter().map(|v| v.expect("every value lowered")).collect();
     for (o, &base) in program.outputs.iter().zip(&output_bases) {
         let mut v = vals[o.value.index()];
         if program.ty(o.value) == Type::Bool {

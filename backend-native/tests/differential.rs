@@ -3,10 +3,14 @@
 
 use tcir::random::{self, Rng, Shape};
 
+/// Compiles with and without the optimizer on alternate seeds: the first isolates the
+/// backend, the second tests the optimizer and the range-driven lowering it enables.
 fn agree(seed: u64, shape: Shape, len: usize) {
     let mut rng = Rng::new(seed);
     let p = random::program(&mut rng, shape);
-    let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
+    let options = backend_native::Options { optimize: seed % 2 == 0, ..Default::default() };
+    let kernel =
+        backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
     let cols = random::inputs(&mut rng, &p, len);
     let params = random::params(&mut rng, &p);
     let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
@@ -17,8 +21,8 @@ fn agree(seed: u64, shape: Shape, len: usize) {
             if let Some(px) = (0..len).find(|&i| g[i] != w[i]) {
                 let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
                 panic!(
-                    "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}",
-                    want.names[k], g[px], w[px]
+                    "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}\noptimized:\n{}",
+                    want.names[k], g[px], w[px], tcir::passes::optimize(&p)
                 );
             }
         }

@@ -138,9 +138,38 @@ impl Gen<'_> {
         }
     }
 
+    /// A value of narrower range than its type: a mask, a clamp or a shift, as generated
+    /// texture code makes them (so range analysis and what depends on it get exercised).
+    fn narrowed(&mut self) {
+        let a = self.fixed_value();
+        let ty = self.b.ty(a);
+        let f = ty.fixed().expect("a fixed-point value");
+        match self.rng.below(3) {
+            0 => {
+                // Low bits kept (a fraction), or cleared (a floor: a multiple of 2^bits).
+                let bits = self.rng.below(f.width() as u64) as u32;
+                let low = (1i64 << bits) - 1;
+                let mask = if self.rng.chance(50) { low.min(f.max_raw()) } else { f.wrap(!low as i128) };
+                let m = self.b.constant(ty, mask);
+                self.b.binary(BinaryOp::And, a, m);
+            }
+            1 => {
+                let (x, y) = (raw(self.rng, ty), raw(self.rng, ty));
+                let (lo, hi) = (self.b.constant(ty, x.min(y)), self.b.constant(ty, x.max(y)));
+                let m = self.b.binary(BinaryOp::Max, a, lo);
+                self.b.binary(BinaryOp::Min, m, hi);
+            }
+            _ => {
+                let n = self.rng.below(f.width() as u64) as u8;
+                self.b.shift(ShiftOp::Shr, a, n);
+            }
+        }
+    }
+
     fn step(&mut self) {
-        let rng_op = self.rng.below(12);
+        let rng_op = self.rng.below(14);
         match rng_op {
+            12 | 13 => self.narrowed(),
             0 => {
                 let ty = if self.rng.chance(15) { Type::Bool } else { Type::Fixed(fixed(self.rng)) };
                 let r = raw(self.rng, ty);

@@ -1,6 +1,7 @@
 //! The `tcasm` command line.
 
 use clap::{Parser, Subcommand};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -47,6 +48,10 @@ enum Command {
         /// Replace the uniform parameters by constants of their current values.
         #[arg(long)]
         specialize: bool,
+        /// Print the program as the optimizer leaves it (after `--specialize`, if given):
+        /// what the native backend compiles.
+        #[arg(long, short = 'O')]
+        optimize: bool,
     },
     /// Render a texture on a flat, screen-aligned surface to a PNG.
     Render {
@@ -106,6 +111,15 @@ enum Command {
         /// Timed runs per texture; the median is reported.
         #[arg(long, default_value = "9")]
         runs: usize,
+    },
+    /// Print the x86-64 code the native backend generates for a file (Cranelift's
+    /// listing): the kernel's loop, four pixels per iteration.
+    Asm {
+        #[command(flatten)]
+        source: Source,
+        /// Compile the program as written, without the optimizer.
+        #[arg(long)]
+        no_optimize: bool,
     },
     /// List the built-in T-codes.
     Ops,
@@ -200,11 +214,18 @@ fn run(cli: Cli) -> Result<(), String> {
             compile(&source).map_err(|_| String::new())?;
             Ok(())
         }
-        Command::Ir { source, specialize } => {
+        Command::Ir { source, specialize, optimize } => {
             let p = compile(&source).map_err(|_| String::new())?;
             let p = if specialize { tcir::passes::specialize(&p, None) } else { p };
-            print!("{p}");
-            Ok(())
+            let p = if optimize { tcir::passes::optimize(&p) } else { p };
+            // A closed pipe (`tcasm ir … | head`) ends the listing quietly.
+            let mut out = std::io::stdout().lock();
+            match write!(out, "{p}").and_then(|()| out.flush()) {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                    Err(format!("cannot write the IR: {e}"))
+                }
+                _ => Ok(()),
+            }
         }
         Command::Render {
             source,
@@ -337,9 +358,10 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Bench { files, size, runs } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
             println!(
-                "{:<10} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+                "{:<10} {:>6} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
                 "texture",
                 "insts",
+                "opt",
                 "jit ms",
                 "interp",
                 "native1",
@@ -349,14 +371,19 @@ fn run(cli: Cli) -> Result<(), String> {
                 "nat1/rust"
             );
             println!(
-                "{:<10} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9}",
-                "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
+                "{:<10} {:>6} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9}",
+                "", "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
             );
             for f in files {
                 let program =
                     compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
                 let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
                 let kernel = backend_native::compile(&program).map_err(|e| e.to_string())?;
+                // Compilation is timed like the rest: the median of several.
+                let jit = median_secs(runs.clamp(1, 5), || {
+                    std::hint::black_box(backend_native::compile(&program).map(|k| k.compile_time))
+                });
+                let optimized = tcir::passes::optimize(&program).insts.len();
                 let surface = Surface { width: size, height: size, scale: 8 << 16, time: 1 << 15 };
                 let params = program.default_params();
                 let columns = render::surface_inputs(&program, &surface);
@@ -381,10 +408,11 @@ fn run(cli: Cli) -> Result<(), String> {
                     None => ("-".into(), "-".into()),
                 };
                 println!(
-                    "{:<10} {:>6} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
+                    "{:<10} {:>6} {:>6} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
                     name,
                     program.insts.len(),
-                    kernel.compile_time.as_secs_f64() * 1e3,
+                    optimized,
+                    jit * 1e3,
                     rate(interp),
                     rate(native1),
                     rate(native_n),
@@ -394,6 +422,16 @@ fn run(cli: Cli) -> Result<(), String> {
                 );
             }
             Ok(())
+        }
+        Command::Asm { source, no_optimize } => {
+            let program = compile(&source).map_err(|_| String::new())?;
+            let options = backend_native::Options { optimize: !no_optimize, disassemble: true };
+            let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
+            let mut out = std::io::stdout().lock();
+            match write!(out, "{}", kernel.disassembly().unwrap_or_default()).and_then(|()| out.flush()) {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(format!("cannot write: {e}")),
+                _ => Ok(()),
+            }
         }
         Command::Ops => {
             for t in tcasm::tcodes::TCODES {

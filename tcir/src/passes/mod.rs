@@ -1,5 +1,9 @@
-//! Program transformations. Each takes a verified program and returns a verified program.
+//! Program transformations and analyses. Each transformation takes a verified program and
+//! returns a verified program with the same outputs.
 
+mod optimize;
+pub mod ranges;
 mod specialize;
 
+pub use optimize::optimize;
 pub use specialize::specialize;

@@ -1,0 +1,261 @@
+//! Range analysis: for every value, an interval its raw value always lies in, whatever the
+//! inputs and parameters.
+//!
+//! Inputs and parameters may hold anything their types allow (a parameter can change
+//! between frames without recompiling), so only constants and the operations themselves
+//! narrow a range. Every interval is sound: the interpreter never produces a raw value
+//! outside it (tested on random programs). The optimizer uses the intervals to replace
+//! saturating operations that cannot saturate by their cheaper wrapping forms and to drop
+//! clamps that cannot bind; backends use them to pick narrower machine arithmetic.
+
+use crate::ir::{BinaryOp, Op, Program, ShiftOp, UnaryOp, Value};
+use crate::semantics::{isqrt, rescale};
+use crate::types::{Fixed, Type};
+
+/// A closed interval of raw values, `lo <= hi`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Range {
+    pub lo: i128,
+    pub hi: i128,
+}
+
+impl Range {
+    pub fn new(lo: i128, hi: i128) -> Range {
+        debug_assert!(lo <= hi, "an empty range [{lo}, {hi}]");
+        Range { lo, hi }
+    }
+
+    pub fn point(v: i128) -> Range {
+        Range { lo: v, hi: v }
+    }
+
+    /// Every raw value of `ty`.
+    pub fn of_type(ty: Type) -> Range {
+        match ty {
+            Type::Bool => Range::new(0, 1),
+            Type::Fixed(f) => Range::new(f.min_raw() as i128, f.max_raw() as i128),
+        }
+    }
+
+    /// Whether every value of `self` lies in `other`.
+    pub fn within(self, other: Range) -> bool {
+        other.lo <= self.lo && self.hi <= other.hi
+    }
+
+    pub fn contains(self, v: i128) -> bool {
+        self.lo <= v && v <= self.hi
+    }
+
+    fn intersect(self, other: Range) -> Range {
+        Range::new(self.lo.max(other.lo), self.hi.min(other.hi))
+    }
+
+    fn union(self, other: Range) -> Range {
+        Range::new(self.lo.min(other.lo), self.hi.max(other.hi))
+    }
+
+    /// Both ends clamped into `ty`: the range of the saturated value.
+    fn saturate(self, ty: Type) -> Range {
+        let t = Range::of_type(ty);
+        Range::new(self.lo.clamp(t.lo, t.hi), self.hi.clamp(t.lo, t.hi))
+    }
+
+    /// The range of the wrapped value: exact where nothing wraps, else the whole type.
+    fn wrap(self, ty: Type) -> Range {
+        if self.within(Range::of_type(ty)) {
+            self
+        } else {
+            Range::of_type(ty)
+        }
+    }
+
+    /// The range of `x >> k` (rounding down) for `x` in `self`.
+    pub fn shifted_right(self, k: u32) -> Range {
+        self.map(|x| x >> k)
+    }
+
+    /// The image of a monotone (non-decreasing) function.
+    fn map(self, f: impl Fn(i128) -> i128) -> Range {
+        Range::new(f(self.lo), f(self.hi))
+    }
+}
+
+/// The interval of every value of `program`, indexed by value.
+pub fn ranges(program: &Program) -> Vec<Range> {
+    let mut out: Vec<Range> = Vec::with_capacity(program.insts.len());
+    for inst in &program.insts {
+        let r = range_of(program, &out, &inst.op, inst.ty);
+        out.push(r);
+    }
+    out
+}
+
+/// The range of the exact result of `op` before it is saturated or wrapped into `ty`, for
+/// the operations that round down and then saturate or wrap (`add`, `sub`, `mul` and their
+/// wrapping forms, `shl`, `neg`, `abs`, `convert`); `None` for the others. Where it lies
+/// within `ty`, saturating and wrapping both leave the exact result unchanged.
+pub fn exact(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<Range> {
+    let r = |v: Value| ranges[v.index()];
+    let frac = |v: Value| program.ty(v).fixed().map_or(0, |f| f.frac_bits as u32);
+    let tr = ty.fixed()?;
+    Some(match *op {
+        Op::Binary(BinaryOp::Add | BinaryOp::AddWrap, a, b) => {
+            Range::new(r(a).lo + r(b).lo, r(a).hi + r(b).hi)
+        }
+        Op::Binary(BinaryOp::Sub | BinaryOp::SubWrap, a, b) => {
+            Range::new(r(a).lo - r(b).hi, r(a).hi - r(b).lo)
+        }
+        Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, a, b) => {
+            let (x, y) = (r(a), r(b));
+            let corners = [x.lo * y.lo, x.lo * y.hi, x.hi * y.lo, x.hi * y.hi];
+            let lo = *corners.iter().min().expect("four corners");
+            let hi = *corners.iter().max().expect("four corners");
+            Range::new(lo, hi).map(|p| rescale(p, frac(a) + frac(b), tr.frac_bits as u32))
+        }
+        Op::Shift(ShiftOp::Shl, a, n) => r(a).map(|x| x << n),
+        Op::Unary(UnaryOp::Neg, a) => Range::new(-r(a).hi, -r(a).lo),
+        Op::Unary(UnaryOp::Abs, a) => abs(r(a)),
+        Op::Convert(a) if program.ty(a) != Type::Bool => {
+            r(a).map(|x| rescale(x, frac(a), tr.frac_bits as u32))
+        }
+        _ => return None,
+    })
+}
+
+/// Whether the exact result of `op` always lies in `ty` (see [`exact`]): then saturation
+/// and wrapping are both no-ops.
+pub fn fits(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> bool {
+    exact(program, ranges, op, ty).is_some_and(|e| e.within(Range::of_type(ty)))
+}
+
+fn abs(x: Range) -> Range {
+    if x.lo >= 0 {
+        x
+    } else if x.hi <= 0 {
+        Range::new(-x.hi, -x.lo)
+    } else {
+        Range::new(0, x.hi.max(-x.lo))
+    }
+}
+
+/// The smallest `2^n - 1` at or above `v >= 0`: a bound on `or` and `xor` of values up to `v`.
+fn ones_above(v: i128) -> i128 {
+    if v <= 0 {
+        0
+    } else {
+        (1i128 << (128 - v.leading_zeros())) - 1
+    }
+}
+
+/// The range of the result of `op` of type `ty`, given the ranges of earlier values.
+pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range {
+    let r = |v: Value| ranges[v.index()];
+    let whole = Range::of_type(ty);
+    let result = match *op {
+        Op::Input(_) | Op::Param(_) => whole,
+        Op::Const(raw) => Range::point(raw as i128),
+        Op::Cmp(..) => Range::new(0, 1),
+        Op::Select(_, a, b) => r(a).union(r(b)),
+        Op::Convert(a) if ty == Type::Bool => {
+            if r(a).contains(0) {
+                if r(a) == Range::point(0) {
+                    Range::point(0)
+                } else {
+                    Range::new(0, 1)
+                }
+            } else {
+                Range::point(1)
+            }
+        }
+        Op::Convert(a) if program.ty(a) == Type::Bool => {
+            let one = ty.fixed().map_or(1, |f| f.one_raw() as i128);
+            Range::new(0, 1).map(|x| x * one)
+        }
+        Op::Unary(UnaryOp::Not, a) => match ty {
+            Type::Bool => Range::new(1 - r(a).hi, 1 - r(a).lo),
+            // Within the width, the complement is -x - 1 (signed) or max - x (unsigned).
+            Type::Fixed(f) if f.signed => Range::new(-r(a).hi - 1, -r(a).lo - 1),
+            Type::Fixed(f) => Range::new(f.max_raw() as i128 - r(a).hi, f.max_raw() as i128 - r(a).lo),
+        },
+        Op::Unary(UnaryOp::Sqrt, a) => {
+            let (fa, fr) = (fixed(program.ty(a)), fixed(ty));
+            let root = |x: i128| {
+                if x <= 0 {
+                    0
+                } else {
+                    isqrt(rescale(x, fa.frac_bits as u32, 2 * fr.frac_bits as u32) as u128) as i128
+                }
+            };
+            r(a).map(root).saturate(ty)
+        }
+        Op::Binary(BinaryOp::Div, ..) => whole,
+        Op::Binary(BinaryOp::Min, a, b) => Range::new(r(a).lo.min(r(b).lo), r(a).hi.min(r(b).hi)),
+        Op::Binary(BinaryOp::Max, a, b) => Range::new(r(a).lo.max(r(b).lo), r(a).hi.max(r(b).hi)),
+        Op::Binary(BinaryOp::And, a, b) => and(r(a), r(b)).map_or(whole, |x| x.intersect(whole)),
+        Op::Binary(BinaryOp::Or | BinaryOp::Xor, a, b) if r(a).lo >= 0 && r(b).lo >= 0 => {
+            let lo = if matches!(op, Op::Binary(BinaryOp::Or, ..)) { r(a).lo.max(r(b).lo) } else { 0 };
+            Range::new(lo, ones_above(r(a).hi.max(r(b).hi)))
+        }
+        Op::Binary(BinaryOp::Or | BinaryOp::Xor, ..) => whole,
+        Op::Shift(ShiftOp::Shr, a, n) => r(a).map(|x| x >> n),
+        Op::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul, ..)
+        | Op::Unary(UnaryOp::Neg | UnaryOp::Abs, _)
+        | Op::Convert(_) => exact(program, ranges, op, ty).expect("an exact range").saturate(ty),
+        Op::Binary(BinaryOp::AddWrap | BinaryOp::SubWrap | BinaryOp::MulWrap, ..)
+        | Op::Shift(ShiftOp::Shl, ..) => exact(program, ranges, op, ty).expect("an exact range").wrap(ty),
+    };
+    debug_assert!(result.within(whole), "{op:?} gives {result:?}, outside {ty}");
+    result
+}
+
+fn fixed(ty: Type) -> Fixed {
+    ty.fixed().unwrap_or(Fixed { signed: false, int_bits: 1, frac_bits: 0 })
+}
+
+/// `x & y`: nonnegative where either is, and never above a nonnegative operand; a
+/// negative constant mask only clears bits below the sign, so it lowers a value by at most
+/// its complement.
+fn and(x: Range, y: Range) -> Option<Range> {
+    match (x.lo >= 0, y.lo >= 0) {
+        (true, true) => Some(Range::new(0, x.hi.min(y.hi))),
+        (true, false) => Some(Range::new(0, x.hi)),
+        (false, true) => Some(Range::new(0, y.hi)),
+        (false, false) => {
+            let mask =
+                |m: Range, v: Range| (m.lo == m.hi && m.hi < 0).then(|| Range::new(v.lo - !m.lo, v.hi));
+            mask(y, x).or_else(|| mask(x, y))
+        }
+    }
+}
+
+/// For every value, how many of its low bits are known to be zero (up to its width): a
+/// multiple of `2^n` whatever the inputs. A product of such a value needs fewer bits, and
+/// dividing it by `2^n` is exact.
+pub fn low_zeros(program: &Program, ranges: &[Range]) -> Vec<u32> {
+    let mut out: Vec<u32> = Vec::with_capacity(program.insts.len());
+    for inst in &program.insts {
+        let width = inst.ty.width();
+        let z = |v: Value| out[v.index()];
+        let n = match inst.op {
+            Op::Const(raw) => {
+                if raw == 0 {
+                    width
+                } else {
+                    raw.trailing_zeros().min(width)
+                }
+            }
+            Op::Binary(BinaryOp::And, a, b) => z(a).max(z(b)),
+            Op::Binary(BinaryOp::Or | BinaryOp::Xor | BinaryOp::Min | BinaryOp::Max, a, b) => z(a).min(z(b)),
+            Op::Binary(BinaryOp::AddWrap | BinaryOp::SubWrap, a, b) => z(a).min(z(b)),
+            Op::Binary(BinaryOp::Add | BinaryOp::Sub, a, b) if fits(program, ranges, &inst.op, inst.ty) => {
+                z(a).min(z(b))
+            }
+            Op::Select(_, a, b) => z(a).min(z(b)),
+            Op::Shift(ShiftOp::Shl, a, k) => (z(a) + k as u32).min(width),
+            Op::Shift(ShiftOp::Shr, a, k) => z(a).saturating_sub(k as u32),
+            _ => 0,
+        };
+        out.push(if inst.ty == Type::Bool { 0 } else { n });
+    }
+    out
+}

@@ -1,0 +1,125 @@
+//! The optimizer keeps every output's bits, and the analyses are sound: random programs
+//! agree with their optimized forms on random inputs and parameters (edges included), and
+//! no value the interpreter computes falls outside the range the analysis gave it or has a
+//! low bit set that the analysis said was zero.
+
+use tcir::interp;
+use tcir::ir::Output;
+use tcir::passes::{optimize, ranges};
+use tcir::random::{self, Rng, Shape};
+use tcir::{text, verify, Program, Value};
+
+fn run(p: &Program, params: &[i64], cols: &[Vec<i64>], len: usize) -> interp::Outputs {
+    let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+    interp::run(p, params, &refs, len).expect("valid buffers")
+}
+
+#[test]
+fn optimized_programs_compute_the_same_bits() {
+    let mut removed = 0;
+    let mut total = 0;
+    for seed in 0..3000 {
+        let mut rng = Rng::new(seed);
+        let insts = [12, 30, 80][seed as usize % 3];
+        let p = random::program(&mut rng, Shape { insts, ..Shape::default() });
+        let o = optimize(&p);
+        verify::verify(&o).unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{p}\n{o}"));
+        assert_eq!((&o.inputs, &o.params), (&p.inputs, &p.params), "the interface is kept");
+        assert!(o.insts.len() <= p.insts.len());
+        removed += p.insts.len() - o.insts.len();
+        total += p.insts.len();
+        for _ in 0..3 {
+            let len = 67;
+            let cols = random::inputs(&mut rng, &p, len);
+            let params = random::params(&mut rng, &p);
+            assert_eq!(run(&o, &params, &cols, len), run(&p, &params, &cols, len), "seed {seed}\n{p}\n{o}");
+        }
+        // Optimizing twice changes nothing more that matters, and still verifies.
+        let twice = optimize(&o);
+        verify::verify(&twice).unwrap();
+        assert!(twice.insts.len() <= o.insts.len());
+    }
+    // The generator's programs have dead values, repeated operations and constants to
+    // fold, so a working optimizer removes a good share of them.
+    assert!(removed * 10 > total, "removed only {removed} of {total} instructions");
+}
+
+/// Every value of `p` made an output, so the interpreter shows all of them.
+fn expose_all(p: &Program) -> Program {
+    let mut q = p.clone();
+    q.outputs =
+        (0..p.insts.len()).map(|i| Output { name: format!("v{i}"), value: Value(i as u32) }).collect();
+    q
+}
+
+#[test]
+fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
+    for seed in 0..2000 {
+        let mut rng = Rng::new(seed ^ 0x5eed);
+        let p = random::program(&mut rng, Shape { insts: 40, ..Shape::default() });
+        // The optimized form has tighter operations (wrapping forms, folded constants), so
+        // check the analysis on both.
+        for q in [p.clone(), optimize(&p)] {
+            let rs = ranges::ranges(&q);
+            let zs = ranges::low_zeros(&q, &rs);
+            let all = expose_all(&q);
+            for _ in 0..3 {
+                let len = 50;
+                let cols = random::inputs(&mut rng, &q, len);
+                let params = random::params(&mut rng, &q);
+                let out = run(&all, &params, &cols, len);
+                for (i, col) in out.columns.iter().enumerate() {
+                    let r = rs[i];
+                    if let Some(x) = col.iter().find(|&&x| !r.contains(x as i128)) {
+                        panic!("seed {seed}: v{i} = {x} is outside {r:?}\n{q}");
+                    }
+                    let low = (1i128 << zs[i]) - 1;
+                    if let Some(x) = col.iter().find(|&&x| x as i128 & low != 0) {
+                        panic!("seed {seed}: v{i} = {x} is not a multiple of 2^{}\n{q}", zs[i]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn folding_value_numbering_and_ranges_on_a_small_program() {
+    let p = text::parse(
+        "program p
+    input x: s15.16
+    v0: s15.16 = input x
+    v1: s15.16 = const 0.0
+    v2: s15.16 = const 1.0
+    v3: s15.16 = add v0, v1
+    v4: s15.16 = const 0.9999847412109375
+    v5: s15.16 = and v3, v4
+    v6: s15.16 = and v0, v4
+    v7: s15.16 = mul v5, v6
+    v8: s15.16 = add v2, v2
+    v9: s15.16 = min v7, v8
+    v10: s15.16 = add v9, v5
+    v11: bool = cmp.lt v10, v1
+    v12: s15.16 = select v11, v2, v10
+    v13: s15.16 = mul v12, v2
+    output y = v13
+end
+",
+    )
+    .unwrap();
+    let o = optimize(&p);
+    // frac(x) twice is one value; its square lies in [0, 1) so the product cannot saturate
+    // and needs no clamp at 2.0; the sum lies in [0, 2) so it cannot saturate or be negative;
+    // `* 1.0` is the value itself.
+    insta::assert_snapshot!(text::print(&o), @"
+    program p
+        input x: s15.16
+        v0: s15.16 = input x
+        v1: s15.16 = const 0.9999847412109375
+        v2: s15.16 = and v0, v1
+        v3: s15.16 = mul.wrap v2, v2
+        v4: s15.16 = add.wrap v2, v3
+        output y = v4
+    end
+    ");
+}
