@@ -32,6 +32,10 @@ pub enum RunError {
     InputCount { expected: usize, given: usize },
     #[error("input `{name}` has {given} pixels, expected {expected}")]
     InputLength { name: String, expected: usize, given: usize },
+    #[error("the program has {expected} outputs, {given} columns were given")]
+    OutputCount { expected: usize, given: usize },
+    #[error("output `{name}` has {given} pixels, expected {expected}")]
+    OutputLength { name: String, expected: usize, given: usize },
     /// Parameters of the wrong count or range, as the interpreter reports them.
     #[error(transparent)]
     Params(#[from] tcir::interp::InterpError),
@@ -133,11 +137,24 @@ impl Kernel {
 
     /// Runs over `len` pixels on the calling thread. Returns one column per output.
     pub fn run(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<Vec<i32>>, RunError> {
-        let params = self.check(params, inputs, len)?;
         let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
         let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
-        run_span(self.code.func, inputs, &mut views, &params, len);
+        self.run_into(params, inputs, &mut views)?;
         Ok(outs)
+    }
+
+    /// Runs on the calling thread into caller-owned output columns (one per output, each as
+    /// long as the inputs): a renderer reuses its buffers from frame to frame.
+    pub fn run_into(
+        &self,
+        params: &[i64],
+        inputs: &[&[i32]],
+        outputs: &mut [&mut [i32]],
+    ) -> Result<(), RunError> {
+        let len = self.check_outputs(inputs, outputs)?;
+        let params = self.check(params, inputs, len)?;
+        run_span(self.code.func, inputs, outputs, &params, len);
+        Ok(())
     }
 
     /// Runs over `len` pixels, tiles spread over all cores.
@@ -147,12 +164,25 @@ impl Kernel {
         inputs: &[&[i32]],
         len: usize,
     ) -> Result<Vec<Vec<i32>>, RunError> {
-        let params = self.check(params, inputs, len)?;
         let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
+        let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
+        self.run_parallel_into(params, inputs, &mut views)?;
+        Ok(outs)
+    }
+
+    /// [`Kernel::run_into`], tiles spread over all cores.
+    pub fn run_parallel_into(
+        &self,
+        params: &[i64],
+        inputs: &[&[i32]],
+        outputs: &mut [&mut [i32]],
+    ) -> Result<(), RunError> {
+        let len = self.check_outputs(inputs, outputs)?;
+        let params = self.check(params, inputs, len)?;
         let func = self.code.func;
         // Split every output column into tiles, then run tile t of all columns together.
         let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
-        for column in outs.iter_mut() {
+        for column in outputs.iter_mut() {
             for (t, chunk) in column.chunks_mut(TILE).enumerate() {
                 tiles[t].push(chunk);
             }
@@ -163,7 +193,23 @@ impl Kernel {
             let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
             run_span(func, &ins, outputs, &params, end - start);
         });
-        Ok(outs)
+        Ok(())
+    }
+
+    /// The pixel count of a run into `outputs`: one column per program output, each as long
+    /// as the first input (or as the first output where there is no input).
+    fn check_outputs(&self, inputs: &[&[i32]], outputs: &[&mut [i32]]) -> Result<usize, RunError> {
+        let p = &self.program;
+        if outputs.len() != p.outputs.len() {
+            return Err(RunError::OutputCount { expected: p.outputs.len(), given: outputs.len() });
+        }
+        let len = inputs.first().map(|c| c.len()).or_else(|| outputs.first().map(|c| c.len())).unwrap_or(0);
+        for (o, c) in p.outputs.iter().zip(outputs) {
+            if c.len() != len {
+                return Err(RunError::OutputLength { name: o.name.clone(), expected: len, given: c.len() });
+            }
+        }
+        Ok(len)
     }
 
     /// Runs on interpreter-style buffers (canonical `i64` columns) and returns its outputs:

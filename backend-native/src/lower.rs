@@ -9,10 +9,10 @@
 //! by lane.
 
 use cranelift_codegen::cursor::{Cursor, FuncCursor};
-use cranelift_codegen::ir::condcodes::IntCC;
+use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
-    types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
-    Type as ClType, Value as ClValue,
+    types, AbiParam, BlockArg, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData,
+    Signature, Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -376,53 +376,143 @@ impl Lowering<'_, '_> {
         out
     }
 
-    /// `div` lane by lane in scalar 64-bit code: floor((a << e) / b), saturated, with the
-    /// definition's results for a zero divisor. No call, so no vector register is spilled.
-    fn div_inline(&mut self, x: ClValue, y: ClValue, ta: Fixed, tb: Fixed, tr: Fixed, e: i64) -> ClValue {
-        let mut out = self.splat(0);
-        for lane in 0..4u8 {
-            let extend = |b: &mut FunctionBuilder<'_>, v: ClValue, t: Fixed| {
-                let l = b.ins().extractlane(v, lane);
-                if t.signed {
-                    b.ins().sextend(types::I64, l)
+    /// `div`: floor((a << e) / b), saturated, with the definition's results for a zero
+    /// divisor. Only the division itself runs lane by lane (`idiv`); the rounding, the
+    /// saturation and the zero divisor are vector code. Rounding down is a truncating
+    /// division of an adjusted dividend: where the signs differ, floor(n / d) is
+    /// trunc((n + sgn(d) − d) / d).
+    fn div_inline(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
+        let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
+        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let maybe_zero = rb.contains(0);
+        let (zero, one) = (self.splat64(0), self.splat64(1));
+        let halves: Vec<ClValue> = [false, true]
+            .iter()
+            .map(|&high| {
+                let n = self.widen(x, ta, high);
+                let n = if e > 0 { self.b.ins().ishl_imm_u(n, e) } else { n };
+                let d = self.widen(y, tb, high);
+                let d = if maybe_zero {
+                    let dz = self.b.ins().icmp(IntCC::Equal, d, zero);
+                    self.b.ins().bitselect(dz, one, d)
                 } else {
-                    b.ins().uextend(types::I64, l)
+                    d
+                };
+                let negative = self.b.ins().icmp(IntCC::SignedLessThan, d, zero);
+                let sign = self.b.ins().bor(negative, one);
+                let adjust = self.b.ins().isub(sign, d);
+                let signs = self.b.ins().bxor(n, d);
+                let differ = self.b.ins().icmp(IntCC::SignedLessThan, signs, zero);
+                let adjust = self.b.ins().band(differ, adjust);
+                let n = self.b.ins().iadd(n, adjust);
+                let mut q = zero;
+                for lane in 0..2u8 {
+                    let nl = self.b.ins().extractlane(n, lane);
+                    let dl = self.b.ins().extractlane(d, lane);
+                    let ql = self.b.ins().sdiv(nl, dl);
+                    q = self.b.ins().insertlane(q, ql, lane);
                 }
-            };
-            let a = extend(&mut self.b, x, ta);
-            let d = extend(&mut self.b, y, tb);
-            let n = self.b.ins().ishl_imm_u(a, e);
-            let zero = self.b.ins().iconst(types::I64, 0);
-            let one = self.b.ins().iconst(types::I64, 1);
-            let d_is_zero = self.b.ins().icmp(IntCC::Equal, d, zero);
-            let safe_d = self.b.ins().select(d_is_zero, one, d);
-            let q = self.b.ins().sdiv(n, safe_d);
-            // The remainder from the quotient: one multiply, not a second division.
-            let qd = self.b.ins().imul(q, safe_d);
-            let r = self.b.ins().isub(n, qd);
-            // Round towards −∞: one less where there is a remainder of the other sign.
-            let has_r = self.b.ins().icmp(IntCC::NotEqual, r, zero);
-            let signs = self.b.ins().bxor(n, safe_d);
-            let differ = self.b.ins().icmp(IntCC::SignedLessThan, signs, zero);
-            let adjust = self.b.ins().band(has_r, differ);
-            let adjust = self.b.ins().uextend(types::I64, adjust);
-            let q = self.b.ins().isub(q, adjust);
-            let (min, max) = (
-                self.b.ins().iconst(types::I64, tr.min_raw()),
-                self.b.ins().iconst(types::I64, tr.max_raw()),
-            );
-            let q = self.b.ins().smax(q, min);
-            let q = self.b.ins().smin(q, max);
-            // a / 0: the maximum for a > 0, the minimum for a < 0, 0 for 0.
-            let pos = self.b.ins().icmp(IntCC::SignedGreaterThan, a, zero);
-            let neg = self.b.ins().icmp(IntCC::SignedLessThan, a, zero);
-            let by_zero = self.b.ins().select(neg, min, zero);
-            let by_zero = self.b.ins().select(pos, max, by_zero);
-            let q = self.b.ins().select(d_is_zero, by_zero, q);
-            let q = self.b.ins().ireduce(types::I32, q);
-            out = self.b.ins().insertlane(out, q, lane);
+                let (min, max) = (tr.min_raw() as i128, tr.max_raw() as i128);
+                let whole = Range::new(i64::MIN as i128 + 1, i64::MAX as i128);
+                self.saturate64(q, q, whole, min - 1, max, min, max)
+            })
+            .collect();
+        let q = self.narrow(halves[0], halves[1]);
+        if maybe_zero {
+            self.by_zero(q, x, y, ta, ra, tr)
+        } else {
+            q
         }
-        out
+    }
+
+    /// `div` in vector `f64` arithmetic, exact where the scaled dividend `n = a·2^e` and the
+    /// divisor are integers below 2^53 in magnitude (the caller checks the ranges): both
+    /// convert exactly, and the correctly rounded quotient never crosses an integer, so
+    /// its floor is floor(n / d). (Were fl(n/d) to round up to the next integer m + 1, the
+    /// gap 1 − frac(n/d) ≥ 1/|d| would be at most half an ulp, |n/d|·2^−53, so |n| ≥ 2^53;
+    /// likewise downwards.) Round-to-nearest is the mode Rust code runs in.
+    fn div_f64(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
+        let (ta, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(v)));
+        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let f = types::F64X2;
+        let fsplat = |b: &mut FunctionBuilder<'_>, c: f64| {
+            let k = b.ins().f64const(c);
+            b.ins().splat(f, k)
+        };
+        let scale = fsplat(&mut self.b, (1u64 << e) as f64);
+        let (min, max) = (fsplat(&mut self.b, tr.min_raw() as f64), fsplat(&mut self.b, tr.max_raw() as f64));
+        let zero_bytes = self.b.func.dfg.constants.insert(ConstantData::from(vec![0u8; 16]));
+        let halves: Vec<ClValue> = [false, true]
+            .iter()
+            .map(|&high| {
+                // Lanes 0–1 (or 2–3) as two f64s: exact, every i32 is an f64.
+                let to_f64 = |b: &mut FunctionBuilder<'_>, v: ClValue| {
+                    let v = if high {
+                        let bytes = b.ins().bitcast(types::I8X16, flags, v);
+                        let mask: Vec<u8> = (8..16).chain(8..16).collect();
+                        let imm = b.func.dfg.immediates.push(ConstantData::from(mask));
+                        let s = b.ins().shuffle(bytes, bytes, imm);
+                        b.ins().bitcast(V, flags, s)
+                    } else {
+                        v
+                    };
+                    let w = b.ins().swiden_low(v);
+                    b.ins().fcvt_from_sint(f, w)
+                };
+                let n = to_f64(&mut self.b, x);
+                let n = if e > 0 { self.b.ins().fmul(n, scale) } else { n };
+                let d = to_f64(&mut self.b, y);
+                let q = self.b.ins().fdiv(n, d);
+                let q = self.b.ins().floor(q);
+                // Saturate (a zero divisor's infinities and NaNs are replaced below).
+                let over = self.b.ins().fcmp(FloatCC::GreaterThan, q, max);
+                let over = self.b.ins().bitcast(f, flags, over);
+                let q = self.b.ins().bitselect(over, max, q);
+                let under = self.b.ins().fcmp(FloatCC::LessThan, q, min);
+                let under = self.b.ins().bitcast(f, flags, under);
+                let q = self.b.ins().bitselect(under, min, q);
+                let t = self.b.ins().x86_cvtt2dq(types::I64X2, q);
+                let z = self.b.ins().vconst(types::I64X2, zero_bytes);
+                self.b.ins().snarrow(t, z)
+            })
+            .collect();
+        // Lanes 0–1 of each half: punpcklqdq.
+        let (lo, hi) = (
+            self.b.ins().bitcast(types::I8X16, flags, halves[0]),
+            self.b.ins().bitcast(types::I8X16, flags, halves[1]),
+        );
+        let mask: Vec<u8> = (0..8).chain(16..24).collect();
+        let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
+        let q = self.b.ins().shuffle(lo, hi, imm);
+        let q = self.b.ins().bitcast(V, flags, q);
+        if rb.contains(0) {
+            self.by_zero(q, x, y, ta, ra, tr)
+        } else {
+            q
+        }
+    }
+
+    /// `q` where the divisor `y` is nonzero; where it is zero, the definition's result for
+    /// `x / 0`: the maximum for x > 0, the minimum for x < 0, 0 for 0.
+    fn by_zero(&mut self, q: ClValue, x: ClValue, y: ClValue, ta: Fixed, ra: Range, tr: Fixed) -> ClValue {
+        let z = self.splat(0);
+        let dz = self.b.ins().icmp(IntCC::Equal, y, z);
+        let max = self.splat(tr.max_raw());
+        let by_zero = if ta.signed && ra.lo < 0 {
+            let neg = self.b.ins().icmp(IntCC::SignedLessThan, x, z);
+            let min = self.splat(tr.min_raw());
+            self.b.ins().bitselect(neg, min, z)
+        } else {
+            z
+        };
+        let pos = if ta.signed {
+            self.b.ins().icmp(IntCC::SignedGreaterThan, x, z)
+        } else {
+            self.b.ins().icmp(IntCC::NotEqual, x, z)
+        };
+        let by_zero = self.b.ins().bitselect(pos, max, by_zero);
+        self.b.ins().bitselect(dz, by_zero, q)
     }
 
     /// `sqrt` lane by lane in scalar code: isqrt(a << e), saturated; 0 where a ≤ 0. The root
@@ -623,8 +713,18 @@ impl Lowering<'_, '_> {
                         let (ta, tb, tr) = (fixed(tyof(a)), fixed(tyof(b)), fixed(ty));
                         let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
                         // Inline where the scaled dividend fits 63 bits; else the definition.
-                        if (0..=31).contains(&e) && ta.width() as i64 + e <= 62 {
-                            self.div_inline(x, y, ta, tb, tr, e)
+                        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+                        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+                        let magnitude = ra.lo.abs().max(ra.hi.abs());
+                        if (0..=31).contains(&e)
+                            && ra.within(i32s)
+                            && rb.within(i32s)
+                            && Range::of_type(ty).within(i32s)
+                            && magnitude << e < 1i128 << 53
+                        {
+                            self.div_f64(v, a, b, x, y, e)
+                        } else if (0..=31).contains(&e) && ta.width() as i64 + e <= 62 {
+                            self.div_inline(v, a, b, x, y, e)
                         } else {
                             let args = [(x, tyof(a)), (y, tyof(b))];
                             self.per_lane(self.helpers.binary, &args, ty, crate::helpers::op_code(op))
@@ -730,12 +830,38 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
             vals[k] = Some(v);
         }
     }
+    // They enter the loop as parameters of its header, passed on unchanged by every
+    // iteration: Cranelift's optimizer cannot see through a block parameter, so it can
+    // neither recompute them in the loop as scalars nor sink them back into it.
+    let mut used_in_loop = vec![false; program.insts.len()];
+    for (k, inst) in program.insts.iter().enumerate() {
+        if !uniform[k] {
+            for a in inst.op.args() {
+                used_in_loop[a.index()] = true;
+            }
+        }
+    }
+    for o in &program.outputs {
+        used_in_loop[o.value.index()] = true;
+    }
+    let carried: Vec<usize> = (0..program.insts.len())
+        .filter(|&k| uniform[k] && used_in_loop[k] && !matches!(program.insts[k].op, Op::Const(_)))
+        .collect();
     let zero = l.b.ins().iconst(types::I64, 0);
-    l.b.ins().jump(header, &[zero.into()]);
+    let mut entry_args: Vec<BlockArg> = vec![zero.into()];
+    for &k in &carried {
+        l.b.append_block_param(header, V);
+        entry_args.push(vals[k].expect("uniform values are lowered").into());
+    }
+    l.b.ins().jump(header, &entry_args);
     l.in_entry = false;
 
     l.b.switch_to_block(header);
-    let i = l.b.block_params(header)[0];
+    let header_params = l.b.block_params(header).to_vec();
+    for (&k, &p) in carried.iter().zip(&header_params[1..]) {
+        vals[k] = Some(p);
+    }
+    let i = header_params[0];
     let more = l.b.ins().icmp(IntCC::SignedLessThan, i, count);
     l.b.ins().brif(more, body, &[], exit, &[]);
 
@@ -774,7 +900,9 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
         l.b.ins().store(flags, v, addr, 0);
     }
     let next = l.b.ins().iadd_imm_u(i, 4);
-    l.b.ins().jump(header, &[next.into()]);
+    let mut back: Vec<BlockArg> = vec![next.into()];
+    back.extend(header_params[1..].iter().map(|&p| BlockArg::from(p)));
+    l.b.ins().jump(header, &back);
 
     l.b.switch_to_block(exit);
     l.b.ins().return_(&[]);

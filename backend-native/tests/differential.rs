@@ -87,3 +87,44 @@ fn sqrt_and_div_agree_across_formats() {
         );
     }
 }
+
+/// Quotients just below, at and just above integers, with dividends up to the 2^53 limit of
+/// the `f64` division: where a rounding error would show if the argument for its
+/// exactness were wrong.
+#[test]
+fn division_near_integer_quotients_is_exact() {
+    use tcir::{BinaryOp, Builder, Fixed, Type};
+    let mut rng = Rng::new(5);
+    // e = Fb + Fr − Fa from 0 to 21: s31.0 / s31.0 → s(31−e).e scales a by 2^e, so |a|·2^e
+    // reaches 2^52.
+    for e in 0u8..=21 {
+        let t = Fixed { signed: true, int_bits: 31, frac_bits: 0 };
+        let tr = Fixed { signed: true, int_bits: 31 - e, frac_bits: e };
+        let mut b = Builder::new("t");
+        let (ia, ib) = (b.declare_input("a", Type::Fixed(t)), b.declare_input("b", Type::Fixed(t)));
+        let (x, d) = (b.input(ia), b.input(ib));
+        let q = b.binary_to(BinaryOp::Div, x, d, Type::Fixed(tr));
+        b.output("q", q);
+        let p = b.finish();
+        let kernel = backend_native::compile(&p).expect("compiles");
+        let (mut xs, mut ds) = (Vec::new(), Vec::new());
+        for _ in 0..4000 {
+            let d = match rng.below(3) {
+                0 => rng.range(1, 1000),
+                1 => rng.range(1, i32::MAX as i64),
+                _ => -rng.range(1, 1 << 20),
+            };
+            // a·2^e = m·d + r with r in {-1, 0, 1} (mod d): quotients at an integer's edge.
+            let m = rng.range(-(1i64 << (30 + e)), 1i64 << (30 + e)) / d;
+            let n = m * d + rng.range(-1, 1);
+            let a = (n >> e).clamp(i32::MIN as i64, i32::MAX as i64);
+            for a in [a - 1, a, a + 1] {
+                xs.push(a.clamp(i32::MIN as i64, i32::MAX as i64));
+                ds.push(d);
+            }
+        }
+        let cols: [&[i64]; 2] = [&xs, &ds];
+        let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
+        assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want, "e = {e}");
+    }
+}

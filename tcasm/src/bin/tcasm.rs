@@ -396,11 +396,16 @@ fn run(cli: Cli) -> Result<(), String> {
                 let interp = median_secs(runs.clamp(1, 5), || {
                     std::hint::black_box(tcir::interp::run(&program, &params, &inputs, len).map(|_| ()))
                 });
+                // Into buffers allocated once, as a renderer (and the Rust below) does.
+                let mut outs: Vec<Vec<i32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
+                let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
                 let native1 = median_secs(runs, || {
-                    std::hint::black_box(kernel.run(&params, &lane_refs, len).map(|_| ()))
+                    std::hint::black_box(kernel.run_into(&params, &lane_refs, &mut views).map(|_| ()))
                 });
                 let native_n = median_secs(runs, || {
-                    std::hint::black_box(kernel.run_parallel(&params, &lane_refs, len).map(|_| ()))
+                    std::hint::black_box(
+                        kernel.run_parallel_into(&params, &lane_refs, &mut views).map(|_| ()),
+                    )
                 });
                 let rust = competitor(&name, &program, &lanes).map(|run| median_secs(runs, run));
                 let (rust_text, vs_rust) = match rust {
