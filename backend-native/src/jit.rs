@@ -46,10 +46,15 @@ pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Opt
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").map_err(err)?;
     flags.set("is_pic", "false").map_err(err)?;
-    let isa = cranelift_native::builder()
-        .map_err(|e| CompileError::Cranelift(e.to_string()))?
-        .finish(settings::Flags::new(flags))
-        .map_err(err)?;
+    let mut isa = cranelift_native::builder().map_err(|e| CompileError::Cranelift(e.to_string()))?;
+    // With AVX-512DQ, Cranelift lowers every i64x2 multiply to vpmullq (3 µops, 15 cycles
+    // on Intel) in preference to the sign-extended pmuldq it otherwise picks for a widened
+    // 32 × 32 product (1 µop): measured, the fractal noise textures ran 25–30% faster
+    // without it. The kernels need nothing else from DQ.
+    if cfg!(target_arch = "x86_64") {
+        isa.set("has_avx512dq", "false").map_err(err)?;
+    }
+    let isa = isa.finish(settings::Flags::new(flags)).map_err(err)?;
     let mut jb = JITBuilder::with_isa(isa, cranelift_module::default_libcall_names());
     jb.symbol("tc_binary", crate::helpers::binary as *const u8);
     jb.symbol("tc_unary", crate::helpers::unary as *const u8);

@@ -11,8 +11,8 @@
 use cranelift_codegen::cursor::{Cursor, FuncCursor};
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
-    types, AbiParam, BlockArg, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData,
-    Signature, Type as ClType, Value as ClValue,
+    types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
+    StackSlotData, StackSlotKind, Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -830,9 +830,12 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
             vals[k] = Some(v);
         }
     }
-    // They enter the loop as parameters of its header, passed on unchanged by every
-    // iteration: Cranelift's optimizer cannot see through a block parameter, so it can
-    // neither recompute them in the loop as scalars nor sink them back into it.
+    // They reach the loop through a stack slot, stored once and loaded each iteration
+    // (one load each, as a spilled value would cost). Handed over as values, Cranelift's
+    // optimizer sees through them: it rewrites vector arithmetic on splats as scalar
+    // arithmetic and a splat, rematerialized inside the loop, and `swiden(splat x)` as a
+    // 64-bit splat that no longer matches the one-instruction `pmuldq` multiply. (A loop
+    // parameter passed on unchanged is no disguise: constant-phi removal undoes it.)
     let mut used_in_loop = vec![false; program.insts.len()];
     for (k, inst) in program.insts.iter().enumerate() {
         if !uniform[k] {
@@ -844,28 +847,43 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
     for o in &program.outputs {
         used_in_loop[o.value.index()] = true;
     }
-    let carried: Vec<usize> = (0..program.insts.len())
-        .filter(|&k| uniform[k] && used_in_loop[k] && !matches!(program.insts[k].op, Op::Const(_)))
-        .collect();
-    let zero = l.b.ins().iconst(types::I64, 0);
-    let mut entry_args: Vec<BlockArg> = vec![zero.into()];
-    for &k in &carried {
-        l.b.append_block_param(header, V);
-        entry_args.push(vals[k].expect("uniform values are lowered").into());
+    // Constants stay visible to Cranelift (it folds them into instructions), except as
+    // factors of a product: seen through, `swiden_low(splat c)` folds to a 64-bit constant
+    // and the multiply loses its one-instruction `pmuldq` form for a six-instruction one.
+    let mut factor = vec![false; program.insts.len()];
+    for inst in &program.insts {
+        if let Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, a, b) = inst.op {
+            factor[a.index()] = true;
+            factor[b.index()] = true;
+        }
     }
-    l.b.ins().jump(header, &entry_args);
+    let carried: Vec<usize> = (0..program.insts.len())
+        .filter(|&k| {
+            uniform[k] && used_in_loop[k] && (factor[k] || !matches!(program.insts[k].op, Op::Const(_)))
+        })
+        .collect();
+    let slot = l.b.create_sized_stack_slot(StackSlotData::new(
+        StackSlotKind::ExplicitSlot,
+        16 * carried.len().max(1) as u32,
+        4,
+    ));
+    for (n, &k) in carried.iter().enumerate() {
+        let v = vals[k].expect("uniform values are lowered");
+        l.b.ins().stack_store(ptr, v, slot, 16 * n as i32);
+    }
+    let zero = l.b.ins().iconst(types::I64, 0);
+    l.b.ins().jump(header, &[zero.into()]);
     l.in_entry = false;
 
     l.b.switch_to_block(header);
-    let header_params = l.b.block_params(header).to_vec();
-    for (&k, &p) in carried.iter().zip(&header_params[1..]) {
-        vals[k] = Some(p);
-    }
-    let i = header_params[0];
+    let i = l.b.block_params(header)[0];
     let more = l.b.ins().icmp(IntCC::SignedLessThan, i, count);
     l.b.ins().brif(more, body, &[], exit, &[]);
 
     l.b.switch_to_block(body);
+    for (n, &k) in carried.iter().enumerate() {
+        vals[k] = Some(l.b.ins().stack_load(ptr, V, slot, 16 * n as i32));
+    }
     let offset = l.b.ins().imul_imm_u(i, 4);
     let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
     let inputs: Vec<ClValue> = input_bases
@@ -900,9 +918,7 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
         l.b.ins().store(flags, v, addr, 0);
     }
     let next = l.b.ins().iadd_imm_u(i, 4);
-    let mut back: Vec<BlockArg> = vec![next.into()];
-    back.extend(header_params[1..].iter().map(|&p| BlockArg::from(p)));
-    l.b.ins().jump(header, &back);
+    l.b.ins().jump(header, &[next.into()]);
 
     l.b.switch_to_block(exit);
     l.b.ins().return_(&[]);
