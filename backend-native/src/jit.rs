@@ -46,6 +46,9 @@ pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Opt
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").map_err(err)?;
     flags.set("is_pic", "false").map_err(err)?;
+    // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
+    // keep it, to catch a malformed lowering at its source.
+    flags.set("enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" }).map_err(err)?;
     let mut isa = cranelift_native::builder().map_err(|e| CompileError::Cranelift(e.to_string()))?;
     // With AVX-512DQ, Cranelift lowers every i64x2 multiply to vpmullq (3 µops, 15 cycles
     // on Intel) in preference to the sign-extended pmuldq it otherwise picks for a widened

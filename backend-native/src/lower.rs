@@ -175,7 +175,16 @@ impl Lowering<'_, '_> {
         out
     }
 
-    fn add_sub(&mut self, op: BinaryOp, a: ClValue, b: ClValue, t: Fixed, fits: bool) -> ClValue {
+    fn add_sub(
+        &mut self,
+        op: BinaryOp,
+        a: ClValue,
+        b: ClValue,
+        t: Fixed,
+        ranges: [Range; 2],
+        fits: bool,
+    ) -> ClValue {
+        let [ra, rb] = ranges;
         let add = matches!(op, BinaryOp::Add | BinaryOp::AddWrap);
         let r = if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) };
         if fits {
@@ -187,6 +196,11 @@ impl Lowering<'_, '_> {
         }
         let w = t.width();
         match (t.signed, w) {
+            (true, 32) if add && ra.lo >= 0 && rb.lo >= 0 => {
+                // Both nonnegative: the sum is exact as a u32, and only the maximum can bind.
+                let max = self.splat(i32::MAX as i64);
+                self.b.ins().umin(r, max)
+            }
             (true, 32) => {
                 // Overflow where the operands' signs make it possible and the result's sign
                 // is wrong; the saturated value has the first operand's sign.
@@ -276,8 +290,7 @@ impl Lowering<'_, '_> {
                 }
             }
         }
-        let corners = [ra.lo * rb.lo, ra.lo * rb.hi, ra.hi * rb.lo, ra.hi * rb.hi];
-        let product = Range::new(*corners.iter().min().unwrap(), *corners.iter().max().unwrap());
+        let product = ranges::product(ra, rb, a == b);
         let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
         let wrap = op == BinaryOp::MulWrap;
         let fits =
@@ -425,6 +438,60 @@ impl Lowering<'_, '_> {
         }
     }
 
+    /// The four lanes of `v` (each within `i32`) as two `f64x2` halves: exact.
+    fn to_f64(&mut self, v: ClValue) -> [ClValue; 2] {
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let low = self.b.ins().swiden_low(v);
+        let low = self.b.ins().fcvt_from_sint(types::F64X2, low);
+        let bytes = self.b.ins().bitcast(types::I8X16, flags, v);
+        let mask: Vec<u8> = (8..16).chain(8..16).collect();
+        let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
+        let s = self.b.ins().shuffle(bytes, bytes, imm);
+        let s = self.b.ins().bitcast(V, flags, s);
+        let high = self.b.ins().swiden_low(s);
+        let high = self.b.ins().fcvt_from_sint(types::F64X2, high);
+        [low, high]
+    }
+
+    /// Two `f64x2` halves of integral values within `i32` as one `i32x4` (lanes of a NaN
+    /// half are the caller's to replace).
+    fn from_f64(&mut self, halves: [ClValue; 2]) -> ClValue {
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let zero_bytes = self.b.func.dfg.constants.insert(ConstantData::from(vec![0u8; 16]));
+        let [lo, hi] = halves.map(|h| {
+            let t = self.b.ins().x86_cvtt2dq(types::I64X2, h);
+            let z = self.b.ins().vconst(types::I64X2, zero_bytes);
+            let n = self.b.ins().snarrow(t, z);
+            self.b.ins().bitcast(types::I8X16, flags, n)
+        });
+        // Lanes 0–1 of each half: punpcklqdq.
+        let mask: Vec<u8> = (0..8).chain(16..24).collect();
+        let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
+        let q = self.b.ins().shuffle(lo, hi, imm);
+        self.b.ins().bitcast(V, flags, q)
+    }
+
+    fn f64_splat(&mut self, c: f64) -> ClValue {
+        let k = self.b.ins().f64const(c);
+        self.b.ins().splat(types::F64X2, k)
+    }
+
+    /// `q` where `q <= max` (and `q >= min`, where given), else the bound: lanes of `f64`.
+    fn clamp_f64(&mut self, q: ClValue, min: Option<f64>, max: f64) -> ClValue {
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let max = self.f64_splat(max);
+        let over = self.b.ins().fcmp(FloatCC::GreaterThan, q, max);
+        let over = self.b.ins().bitcast(types::F64X2, flags, over);
+        let mut q = self.b.ins().bitselect(over, max, q);
+        if let Some(min) = min {
+            let min = self.f64_splat(min);
+            let under = self.b.ins().fcmp(FloatCC::LessThan, q, min);
+            let under = self.b.ins().bitcast(types::F64X2, flags, under);
+            q = self.b.ins().bitselect(under, min, q);
+        }
+        q
+    }
+
     /// `div` in vector `f64` arithmetic, exact where the scaled dividend `n = a·2^e` and the
     /// divisor are integers below 2^53 in magnitude (the caller checks the ranges): both
     /// convert exactly, and the correctly rounded quotient never crosses an integer, so
@@ -434,63 +501,40 @@ impl Lowering<'_, '_> {
     fn div_f64(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
         let (ta, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(v)));
         let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
-        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
-        let f = types::F64X2;
-        let fsplat = |b: &mut FunctionBuilder<'_>, c: f64| {
-            let k = b.ins().f64const(c);
-            b.ins().splat(f, k)
-        };
-        let scale = fsplat(&mut self.b, (1u64 << e) as f64);
-        let (min, max) = (fsplat(&mut self.b, tr.min_raw() as f64), fsplat(&mut self.b, tr.max_raw() as f64));
-        let zero_bytes = self.b.func.dfg.constants.insert(ConstantData::from(vec![0u8; 16]));
-        let halves: Vec<ClValue> = [false, true]
-            .iter()
-            .map(|&high| {
-                // Lanes 0–1 (or 2–3) as two f64s: exact, every i32 is an f64.
-                let to_f64 = |b: &mut FunctionBuilder<'_>, v: ClValue| {
-                    let v = if high {
-                        let bytes = b.ins().bitcast(types::I8X16, flags, v);
-                        let mask: Vec<u8> = (8..16).chain(8..16).collect();
-                        let imm = b.func.dfg.immediates.push(ConstantData::from(mask));
-                        let s = b.ins().shuffle(bytes, bytes, imm);
-                        b.ins().bitcast(V, flags, s)
-                    } else {
-                        v
-                    };
-                    let w = b.ins().swiden_low(v);
-                    b.ins().fcvt_from_sint(f, w)
-                };
-                let n = to_f64(&mut self.b, x);
-                let n = if e > 0 { self.b.ins().fmul(n, scale) } else { n };
-                let d = to_f64(&mut self.b, y);
-                let q = self.b.ins().fdiv(n, d);
-                let q = self.b.ins().floor(q);
-                // Saturate (a zero divisor's infinities and NaNs are replaced below).
-                let over = self.b.ins().fcmp(FloatCC::GreaterThan, q, max);
-                let over = self.b.ins().bitcast(f, flags, over);
-                let q = self.b.ins().bitselect(over, max, q);
-                let under = self.b.ins().fcmp(FloatCC::LessThan, q, min);
-                let under = self.b.ins().bitcast(f, flags, under);
-                let q = self.b.ins().bitselect(under, min, q);
-                let t = self.b.ins().x86_cvtt2dq(types::I64X2, q);
-                let z = self.b.ins().vconst(types::I64X2, zero_bytes);
-                self.b.ins().snarrow(t, z)
-            })
-            .collect();
-        // Lanes 0–1 of each half: punpcklqdq.
-        let (lo, hi) = (
-            self.b.ins().bitcast(types::I8X16, flags, halves[0]),
-            self.b.ins().bitcast(types::I8X16, flags, halves[1]),
-        );
-        let mask: Vec<u8> = (0..8).chain(16..24).collect();
-        let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
-        let q = self.b.ins().shuffle(lo, hi, imm);
-        let q = self.b.ins().bitcast(V, flags, q);
+        let scale = self.f64_splat((1u64 << e) as f64);
+        let (n, d) = (self.to_f64(x), self.to_f64(y));
+        let halves = [0, 1].map(|h| {
+            let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
+            let q = self.b.ins().fdiv(n, d[h]);
+            let q = self.b.ins().floor(q);
+            // Saturate (a zero divisor's infinities and NaNs are replaced below).
+            self.clamp_f64(q, Some(tr.min_raw() as f64), tr.max_raw() as f64)
+        });
+        let q = self.from_f64(halves);
         if rb.contains(0) {
             self.by_zero(q, x, y, ta, ra, tr)
         } else {
             q
         }
+    }
+
+    /// `sqrt` in vector `f64` arithmetic, exact where the scaled radicand `n = a·2^e` is
+    /// below 2^52 (the caller checks): `n` converts exactly, and the correctly rounded
+    /// root of an integer below 2^52 never rounds up to the next integer m (the gap
+    /// m − √(m² − 1) > 1/(2m) > 2^−27 exceeds half an ulp of m < 2^26), nor down past one
+    /// (m² is exact), so its floor is isqrt(n).
+    fn sqrt_f64(&mut self, x: ClValue, tr: Fixed, e: i64) -> ClValue {
+        let z = self.splat(0);
+        let x = self.b.ins().smax(x, z);
+        let scale = self.f64_splat((1u64 << e) as f64);
+        let n = self.to_f64(x);
+        let halves = [0, 1].map(|h| {
+            let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
+            let r = self.b.ins().sqrt(n);
+            let r = self.b.ins().floor(r);
+            self.clamp_f64(r, None, tr.max_raw() as f64)
+        });
+        self.from_f64(halves)
     }
 
     /// `q` where the divisor `y` is nonzero; where it is zero, the definition's result for
@@ -679,7 +723,12 @@ impl Lowering<'_, '_> {
                         let (ta, tr) = (fixed(tyof(a)), fixed(ty));
                         let e = 2 * tr.frac_bits as i64 - ta.frac_bits as i64;
                         // Inline where the scaled radicand stays below 2^52; else the definition.
-                        if (0..=31).contains(&e) && ta.width() as i64 + e <= 52 {
+                        let ra = self.ranges[a.index()];
+                        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+                        let vector = ra.within(i32s) && Range::of_type(ty).within(i32s);
+                        if (0..=31).contains(&e) && ra.hi.max(0) << e < 1i128 << 52 && vector {
+                            self.sqrt_f64(x, tr, e)
+                        } else if (0..=31).contains(&e) && ta.width() as i64 + e <= 52 {
                             self.sqrt_inline(x, ta, tr, e)
                         } else {
                             self.per_lane(self.helpers.unary, &[(x, tyof(a))], ty, 0)
@@ -693,7 +742,8 @@ impl Lowering<'_, '_> {
                 match op {
                     BinaryOp::Add | BinaryOp::Sub | BinaryOp::AddWrap | BinaryOp::SubWrap => {
                         let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
-                        self.add_sub(op, x, y, fixed(ty), fits)
+                        let operands = [self.ranges[a.index()], self.ranges[b.index()]];
+                        self.add_sub(op, x, y, fixed(ty), operands, fits)
                     }
                     BinaryOp::Mul | BinaryOp::MulWrap => {
                         let (ta, tb) = (fixed(tyof(a)), fixed(tyof(b)));

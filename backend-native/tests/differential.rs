@@ -128,3 +128,33 @@ fn division_near_integer_quotients_is_exact() {
         assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want, "e = {e}");
     }
 }
+
+/// Square roots of values next to perfect squares, with scaled radicands up to the 2^52
+/// limit of the `f64` root.
+#[test]
+fn square_roots_next_to_perfect_squares_are_exact() {
+    use tcir::{Builder, Fixed, Type};
+    let mut rng = Rng::new(9);
+    for fa in 0u8..=1 {
+        for fr in 0u8..=10 {
+            let ta = Fixed { signed: true, int_bits: 31 - fa, frac_bits: fa };
+            let tr = Fixed { signed: true, int_bits: 31 - fr, frac_bits: fr };
+            let mut b = Builder::new("t");
+            let ia = b.declare_input("a", Type::Fixed(ta));
+            let x = b.input(ia);
+            let r = b.sqrt(x, Type::Fixed(tr));
+            b.output("r", r);
+            let p = b.finish();
+            let kernel = backend_native::compile(&p).expect("compiles");
+            let mut xs = vec![i32::MAX as i64, i32::MIN as i64, 0, 1, 2, 3, 4];
+            for _ in 0..3000 {
+                let j = rng.range(1, 46340);
+                xs.extend([j * j - 1, j * j, j * j + 1]);
+                xs.push(rng.range(0, i32::MAX as i64));
+            }
+            let cols: [&[i64]; 1] = [&xs];
+            let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
+            assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want, "{ta} -> {tr}");
+        }
+    }
+}

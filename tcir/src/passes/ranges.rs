@@ -106,11 +106,7 @@ pub fn exact(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<R
             Range::new(r(a).lo - r(b).hi, r(a).hi - r(b).lo)
         }
         Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, a, b) => {
-            let (x, y) = (r(a), r(b));
-            let corners = [x.lo * y.lo, x.lo * y.hi, x.hi * y.lo, x.hi * y.hi];
-            let lo = *corners.iter().min().expect("four corners");
-            let hi = *corners.iter().max().expect("four corners");
-            Range::new(lo, hi).map(|p| rescale(p, frac(a) + frac(b), tr.frac_bits as u32))
+            product(r(a), r(b), a == b).map(|p| rescale(p, frac(a) + frac(b), tr.frac_bits as u32))
         }
         Op::Shift(ShiftOp::Shl, a, n) => r(a).map(|x| x << n),
         Op::Unary(UnaryOp::Neg, a) => Range::new(-r(a).hi, -r(a).lo),
@@ -126,6 +122,17 @@ pub fn exact(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<R
 /// and wrapping are both no-ops.
 pub fn fits(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> bool {
     exact(program, ranges, op, ty).is_some_and(|e| e.within(Range::of_type(ty)))
+}
+
+/// The range of `x * y` for `x` and `y` in their ranges; `same` where they are one value
+/// (a square is never negative).
+pub fn product(x: Range, y: Range, same: bool) -> Range {
+    if same {
+        let a = abs(x);
+        return Range::new(a.lo * a.lo, a.hi * a.hi);
+    }
+    let corners = [x.lo * y.lo, x.lo * y.hi, x.hi * y.lo, x.hi * y.hi];
+    Range::new(*corners.iter().min().expect("four corners"), *corners.iter().max().expect("four corners"))
 }
 
 fn abs(x: Range) -> Range {
