@@ -44,7 +44,14 @@ fn err(e: impl std::fmt::Display) -> CompileError {
 /// where asked for.
 pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Option<String>), CompileError> {
     let mut flags = settings::builder();
-    flags.set("opt_level", "speed").map_err(err)?;
+    // No Cranelift optimization: `tcir::passes::optimize` has already folded, numbered and
+    // simplified the program, and the lowering emits what it means to (constants built once
+    // before the loop, uniform values computed there). Cranelift's e-graph pass would undo
+    // the last: it rewrites vector arithmetic on splats as scalar arithmetic plus a splat,
+    // rematerialized inside the loop, and folds `swiden(splat c)` to a 64-bit constant that
+    // no longer matches the one-instruction `pmuldq` multiply. Measured, kernels ran as fast
+    // or faster without it, and compiled 20–30% sooner.
+    flags.set("opt_level", "none").map_err(err)?;
     flags.set("is_pic", "false").map_err(err)?;
     // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
     // keep it, to catch a malformed lowering at its source.

@@ -12,7 +12,7 @@ use cranelift_codegen::cursor::{Cursor, FuncCursor};
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
     types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
-    StackSlotData, StackSlotKind, Type as ClType, Value as ClValue,
+    Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -439,7 +439,7 @@ impl Lowering<'_, '_> {
     }
 
     /// The four lanes of `v` (each within `i32`) as two `f64x2` halves: exact.
-    fn to_f64(&mut self, v: ClValue) -> [ClValue; 2] {
+    fn lanes_as_f64(&mut self, v: ClValue) -> [ClValue; 2] {
         let flags = MemFlagsData::new().with_endianness(Endianness::Little);
         let low = self.b.ins().swiden_low(v);
         let low = self.b.ins().fcvt_from_sint(types::F64X2, low);
@@ -455,7 +455,7 @@ impl Lowering<'_, '_> {
 
     /// Two `f64x2` halves of integral values within `i32` as one `i32x4` (lanes of a NaN
     /// half are the caller's to replace).
-    fn from_f64(&mut self, halves: [ClValue; 2]) -> ClValue {
+    fn f64_as_lanes(&mut self, halves: [ClValue; 2]) -> ClValue {
         let flags = MemFlagsData::new().with_endianness(Endianness::Little);
         let zero_bytes = self.b.func.dfg.constants.insert(ConstantData::from(vec![0u8; 16]));
         let [lo, hi] = halves.map(|h| {
@@ -502,7 +502,7 @@ impl Lowering<'_, '_> {
         let (ta, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(v)));
         let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
         let scale = self.f64_splat((1u64 << e) as f64);
-        let (n, d) = (self.to_f64(x), self.to_f64(y));
+        let (n, d) = (self.lanes_as_f64(x), self.lanes_as_f64(y));
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
             let q = self.b.ins().fdiv(n, d[h]);
@@ -510,7 +510,7 @@ impl Lowering<'_, '_> {
             // Saturate (a zero divisor's infinities and NaNs are replaced below).
             self.clamp_f64(q, Some(tr.min_raw() as f64), tr.max_raw() as f64)
         });
-        let q = self.from_f64(halves);
+        let q = self.f64_as_lanes(halves);
         if rb.contains(0) {
             self.by_zero(q, x, y, ta, ra, tr)
         } else {
@@ -527,14 +527,14 @@ impl Lowering<'_, '_> {
         let z = self.splat(0);
         let x = self.b.ins().smax(x, z);
         let scale = self.f64_splat((1u64 << e) as f64);
-        let n = self.to_f64(x);
+        let n = self.lanes_as_f64(x);
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
             let r = self.b.ins().sqrt(n);
             let r = self.b.ins().floor(r);
             self.clamp_f64(r, None, tr.max_raw() as f64)
         });
-        self.from_f64(halves)
+        self.f64_as_lanes(halves)
     }
 
     /// `q` where the divisor `y` is nonzero; where it is zero, the definition's result for
@@ -822,7 +822,16 @@ impl Lowering<'_, '_> {
                 };
                 self.b.ins().icmp(cc, arg(a), arg(b))
             }
-            Op::Select(c, a, b) => self.b.ins().bitselect(arg(c), arg(a), arg(b)),
+            Op::Select(c, a, b) => match self.program.insts[c.index()].op {
+                // x86 compares for equality in one instruction and needs a second to negate
+                // it: select on `p == q` with the arms swapped instead. (The `ne` itself is
+                // then dead unless something else reads it.)
+                Op::Cmp(CmpOp::Ne, p, q) => {
+                    let eq = self.b.ins().icmp(IntCC::Equal, arg(p), arg(q));
+                    self.b.ins().bitselect(eq, arg(b), arg(a))
+                }
+                _ => self.b.ins().bitselect(arg(c), arg(a), arg(b)),
+            },
             Op::Convert(a) => {
                 let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
                 self.convert(arg(a), tyof(a), ty, self.ranges[a.index()], fits)
@@ -880,47 +889,6 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
             vals[k] = Some(v);
         }
     }
-    // They reach the loop through a stack slot, stored once and loaded each iteration
-    // (one load each, as a spilled value would cost). Handed over as values, Cranelift's
-    // optimizer sees through them: it rewrites vector arithmetic on splats as scalar
-    // arithmetic and a splat, rematerialized inside the loop, and `swiden(splat x)` as a
-    // 64-bit splat that no longer matches the one-instruction `pmuldq` multiply. (A loop
-    // parameter passed on unchanged is no disguise: constant-phi removal undoes it.)
-    let mut used_in_loop = vec![false; program.insts.len()];
-    for (k, inst) in program.insts.iter().enumerate() {
-        if !uniform[k] {
-            for a in inst.op.args() {
-                used_in_loop[a.index()] = true;
-            }
-        }
-    }
-    for o in &program.outputs {
-        used_in_loop[o.value.index()] = true;
-    }
-    // Constants stay visible to Cranelift (it folds them into instructions), except as
-    // factors of a product: seen through, `swiden_low(splat c)` folds to a 64-bit constant
-    // and the multiply loses its one-instruction `pmuldq` form for a six-instruction one.
-    let mut factor = vec![false; program.insts.len()];
-    for inst in &program.insts {
-        if let Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, a, b) = inst.op {
-            factor[a.index()] = true;
-            factor[b.index()] = true;
-        }
-    }
-    let carried: Vec<usize> = (0..program.insts.len())
-        .filter(|&k| {
-            uniform[k] && used_in_loop[k] && (factor[k] || !matches!(program.insts[k].op, Op::Const(_)))
-        })
-        .collect();
-    let slot = l.b.create_sized_stack_slot(StackSlotData::new(
-        StackSlotKind::ExplicitSlot,
-        16 * carried.len().max(1) as u32,
-        4,
-    ));
-    for (n, &k) in carried.iter().enumerate() {
-        let v = vals[k].expect("uniform values are lowered");
-        l.b.ins().stack_store(ptr, v, slot, 16 * n as i32);
-    }
     let zero = l.b.ins().iconst(types::I64, 0);
     l.b.ins().jump(header, &[zero.into()]);
     l.in_entry = false;
@@ -931,9 +899,6 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
     l.b.ins().brif(more, body, &[], exit, &[]);
 
     l.b.switch_to_block(body);
-    for (n, &k) in carried.iter().enumerate() {
-        vals[k] = Some(l.b.ins().stack_load(ptr, V, slot, 16 * n as i32));
-    }
     let offset = l.b.ins().imul_imm_u(i, 4);
     let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
     let inputs: Vec<ClValue> = input_bases
