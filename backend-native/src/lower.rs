@@ -8,7 +8,6 @@
 //! square root, a product of two 32-bit unsigned values) call that definition itself, lane
 //! by lane.
 
-use cranelift_codegen::cursor::{Cursor, FuncCursor};
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
     types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
@@ -59,10 +58,9 @@ struct Lowering<'a, 'b> {
     /// How many low bits of each value are known to be zero.
     low_zeros: Vec<u32>,
     helpers: Helpers,
-    /// Splatted constants, made once in the entry block.
+    /// Splatted constants, made once.
     splats: HashMap<i32, ClValue>,
     splats64: HashMap<i64, ClValue>,
-    in_entry: bool,
 }
 
 fn fixed(t: Type) -> Fixed {
@@ -70,13 +68,14 @@ fn fixed(t: Type) -> Fixed {
 }
 
 impl Lowering<'_, '_> {
-    /// A splatted `i32` constant; built in the entry block so the loop does not rebuild it.
+    /// A splatted `i32` constant, built once (the hoisting pass moves it before the loop).
     fn splat(&mut self, v: i64) -> ClValue {
         let v = v as i32;
         if let Some(&s) = self.splats.get(&v) {
             return s;
         }
-        let s = self.hoisted(types::I32, v as i64);
+        let c = self.b.ins().iconst(types::I32, v as i64);
+        let s = self.b.ins().splat(V, c);
         self.splats.insert(v, s);
         s
     }
@@ -85,24 +84,10 @@ impl Lowering<'_, '_> {
         if let Some(&s) = self.splats64.get(&v) {
             return s;
         }
-        let s = self.hoisted(types::I64, v);
+        let c = self.b.ins().iconst(types::I64, v);
+        let s = self.b.ins().splat(W, c);
         self.splats64.insert(v, s);
         s
-    }
-
-    /// A splat of `v` in the entry block, before its jump into the loop: the constant is
-    /// computed once per call, not once per four pixels.
-    fn hoisted(&mut self, lane: ClType, v: i64) -> ClValue {
-        let vector = if lane == types::I32 { V } else { W };
-        if self.in_entry {
-            let c = self.b.ins().iconst(lane, v);
-            return self.b.ins().splat(vector, c);
-        }
-        let entry = self.b.func.layout.entry_block().expect("an entry block");
-        let jump = self.b.func.layout.last_inst(entry).expect("the entry block ends in its jump");
-        let mut pos = FuncCursor::new(self.b.func).at_inst(jump);
-        let c = pos.ins().iconst(lane, v);
-        pos.ins().splat(vector, c)
     }
 
     /// Wraps a value (exact in an `i32`) to the low `width` bits of `t`.
@@ -868,16 +853,8 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
         .collect();
     let ranges = ranges::ranges(program);
     let low_zeros = ranges::low_zeros(program, &ranges);
-    let mut l = Lowering {
-        b,
-        program,
-        ranges,
-        low_zeros,
-        helpers,
-        splats: HashMap::new(),
-        splats64: HashMap::new(),
-        in_entry: true,
-    };
+    let mut l =
+        Lowering { b, program, ranges, low_zeros, helpers, splats: HashMap::new(), splats64: HashMap::new() };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
     let mut uniform = vec![false; program.insts.len()];
@@ -891,7 +868,6 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
     }
     let zero = l.b.ins().iconst(types::I64, 0);
     l.b.ins().jump(header, &[zero.into()]);
-    l.in_entry = false;
 
     l.b.switch_to_block(header);
     let i = l.b.block_params(header)[0];
@@ -939,4 +915,43 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
     l.b.ins().return_(&[]);
     l.b.seal_all_blocks();
     l.b.finalize(config);
+    hoist_invariants(func, entry, body);
+}
+
+/// Loop-invariant code motion over the lowered function: every pure instruction of the
+/// loop body whose operands are all defined before the loop moves to the end of the entry
+/// block, in order (so an instruction hoisted first can feed a later one). The lowering
+/// builds each operation's bounds, masks and saturation values next to their use; where
+/// those derive from uniforms they are computed once per call instead of once per four
+/// pixels. (Cranelift's own optimizer, which would do this, is off: see `jit`.)
+fn hoist_invariants(
+    func: &mut Function,
+    entry: cranelift_codegen::ir::Block,
+    body: cranelift_codegen::ir::Block,
+) {
+    use cranelift_codegen::ir::ValueDef;
+    let jump = func.layout.last_inst(entry).expect("the entry block ends in its jump");
+    let insts: Vec<_> = func.layout.block_insts(body).collect();
+    for inst in insts {
+        let opcode = func.dfg.insts[inst].opcode();
+        if opcode.can_load()
+            || opcode.can_store()
+            || opcode.is_call()
+            || opcode.is_branch()
+            || opcode.is_terminator()
+            || opcode.can_trap()
+            || opcode.other_side_effects()
+        {
+            continue;
+        }
+        let outside = func.dfg.inst_values(inst).all(|v| match func.dfg.value_def(v) {
+            ValueDef::Result(def, _) => func.layout.inst_block(def) == Some(entry),
+            ValueDef::Param(block, _) => block == entry,
+            _ => false,
+        });
+        if outside {
+            func.layout.remove_inst(inst);
+            func.layout.insert_inst(inst, jump);
+        }
+    }
 }
