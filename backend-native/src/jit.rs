@@ -17,7 +17,14 @@ pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i
 /// JIT memory holding one kernel; freed when dropped.
 pub(crate) struct Code {
     module: Option<JITModule>,
-    pub(crate) func: KernelFn,
+    pub(crate) entry: Entry,
+}
+
+/// How to call a kernel: its code and the pixels one iteration of its loop computes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Entry {
+    func: KernelFn,
+    pub(crate) step: usize,
 }
 
 impl std::fmt::Debug for Code {
@@ -29,7 +36,7 @@ impl std::fmt::Debug for Code {
 impl Drop for Code {
     fn drop(&mut self) {
         if let Some(module) = self.module.take() {
-            // SAFETY: the only pointer into this memory is `func`, which dies with `self`;
+            // SAFETY: the only pointer into this memory is `entry.func`, which dies with `self`;
             // `Kernel` hands out no copies that outlive it (tiles run inside its methods).
             unsafe { module.free_memory() };
         }
@@ -42,7 +49,12 @@ fn err(e: impl std::fmt::Display) -> CompileError {
 
 /// Compiles `program` (verified) into machine code for this processor, with its listing
 /// where asked for.
-pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Option<String>), CompileError> {
+pub(crate) fn compile(
+    program: &Program,
+    tier: crate::Tier,
+    disassemble: bool,
+) -> Result<(Code, Option<String>), CompileError> {
+    let groups = tier.groups(program);
     let mut flags = settings::builder();
     // No Cranelift optimization: `tcir::passes::optimize` has already folded, numbered and
     // simplified the program, and the lowering emits what it means to (constants built once
@@ -52,6 +64,9 @@ pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Opt
     // no longer matches the one-instruction `pmuldq` multiply. Measured, kernels ran as fast
     // or faster without it, and compiled 20–30% sooner.
     flags.set("opt_level", "none").map_err(err)?;
+    if tier == crate::Tier::Quick {
+        flags.set("regalloc_algorithm", "single_pass").map_err(err)?;
+    }
     flags.set("is_pic", "false").map_err(err)?;
     // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
     // keep it, to catch a malformed lowering at its source.
@@ -89,7 +104,7 @@ pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Opt
         binary: module.declare_func_in_func(binary, &mut ctx.func),
         unary: module.declare_func_in_func(unary, &mut ctx.func),
     };
-    lower::build(&mut ctx.func, program, helpers, module.target_config());
+    lower::build(&mut ctx.func, program, groups, helpers, module.target_config());
     ctx.set_disasm(disassemble);
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
@@ -101,18 +116,12 @@ pub(crate) fn compile(program: &Program, disassemble: bool) -> Result<(Code, Opt
     // signature `KernelFn` describes (lower::signature, the platform's default calling
     // convention), and it stays mapped until `Code` is dropped.
     let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
-    Ok((Code { module: Some(module), func }, listing))
+    Ok((Code { module: Some(module), entry: Entry { func, step: 4 * groups } }, listing))
 }
 
-/// Runs a kernel over `count` pixels (a multiple of 4) of checked buffers.
-pub(crate) fn call(
-    func: KernelFn,
-    inputs: &[&[i32]],
-    outputs: &mut [&mut [i32]],
-    params: &[i32],
-    count: usize,
-) {
-    assert!(count % 4 == 0, "kernels run four pixels at a time");
+/// Runs a kernel over `count` pixels (whole iterations) of checked buffers.
+pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], count: usize) {
+    assert!(count % code.step == 0, "kernels run whole iterations");
     assert!(inputs.iter().all(|c| c.len() >= count) && outputs.iter().all(|c| c.len() >= count));
     let ins: Vec<*const i32> = inputs.iter().map(|c| c.as_ptr()).collect();
     let outs: Vec<*mut i32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
@@ -122,5 +131,5 @@ pub(crate) fn call(
     // checked to hold `count` values, and the output slices are exclusively borrowed. It
     // touches no other memory: its only other effects are calls to `helpers`, which are
     // pure functions of their arguments.
-    unsafe { func(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }
+    unsafe { (code.func)(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }
 }

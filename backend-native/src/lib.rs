@@ -63,13 +63,42 @@ pub struct Options {
     pub optimize: bool,
     /// Keep a listing of the generated machine code ([`Kernel::disassembly`]).
     pub disassemble: bool,
+    /// How much compile time to spend on the kernel's speed.
+    pub tier: Tier,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { optimize: true, disassemble: false }
+        Options { optimize: true, disassemble: false, tier: Tier::Optimized }
     }
 }
+
+/// How much compile time to spend on a kernel's speed. The bits are the same either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tier {
+    /// The fastest kernel: several groups of four pixels interleaved in each iteration of
+    /// the loop (more for shorter programs, whose compile time allows it), and Cranelift's
+    /// backtracking register allocator.
+    Optimized,
+    /// The quickest compile, for a texture while it is being edited: one group of four
+    /// pixels, and the single-pass register allocator (more spills, about half the speed).
+    Quick,
+}
+
+impl Tier {
+    /// Groups of four pixels per loop iteration for `program` (as compiled).
+    fn groups(self, program: &Program) -> usize {
+        match self {
+            Tier::Quick => 1,
+            // Interleaving hides the latency of long chains; register allocation time grows
+            // with the instructions of one iteration, so longer programs get fewer groups.
+            Tier::Optimized => (GROUP_BUDGET / program.insts.len().max(1)).clamp(1, 4),
+        }
+    }
+}
+
+/// Optimized kernels interleave groups while groups × instructions stays within this.
+const GROUP_BUDGET: usize = 1000;
 
 /// Compiles a program with the default [`Options`].
 pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
@@ -89,7 +118,7 @@ pub fn compile_with(program: &Program, options: Options) -> Result<Kernel, Compi
     } else {
         program
     };
-    let (code, disassembly) = jit::compile(body, options.disassemble)?;
+    let (code, disassembly) = jit::compile(body, options.tier, options.disassemble)?;
     Ok(Kernel { code, program: program.clone(), disassembly, compile_time: start.elapsed() })
 }
 
@@ -153,7 +182,7 @@ impl Kernel {
     ) -> Result<(), RunError> {
         let len = self.check_outputs(inputs, outputs)?;
         let params = self.check(params, inputs, len)?;
-        run_span(self.code.func, inputs, outputs, &params, len);
+        run_span(self.code.entry, inputs, outputs, &params, len);
         Ok(())
     }
 
@@ -179,7 +208,7 @@ impl Kernel {
     ) -> Result<(), RunError> {
         let len = self.check_outputs(inputs, outputs)?;
         let params = self.check(params, inputs, len)?;
-        let func = self.code.func;
+        let entry = self.code.entry;
         // Split every output column into tiles, then run tile t of all columns together.
         let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
         for column in outputs.iter_mut() {
@@ -191,7 +220,7 @@ impl Kernel {
             let start = t * TILE;
             let end = (start + TILE).min(len);
             let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
-            run_span(func, &ins, outputs, &params, end - start);
+            run_span(entry, &ins, outputs, &params, end - start);
         });
         Ok(())
     }
@@ -235,26 +264,27 @@ impl Kernel {
     }
 }
 
-/// Runs the kernel over the whole vectors of a span, then its last 1 to 3 pixels through
-/// padded copies.
-fn run_span(func: jit::KernelFn, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], len: usize) {
-    let body = len / 4 * 4;
+/// Runs the kernel over the whole iterations of a span, then its last pixels (fewer than
+/// one iteration's) through padded copies.
+fn run_span(entry: jit::Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], len: usize) {
+    let step = entry.step;
+    let body = len / step * step;
     if body > 0 {
         let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[..body]).collect();
         let mut outs: Vec<&mut [i32]> = outputs.iter_mut().map(|c| &mut c[..body]).collect();
-        jit::call(func, &ins, &mut outs, params, body);
+        jit::call(entry, &ins, &mut outs, params, body);
     }
     if body < len {
         let pad = |c: &[i32]| {
-            let mut v = [0i32; 4];
+            let mut v = vec![0i32; step];
             v[..len - body].copy_from_slice(&c[body..len]);
             v
         };
-        let ins: Vec<[i32; 4]> = inputs.iter().map(|c| pad(c)).collect();
+        let ins: Vec<Vec<i32>> = inputs.iter().map(|c| pad(c)).collect();
         let in_refs: Vec<&[i32]> = ins.iter().map(|c| c.as_slice()).collect();
-        let mut tail: Vec<[i32; 4]> = outputs.iter().map(|_| [0; 4]).collect();
+        let mut tail: Vec<Vec<i32>> = outputs.iter().map(|_| vec![0; step]).collect();
         let mut tail_refs: Vec<&mut [i32]> = tail.iter_mut().map(|c| c.as_mut_slice()).collect();
-        jit::call(func, &in_refs, &mut tail_refs, params, 4);
+        jit::call(entry, &in_refs, &mut tail_refs, params, step);
         for (o, t) in outputs.iter_mut().zip(&tail) {
             o[body..len].copy_from_slice(&t[..len - body]);
         }

@@ -20,6 +20,7 @@ use tcir::passes::ranges::{self, Range};
 use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
 
 const V: ClType = types::I32X4;
+
 const W: ClType = types::I64X2;
 
 /// The host functions a kernel may call: each takes raw operands, the packed types, and
@@ -40,7 +41,7 @@ pub(crate) fn pack(t: Type) -> i64 {
 }
 
 /// The kernel's signature: `(inputs: *const *const i32, outputs: *const *mut i32,
-/// params: *const i32, count: i64)`, `count` a multiple of 4.
+/// params: *const i32, count: i64)`, `count` a multiple of the pixels per iteration.
 pub(crate) fn signature(ptr: ClType, call_conv: CallConv) -> Signature {
     let mut sig = Signature::new(call_conv);
     for _ in 0..3 {
@@ -192,7 +193,9 @@ impl Lowering<'_, '_> {
                 let x1 = self.b.ins().bxor(a, r);
                 let x2 = if add { self.b.ins().bxor(b, r) } else { self.b.ins().bxor(a, b) };
                 let both = self.b.ins().band(x1, x2);
-                let ovf = self.b.ins().sshr_imm_u(both, 31);
+                // A compare makes the mask, so the select is one blend.
+                let z = self.splat(0);
+                let ovf = self.b.ins().icmp(IntCC::SignedLessThan, both, z);
                 let sign = self.b.ins().sshr_imm_u(a, 31);
                 let max = self.splat(i32::MAX as i64);
                 let sat = self.b.ins().bxor(sign, max);
@@ -292,6 +295,39 @@ impl Lowering<'_, '_> {
             if signed || unsigned {
                 let p = self.b.ins().imul(x, y);
                 let q = if signed { self.b.ins().sshr_imm_u(p, k) } else { self.b.ins().ushr_imm_u(p, k) };
+                let known = product.shifted_right(k as u32);
+                return if fits {
+                    q
+                } else if wrap {
+                    self.wrap(q, tr)
+                } else {
+                    self.clamp_known(q, known, tmin, tmax)
+                };
+            }
+        }
+
+        // A weight in [0, 1] (x ≤ 2^k) times any 32-bit y: with y = yh·2^k + yl,
+        // floor(x·y / 2^k) = x·yh + floor(x·yl / 2^k), both products exact in 32 bits
+        // (|x·yh| ≤ 2^31, 0 ≤ x·yl < 2^32), and so is the sum, which lies between 0 and y.
+        // Where y is uniform its halves are computed before the loop.
+        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+        if (1..=16).contains(&k) {
+            let weight = |r: Range| r.within(Range::new(0, 1i128 << k));
+            let split = if weight(ra) && rb.within(i32s) {
+                Some((x, y))
+            } else if weight(rb) && ra.within(i32s) {
+                Some((y, x))
+            } else {
+                None
+            };
+            if let Some((w, other)) = split {
+                let yh = self.b.ins().sshr_imm_u(other, k);
+                let mask = self.splat((1i64 << k) - 1);
+                let yl = self.b.ins().band(other, mask);
+                let hi = self.b.ins().imul(w, yh);
+                let lo = self.b.ins().imul(w, yl);
+                let lo = self.b.ins().ushr_imm_u(lo, k);
+                let q = self.b.ins().iadd(hi, lo);
                 let known = product.shifted_right(k as u32);
                 return if fits {
                     q
@@ -825,8 +861,15 @@ impl Lowering<'_, '_> {
     }
 }
 
-/// Builds the kernel function of `program`.
-pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, config: TargetFrontendConfig) {
+/// Builds the kernel function of `program`; each iteration of its loop computes `groups`
+/// groups of four pixels (`count` is a multiple of `4 * groups`).
+pub(crate) fn build(
+    func: &mut Function,
+    program: &Program,
+    groups: usize,
+    helpers: Helpers,
+    config: TargetFrontendConfig,
+) {
     let ptr = config.pointer_type();
     let mut fbc = FunctionBuilderContext::new();
     let mut b = FunctionBuilder::new(func, &mut fbc);
@@ -875,40 +918,55 @@ pub(crate) fn build(func: &mut Function, program: &Program, helpers: Helpers, co
     l.b.ins().brif(more, body, &[], exit, &[]);
 
     l.b.switch_to_block(body);
-    let offset = l.b.ins().imul_imm_u(i, 4);
-    let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
-    let inputs: Vec<ClValue> = input_bases
-        .iter()
-        .zip(&program.inputs)
-        .map(|(&base, input)| {
-            let addr = l.b.ins().iadd(base, offset);
-            let v = l.b.ins().load(V, flags, addr, 0);
-            if input.ty == Type::Bool {
-                // Raw 0 or 1 becomes a lane mask.
-                let z = l.splat(0);
-                l.b.ins().isub(z, v)
-            } else {
-                v
-            }
+    // Independent groups of four pixels per iteration, their instructions interleaved: the
+    // out-of-order core overlaps one group's long chains (a division, a multiply's widening
+    // and narrowing) with the others'.
+    let uniform_vals = vals.clone();
+    let count_groups = groups;
+    let mut groups: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> = (0..count_groups)
+        .map(|g| {
+            let offset = l.b.ins().imul_imm_u(i, 4);
+            let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
+            let inputs: Vec<ClValue> = input_bases
+                .iter()
+                .zip(&program.inputs)
+                .map(|(&base, input)| {
+                    let addr = l.b.ins().iadd(base, offset);
+                    let v = l.b.ins().load(V, flags, addr, (16 * g) as i32);
+                    if input.ty == Type::Bool {
+                        // Raw 0 or 1 becomes a lane mask.
+                        let z = l.splat(0);
+                        l.b.ins().isub(z, v)
+                    } else {
+                        v
+                    }
+                })
+                .collect();
+            (uniform_vals.clone(), inputs)
         })
         .collect();
     for k in 0..program.insts.len() {
         if !uniform[k] {
-            let v = l.inst(Value(k as u32), &vals, &inputs, &params);
-            vals[k] = Some(v);
+            for (vals, inputs) in groups.iter_mut() {
+                let v = l.inst(Value(k as u32), vals, inputs, &params);
+                vals[k] = Some(v);
+            }
         }
     }
-    let vals: Vec<ClValue> = vals.into_iter().map(|v| v.expect("every value lowered")).collect();
-    for (o, &base) in program.outputs.iter().zip(&output_bases) {
-        let mut v = vals[o.value.index()];
-        if program.ty(o.value) == Type::Bool {
-            let one = l.splat(1);
-            v = l.b.ins().band(v, one);
+    let offset = l.b.ins().imul_imm_u(i, 4);
+    let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
+    for (g, (vals, _)) in groups.iter().enumerate() {
+        for (o, &base) in program.outputs.iter().zip(&output_bases) {
+            let mut v = vals[o.value.index()].expect("every value lowered");
+            if program.ty(o.value) == Type::Bool {
+                let one = l.splat(1);
+                v = l.b.ins().band(v, one);
+            }
+            let addr = l.b.ins().iadd(base, offset);
+            l.b.ins().store(flags, v, addr, (16 * g) as i32);
         }
-        let addr = l.b.ins().iadd(base, offset);
-        l.b.ins().store(flags, v, addr, 0);
     }
-    let next = l.b.ins().iadd_imm_u(i, 4);
+    let next = l.b.ins().iadd_imm_u(i, 4 * count_groups as i64);
     l.b.ins().jump(header, &[next.into()]);
 
     l.b.switch_to_block(exit);

@@ -3,12 +3,14 @@
 
 use tcir::random::{self, Rng, Shape};
 
-/// Compiles with and without the optimizer on alternate seeds: the first isolates the
-/// backend, the second tests the optimizer and the range-driven lowering it enables.
+/// Compiles with and without the optimizer on alternate seeds (the first isolates the
+/// backend, the second tests the optimizer and the range-driven lowering it enables), and
+/// every third seed at the quick tier (one group of pixels per iteration, not several).
 fn agree(seed: u64, shape: Shape, len: usize) {
     let mut rng = Rng::new(seed);
     let p = random::program(&mut rng, shape);
-    let options = backend_native::Options { optimize: seed % 2 == 0, ..Default::default() };
+    let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
+    let options = backend_native::Options { optimize: seed % 2 == 0, tier, ..Default::default() };
     let kernel =
         backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
     let cols = random::inputs(&mut rng, &p, len);
@@ -41,7 +43,7 @@ fn ten_thousand_random_programs_agree_with_the_interpreter() {
             insts: 1 + (seed as usize % 40),
             outputs: 1 + (seed as usize % 4),
         };
-        agree(seed, shape, [1, 2, 3, 4, 5, 7, 17, 64, 130][seed as usize % 9]);
+        agree(seed, shape, [1, 2, 3, 4, 5, 7, 17, 64, 130, 15, 33][seed as usize % 11]);
     }
 }
 

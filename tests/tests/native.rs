@@ -1,5 +1,6 @@
 //! Every stdlib texture through the native backend gives the interpreter's bits, on random
-//! inputs (U, V, D, time, normals, colours) and odd buffer lengths, on one core and on all.
+//! inputs (U, V, D, time, normals, colours), default and random parameters and odd buffer
+//! lengths, on one core and on all, at both tiers and without the optimizer.
 
 use tcir::random::Rng;
 
@@ -9,7 +10,17 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
         let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
-        for (seed, len) in [(1u64, 1usize), (2, 3), (3, 1000), (4, 16 * 1024 + 5)] {
+        let quick = backend_native::compile_with(
+            &p,
+            backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() },
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let plain = backend_native::compile_with(
+            &p,
+            backend_native::Options { optimize: false, ..Default::default() },
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        for (seed, len) in [(1u64, 1usize), (2, 3), (3, 1000), (4, 16 * 1024 + 5), (5, 77)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
             // Texture-like inputs most of the time, any s15.16 value some of the time.
             let cols: Vec<Vec<i64>> = p
@@ -27,11 +38,16 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
                         .collect()
                 })
                 .collect();
-            let params = p.default_params();
+            // The last seed sets every parameter at random: kernels assume nothing of them.
+            let params = if seed == 5 { tcir::random::params(&mut rng, &p) } else { p.default_params() };
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
             let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
             let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
             assert_eq!(got, want, "{name}, {len} pixels");
+            for (other, what) in [(&quick, "quick tier"), (&plain, "unoptimized")] {
+                let got = other.run_canonical(&params, &refs, len).expect("kernel runs");
+                assert_eq!(got, want, "{name}, {len} pixels, {what}");
+            }
             // The parallel run gives the same bits.
             let lanes: Vec<Vec<i32>> =
                 cols.iter().map(|c| c.iter().map(|&r| backend_native::to_lane(r)).collect()).collect();

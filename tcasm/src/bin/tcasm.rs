@@ -358,11 +358,12 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Bench { files, size, runs } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
             println!(
-                "{:<10} {:>6} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+                "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
                 "texture",
                 "insts",
                 "opt",
                 "jit ms",
+                "quick ms",
                 "interp",
                 "native1",
                 "nativeN",
@@ -371,8 +372,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 "nat1/rust"
             );
             println!(
-                "{:<10} {:>6} {:>6} {:>8} {:>9} {:>9} {:>9} {:>9}",
-                "", "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
+                "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
+                "", "", "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
             );
             for f in files {
                 let program =
@@ -382,6 +383,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 // Compilation is timed like the rest: the median of several.
                 let jit = median_secs(runs.clamp(1, 5), || {
                     std::hint::black_box(backend_native::compile(&program).map(|k| k.compile_time))
+                });
+                let quick_options =
+                    backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() };
+                let quick = median_secs(runs.clamp(1, 5), || {
+                    std::hint::black_box(
+                        backend_native::compile_with(&program, quick_options).map(|k| k.compile_time),
+                    )
                 });
                 let optimized = tcir::passes::optimize(&program).insts.len();
                 let surface = Surface { width: size, height: size, scale: 8 << 16, time: 1 << 15 };
@@ -413,11 +421,12 @@ fn run(cli: Cli) -> Result<(), String> {
                     None => ("-".into(), "-".into()),
                 };
                 println!(
-                    "{:<10} {:>6} {:>6} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
+                    "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
                     name,
                     program.insts.len(),
                     optimized,
                     jit * 1e3,
+                    quick * 1e3,
                     rate(interp),
                     rate(native1),
                     rate(native_n),
@@ -430,7 +439,8 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Asm { source, no_optimize } => {
             let program = compile(&source).map_err(|_| String::new())?;
-            let options = backend_native::Options { optimize: !no_optimize, disassemble: true };
+            let options =
+                backend_native::Options { optimize: !no_optimize, disassemble: true, ..Default::default() };
             let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
             let mut out = std::io::stdout().lock();
             match write!(out, "{}", kernel.disassembly().unwrap_or_default()).and_then(|()| out.flush()) {
