@@ -1,12 +1,14 @@
-//! IR → Cranelift: one function whose loop runs the program over four pixels at a time.
+//! IR → Cranelift: one function whose loop runs the program over groups of four pixels.
 //!
 //! Every value lives in an `i32x4`: lane `k` holds pixel `k`'s raw value in canonical form
 //! (sign-extended when signed, zero-extended when unsigned; a `u?.?` of 32 bits as its bit
 //! pattern). A `bool` is a lane mask, all ones or all zeros, so `select` is `bitselect`.
 //! Each primitive is lowered to vector instructions computing exactly the bits
-//! `tcir::semantics` defines; the few whose exact result needs more than 64 bits (division,
-//! square root, a product of two 32-bit unsigned values) call that definition itself, lane
-//! by lane.
+//! `tcir::semantics` defines, chosen by the operands' ranges (`tcir::passes::ranges`):
+//! the narrowest arithmetic that is exact, and no check of a bound that cannot be passed.
+//! The few results that need more than 64-bit integers or 53-bit floats (a product of two
+//! 32-bit unsigned values, divisions and roots of huge scaled operands) call that
+//! definition itself, lane by lane.
 
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
