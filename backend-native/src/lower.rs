@@ -263,12 +263,14 @@ impl Lowering<'_, '_> {
         // An operand that is a multiple of 2^n (a floor, a shifted value) is divided by it
         // first, exactly, and the product needs n fewer bits: `floor(x) * d` becomes one
         // 32-bit multiply.
+        let (mut shift_a, mut shift_b) = (0i64, 0i64);
         if k > 0 {
-            for (v, t, r, z) in [
-                (&mut x, ta, &mut ra, self.low_zeros[a.index()]),
-                (&mut y, tb, &mut rb, self.low_zeros[b.index()]),
+            for (v, t, r, z, shift) in [
+                (&mut x, ta, &mut ra, self.low_zeros[a.index()], &mut shift_a),
+                (&mut y, tb, &mut rb, self.low_zeros[b.index()], &mut shift_b),
             ] {
                 let n = (z as i64).min(k).min(31);
+                *shift = n;
                 if n > 0 {
                     *v = if t.signed {
                         self.b.ins().sshr_imm_u(*v, n)
@@ -280,7 +282,8 @@ impl Lowering<'_, '_> {
                 }
             }
         }
-        let product = ranges::product(ra, rb, a == b);
+        // A square stays a square only if both factors were divided alike.
+        let product = ranges::product(ra, rb, a == b && shift_a == shift_b);
         let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
         let wrap = op == BinaryOp::MulWrap;
         let fits =

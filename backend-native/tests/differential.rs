@@ -160,3 +160,26 @@ fn square_roots_next_to_perfect_squares_are_exact() {
         }
     }
 }
+
+/// A square whose factor is a multiple of 2^30: the kernel divides the two factors by
+/// different powers of two before multiplying, so the product is no longer a square and
+/// its saturation must still be checked (found by a run of a million random programs).
+#[test]
+fn a_square_of_a_shifted_value_saturates() {
+    let p = tcir::text::parse(
+        "program p
+    input x: s8.23
+    v0: s8.23 = input x
+    v1: s8.23 = shl v0, 30
+    v2: u9.2 = mul v1, v1
+    output y = v2
+end
+",
+    )
+    .expect("parses");
+    let kernel = backend_native::compile(&p).expect("compiles");
+    let xs: Vec<i64> = vec![i32::MAX as i64, i32::MIN as i64, 1, -1, 0, 3, 1 << 20, -(1 << 20)];
+    let cols: [&[i64]; 1] = [&xs];
+    let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
+    assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want);
+}
