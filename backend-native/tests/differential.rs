@@ -49,7 +49,9 @@ fn ten_thousand_random_programs_agree_with_the_interpreter() {
 
 #[test]
 fn long_programs_agree_with_the_interpreter() {
-    for seed in 0..100 {
+    // NATIVE_DIFF_LONG raises the count for a longer run.
+    let count: u64 = std::env::var("NATIVE_DIFF_LONG").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    for seed in 0..count {
         agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts: 300, outputs: 4 }, 37);
     }
 }
