@@ -166,9 +166,18 @@ impl Kernel {
 
     /// Runs over `len` pixels on the calling thread. Returns one column per output.
     pub fn run(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<Vec<i32>>, RunError> {
+        self.with_new_columns(len, |outputs| self.run_into(params, inputs, outputs))
+    }
+
+    /// Runs `f` on fresh output columns of `len` pixels and returns them.
+    fn with_new_columns(
+        &self,
+        len: usize,
+        f: impl FnOnce(&mut [&mut [i32]]) -> Result<(), RunError>,
+    ) -> Result<Vec<Vec<i32>>, RunError> {
         let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
         let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
-        self.run_into(params, inputs, &mut views)?;
+        f(&mut views)?;
         Ok(outs)
     }
 
@@ -193,10 +202,7 @@ impl Kernel {
         inputs: &[&[i32]],
         len: usize,
     ) -> Result<Vec<Vec<i32>>, RunError> {
-        let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
-        let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
-        self.run_parallel_into(params, inputs, &mut views)?;
-        Ok(outs)
+        self.with_new_columns(len, |outputs| self.run_parallel_into(params, inputs, outputs))
     }
 
     /// [`Kernel::run_into`], tiles spread over all cores.

@@ -300,14 +300,7 @@ impl Lowering<'_, '_> {
             if signed || unsigned {
                 let p = self.b.ins().imul(x, y);
                 let q = if signed { self.b.ins().sshr_imm_u(p, k) } else { self.b.ins().ushr_imm_u(p, k) };
-                let known = product.shifted_right(k as u32);
-                return if fits {
-                    q
-                } else if wrap {
-                    self.wrap(q, tr)
-                } else {
-                    self.clamp_known(q, known, tmin, tmax)
-                };
+                return self.finish_product(q, product.shifted_right(k as u32), tr, fits, wrap);
             }
         }
 
@@ -333,14 +326,7 @@ impl Lowering<'_, '_> {
                 let lo = self.b.ins().imul(w, yl);
                 let lo = self.b.ins().ushr_imm_u(lo, k);
                 let q = self.b.ins().iadd(hi, lo);
-                let known = product.shifted_right(k as u32);
-                return if fits {
-                    q
-                } else if wrap {
-                    self.wrap(q, tr)
-                } else {
-                    self.clamp_known(q, known, tmin, tmax)
-                };
+                return self.finish_product(q, product.shifted_right(k as u32), tr, fits, wrap);
             }
         }
 
@@ -383,6 +369,18 @@ impl Lowering<'_, '_> {
             self.wrap(r, tr)
         } else {
             r
+        }
+    }
+
+    /// A rounded product `q`, exact in 32 bits and known to lie in `known`, into `tr`: as is
+    /// where it fits, else wrapped or saturated.
+    fn finish_product(&mut self, q: ClValue, known: Range, tr: Fixed, fits: bool, wrap: bool) -> ClValue {
+        if fits {
+            q
+        } else if wrap {
+            self.wrap(q, tr)
+        } else {
+            self.clamp_known(q, known, tr.min_raw() as i128, tr.max_raw() as i128)
         }
     }
 

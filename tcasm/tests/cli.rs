@@ -51,6 +51,28 @@ fn ir_prints_the_program_text() {
     assert!(!spec.contains("param") && spec.contains("const 0.25"), "{spec}");
 }
 
+#[test]
+fn ir_optimized_with_ranges_and_asm() {
+    let out = tcasm(&["ir", "-O", "--ranges", "stdlib/checker.tc"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let ir = text(&out.stdout);
+    // The duty cycle clamped to [0, 1], and its range shown.
+    assert!(ir.contains("= min v6, v7  ; in [0.0, 1.0]"), "{ir}");
+    // The listing still parses (ranges are comments) and is the optimizer's program.
+    let parsed = tcir::text::parse(&ir).expect("the printed IR parses");
+    tcir::verify::verify(&parsed).expect("and verifies");
+    let full = text(&tcasm(&["ir", "stdlib/checker.tc"]).stdout);
+    assert!(parsed.insts.len() < tcir::text::parse(&full).expect("parses").insts.len());
+    let asm = tcasm(&["asm", "stdlib/checker.tc"]);
+    assert!(asm.status.success(), "{}", text(&asm.stderr));
+    let listing = text(&asm.stdout);
+    assert!(listing.contains("block"), "{listing}");
+    if cfg!(target_arch = "x86_64") {
+        // swave's division runs in f64 vectors.
+        assert!(listing.contains("divpd"), "{listing}");
+    }
+}
+
 fn read_png(path: &Path) -> (png::OutputInfo, Vec<u8>) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).expect("written")));
     let mut reader = decoder.read_info().expect("a PNG");

@@ -52,6 +52,9 @@ enum Command {
         /// what the native backend compiles.
         #[arg(long, short = 'O')]
         optimize: bool,
+        /// Follow each instruction with the range of values it can take, as a comment.
+        #[arg(long)]
+        ranges: bool,
     },
     /// Render a texture on a flat, screen-aligned surface to a PNG.
     Render {
@@ -156,6 +159,27 @@ fn stdlib_textures() -> Vec<PathBuf> {
 }
 
 /// The median wall time of `runs` calls of `f`, after one call to warm up.
+/// The program's text with each instruction followed by `; in [lo, hi]`, its range in the
+/// value's own units (`tcir::passes::ranges`).
+fn with_ranges(p: &tcir::Program, text: &str) -> String {
+    let rs = tcir::passes::ranges::ranges(p);
+    let mut next = 0;
+    let mut out = String::with_capacity(text.len() * 2);
+    for line in text.lines() {
+        out.push_str(line);
+        let is_inst = line.trim_start().strip_prefix('v').is_some_and(|rest| rest.contains(": "));
+        if is_inst && next < rs.len() {
+            let r = rs[next];
+            let frac = p.insts[next].ty.fixed().map_or(0, |f| f.frac_bits);
+            let show = |raw: i128| tcir::types::format_raw(raw as i64, frac);
+            out.push_str(&format!("  ; in [{}, {}]", show(r.lo), show(r.hi)));
+            next += 1;
+        }
+        out.push('\n');
+    }
+    out
+}
+
 fn median_secs<T>(runs: usize, mut f: impl FnMut() -> T) -> f64 {
     f();
     let mut times: Vec<f64> = (0..runs.max(1))
@@ -214,13 +238,17 @@ fn run(cli: Cli) -> Result<(), String> {
             compile(&source).map_err(|_| String::new())?;
             Ok(())
         }
-        Command::Ir { source, specialize, optimize } => {
+        Command::Ir { source, specialize, optimize, ranges } => {
             let p = compile(&source).map_err(|_| String::new())?;
             let p = if specialize { tcir::passes::specialize(&p, None) } else { p };
             let p = if optimize { tcir::passes::optimize(&p) } else { p };
+            let mut text = p.to_string();
+            if ranges {
+                text = with_ranges(&p, &text);
+            }
             // A closed pipe (`tcasm ir … | head`) ends the listing quietly.
             let mut out = std::io::stdout().lock();
-            match write!(out, "{p}").and_then(|()| out.flush()) {
+            match write!(out, "{text}").and_then(|()| out.flush()) {
                 Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
                     Err(format!("cannot write the IR: {e}"))
                 }
