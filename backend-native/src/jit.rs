@@ -125,11 +125,12 @@ pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], p
     assert!(inputs.iter().all(|c| c.len() >= count) && outputs.iter().all(|c| c.len() >= count));
     let ins: Vec<*const i32> = inputs.iter().map(|c| c.as_ptr()).collect();
     let outs: Vec<*mut i32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
-    // SAFETY: the kernel reads `count` i32 values from each input pointer and writes
-    // `count` to each output pointer, one pointer per program input and output (the
-    // caller passes exactly those), and reads one i32 per parameter; every slice was just
-    // checked to hold `count` values, and the output slices are exclusively borrowed. It
-    // touches no other memory: its only other effects are calls to `helpers`, which are
-    // pure functions of their arguments.
+    // SAFETY: the kernel's loop runs whole iterations of `step` pixels up to `count` (a
+    // multiple of `step`, asserted above), so it reads `count` i32 values from each input
+    // pointer and writes `count` to each output pointer, one pointer per program input and
+    // output (the caller passes exactly those), and reads one i32 per parameter; every slice
+    // was just checked to hold `count` values, and the output slices are exclusively
+    // borrowed. It touches no other memory but its own stack frame: its only other effects
+    // are calls to `helpers`, which are pure functions of their arguments.
     unsafe { (code.func)(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }
 }
