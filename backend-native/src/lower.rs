@@ -921,20 +921,18 @@ pub(crate) fn build(
     l.b.ins().brif(more, body, &[], exit, &[]);
 
     l.b.switch_to_block(body);
+    let offset = l.b.ins().imul_imm_u(i, 4);
+    let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
+    let input_addrs: Vec<ClValue> = input_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
     // Independent groups of four pixels per iteration, their instructions interleaved: the
     // out-of-order core overlaps one group's long chains (a division, a multiply's widening
-    // and narrowing) with the others'.
-    let uniform_vals = vals.clone();
-    let count_groups = groups;
-    let mut groups: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> = (0..count_groups)
+    // and narrowing) with the others'. Group g reads and writes 16·g bytes further on.
+    let mut lanes: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> = (0..groups)
         .map(|g| {
-            let offset = l.b.ins().imul_imm_u(i, 4);
-            let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
-            let inputs: Vec<ClValue> = input_bases
+            let inputs: Vec<ClValue> = input_addrs
                 .iter()
                 .zip(&program.inputs)
-                .map(|(&base, input)| {
-                    let addr = l.b.ins().iadd(base, offset);
+                .map(|(&addr, input)| {
                     let v = l.b.ins().load(V, flags, addr, (16 * g) as i32);
                     if input.ty == Type::Bool {
                         // Raw 0 or 1 becomes a lane mask.
@@ -945,31 +943,29 @@ pub(crate) fn build(
                     }
                 })
                 .collect();
-            (uniform_vals.clone(), inputs)
+            (vals.clone(), inputs)
         })
         .collect();
     for k in 0..program.insts.len() {
         if !uniform[k] {
-            for (vals, inputs) in groups.iter_mut() {
+            for (vals, inputs) in lanes.iter_mut() {
                 let v = l.inst(Value(k as u32), vals, inputs, &params);
                 vals[k] = Some(v);
             }
         }
     }
-    let offset = l.b.ins().imul_imm_u(i, 4);
-    let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
-    for (g, (vals, _)) in groups.iter().enumerate() {
-        for (o, &base) in program.outputs.iter().zip(&output_bases) {
+    let output_addrs: Vec<ClValue> = output_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
+    for (g, (vals, _)) in lanes.iter().enumerate() {
+        for (o, &addr) in program.outputs.iter().zip(&output_addrs) {
             let mut v = vals[o.value.index()].expect("every value lowered");
             if program.ty(o.value) == Type::Bool {
                 let one = l.splat(1);
                 v = l.b.ins().band(v, one);
             }
-            let addr = l.b.ins().iadd(base, offset);
             l.b.ins().store(flags, v, addr, (16 * g) as i32);
         }
     }
-    let next = l.b.ins().iadd_imm_u(i, 4 * count_groups as i64);
+    let next = l.b.ins().iadd_imm_u(i, 4 * groups as i64);
     l.b.ins().jump(header, &[next.into()]);
 
     l.b.switch_to_block(exit);
