@@ -259,6 +259,40 @@ impl Lowering<'_, '_> {
         let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
         let mut k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
         let (mut ra, mut rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let fits =
+            ranges::fits(self.program, &self.ranges, &self.program.insts[v.index()].op, Type::Fixed(tr));
+        let wrap = op == BinaryOp::MulWrap;
+        // A factor that is a constant power of two, 2^m: the product, rounded, is the other
+        // factor shifted by m − k (a scale by 2 or 4, a halving).
+        let power = |v: Value| match self.program.insts[v.index()].op {
+            Op::Const(c) if c > 0 && c & (c - 1) == 0 => Some(c.trailing_zeros() as i64),
+            _ => None,
+        };
+        let scaled = power(b).map(|m| (m, x, ta, ra)).or_else(|| power(a).map(|m| (m, y, tb, rb)));
+        if let Some((m, other, t, r)) = scaled {
+            let s = m - k;
+            if (0..32).contains(&s) {
+                let shifted = self.b.ins().ishl_imm_u(other, s);
+                return if fits {
+                    shifted
+                } else if wrap {
+                    self.wrap(shifted, tr)
+                } else {
+                    // Values past [lo, hi] overflow the shift: they saturate.
+                    let lo = -((-(tr.min_raw() as i128)) >> s);
+                    let hi = (tr.max_raw() as i128) >> s;
+                    self.saturate_shifted(other, shifted, r, lo, hi, tr)
+                };
+            }
+            if (1..32).contains(&-s) {
+                let q = if t.signed {
+                    self.b.ins().sshr_imm_u(other, -s)
+                } else {
+                    self.b.ins().ushr_imm_u(other, -s)
+                };
+                return self.finish_product(q, r.shifted_right(-s as u32), tr, fits, wrap);
+            }
+        }
         let (mut x, mut y) = (x, y);
         // An operand that is a multiple of 2^n (a floor, a shifted value) is divided by it
         // first, exactly, and the product needs n fewer bits: `floor(x) * d` becomes one
@@ -285,9 +319,6 @@ impl Lowering<'_, '_> {
         // A square stays a square only if both factors were divided alike.
         let product = ranges::product(ra, rb, a == b && shift_a == shift_b);
         let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
-        let wrap = op == BinaryOp::MulWrap;
-        let fits =
-            ranges::fits(self.program, &self.ranges, &self.program.insts[v.index()].op, Type::Fixed(tr));
 
         // The low 32 bits of the product are the product modulo 2^32, whatever the operands.
         if k == 0 && (wrap || fits) {
