@@ -146,11 +146,24 @@ impl Kernel {
         self.disassembly.as_deref()
     }
 
-    fn check(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<i32>, RunError> {
+    /// Checks a run's buffers and parameters before any code touches them: one column per
+    /// program input and output, all of one length (the outputs', or the inputs' where the
+    /// program has no output), parameters in range. Returns the length and the parameters as
+    /// lanes.
+    fn check(
+        &self,
+        params: &[i64],
+        inputs: &[&[i32]],
+        outputs: &[&mut [i32]],
+    ) -> Result<(usize, Vec<i32>), RunError> {
         let p = &self.program;
         if inputs.len() != p.inputs.len() {
             return Err(RunError::InputCount { expected: p.inputs.len(), given: inputs.len() });
         }
+        if outputs.len() != p.outputs.len() {
+            return Err(RunError::OutputCount { expected: p.outputs.len(), given: outputs.len() });
+        }
+        let len = outputs.first().map(|c| c.len()).or_else(|| inputs.first().map(|c| c.len())).unwrap_or(0);
         for (input, c) in p.inputs.iter().zip(inputs) {
             if c.len() != len {
                 return Err(RunError::InputLength {
@@ -160,8 +173,13 @@ impl Kernel {
                 });
             }
         }
+        for (o, c) in p.outputs.iter().zip(outputs) {
+            if c.len() != len {
+                return Err(RunError::OutputLength { name: o.name.clone(), expected: len, given: c.len() });
+            }
+        }
         tcir::interp::check_params(p, params)?;
-        Ok(params.iter().map(|&r| to_lane(r)).collect())
+        Ok((len, params.iter().map(|&r| to_lane(r)).collect()))
     }
 
     /// Runs over `len` pixels on the calling thread. Returns one column per output.
@@ -189,8 +207,7 @@ impl Kernel {
         inputs: &[&[i32]],
         outputs: &mut [&mut [i32]],
     ) -> Result<(), RunError> {
-        let len = self.check_outputs(inputs, outputs)?;
-        let params = self.check(params, inputs, len)?;
+        let (len, params) = self.check(params, inputs, outputs)?;
         run_span(self.code.entry, inputs, outputs, &params, len);
         Ok(())
     }
@@ -212,8 +229,7 @@ impl Kernel {
         inputs: &[&[i32]],
         outputs: &mut [&mut [i32]],
     ) -> Result<(), RunError> {
-        let len = self.check_outputs(inputs, outputs)?;
-        let params = self.check(params, inputs, len)?;
+        let (len, params) = self.check(params, inputs, outputs)?;
         let entry = self.code.entry;
         // Split every output column into tiles, then run tile t of all columns together.
         let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
@@ -229,22 +245,6 @@ impl Kernel {
             run_span(entry, &ins, outputs, &params, end - start);
         });
         Ok(())
-    }
-
-    /// The pixel count of a run into `outputs`: one column per program output, each as long
-    /// as the first input (or as the first output where there is no input).
-    fn check_outputs(&self, inputs: &[&[i32]], outputs: &[&mut [i32]]) -> Result<usize, RunError> {
-        let p = &self.program;
-        if outputs.len() != p.outputs.len() {
-            return Err(RunError::OutputCount { expected: p.outputs.len(), given: outputs.len() });
-        }
-        let len = inputs.first().map(|c| c.len()).or_else(|| outputs.first().map(|c| c.len())).unwrap_or(0);
-        for (o, c) in p.outputs.iter().zip(outputs) {
-            if c.len() != len {
-                return Err(RunError::OutputLength { name: o.name.clone(), expected: len, given: c.len() });
-            }
-        }
-        Ok(len)
     }
 
     /// Runs on interpreter-style buffers (canonical `i64` columns) and returns its outputs:

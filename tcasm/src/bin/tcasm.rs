@@ -159,6 +159,17 @@ fn stdlib_textures() -> Vec<PathBuf> {
 }
 
 /// The median wall time of `runs` calls of `f`, after one call to warm up.
+/// Writes a listing to standard output; a closed pipe (`tcasm ir … | head`) ends it quietly.
+fn print_listing(text: &str) -> Result<(), String> {
+    let mut out = std::io::stdout().lock();
+    match write!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(format!("cannot write to standard output: {e}"))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// The program's text with each instruction followed by `; in [lo, hi]`, its range in the
 /// value's own units (`tcir::passes::ranges`).
 fn with_ranges(p: &tcir::Program, text: &str) -> String {
@@ -246,14 +257,7 @@ fn run(cli: Cli) -> Result<(), String> {
             if ranges {
                 text = with_ranges(&p, &text);
             }
-            // A closed pipe (`tcasm ir … | head`) ends the listing quietly.
-            let mut out = std::io::stdout().lock();
-            match write!(out, "{text}").and_then(|()| out.flush()) {
-                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-                    Err(format!("cannot write the IR: {e}"))
-                }
-                _ => Ok(()),
-            }
+            print_listing(&text)
         }
         Command::Render {
             source,
@@ -470,11 +474,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let options =
                 backend_native::Options { optimize: !no_optimize, disassemble: true, ..Default::default() };
             let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
-            let mut out = std::io::stdout().lock();
-            match write!(out, "{}", kernel.disassembly().unwrap_or_default()).and_then(|()| out.flush()) {
-                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(format!("cannot write: {e}")),
-                _ => Ok(()),
-            }
+            print_listing(kernel.disassembly().unwrap_or_default())
         }
         Command::Ops => {
             for t in tcasm::tcodes::TCODES {
