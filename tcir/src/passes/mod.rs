@@ -3,6 +3,7 @@
 
 mod optimize;
 pub mod ranges;
+pub mod skips;
 mod specialize;
 
 pub use optimize::optimize;

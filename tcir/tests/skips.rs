@@ -1,0 +1,154 @@
+//! The skip analysis is sound: on random programs and inputs, for every condition and both
+//! polarities, each pixel where the condition holds gets its outputs' exact bits when the
+//! jump is taken: the instructions up to the condition run, the carried values take what
+//! the analysis says they equal, execution resumes at the landing, and no skipped value
+//! that was not carried is ever read.
+
+use tcir::interp;
+use tcir::ir::Builder;
+use tcir::passes::skips::{self, Analysis, Known};
+use tcir::random::{self, Rng, Shape};
+use tcir::{semantics, BinaryOp, CmpOp, Fixed, Op, Program, Type, Value};
+
+/// One pixel's values, computed instruction by instruction from `from`, reading operands
+/// from `vals` (a `None` operand is a skipped value: reading it is the bug to catch).
+fn eval_from(p: &Program, vals: &mut [Option<i64>], from: usize, to: usize, inputs: &[i64], params: &[i64]) {
+    for k in from..to {
+        let inst = &p.insts[k];
+        let get = |v: Value| vals[v.index()].unwrap_or_else(|| panic!("v{k} reads skipped {v}\n{p}"));
+        let t = |v: Value| p.ty(v);
+        vals[k] = Some(match inst.op {
+            Op::Input(id) => inputs[id.0 as usize],
+            Op::Param(id) => params[id.0 as usize],
+            Op::Const(raw) => raw,
+            Op::Unary(op, a) => semantics::unary(op, get(a), t(a), inst.ty),
+            Op::Binary(op, a, b) => semantics::binary(op, get(a), get(b), t(a), t(b), inst.ty),
+            Op::Shift(op, a, n) => semantics::shift(op, get(a), n, inst.ty),
+            Op::Cmp(op, a, b) => semantics::cmp(op, get(a), get(b)),
+            Op::Select(c, a, b) => {
+                if get(c) != 0 {
+                    get(a)
+                } else {
+                    get(b)
+                }
+            }
+            Op::Convert(a) => semantics::convert(get(a), t(a), inst.ty),
+        });
+    }
+}
+
+/// A pixel's outputs where the jump of `skip` is taken.
+fn with_jump(p: &Program, skip: &skips::Skip, varying: &[bool], inputs: &[i64], params: &[i64]) -> Vec<i64> {
+    let n = p.insts.len();
+    let mut all = vec![None; n];
+    eval_from(p, &mut all, 0, n, inputs, params);
+    // Everything up to the condition has run; uniform values are computed before any
+    // pixel, and inputs read where needed, whatever is skipped. The rest is unknown until
+    // computed, but for the carried values.
+    let c = skip.cond.index();
+    let read = |k: usize| k <= c || !varying[k] || matches!(p.insts[k].op, Op::Input(_));
+    let mut out: Vec<Option<i64>> = (0..n).map(|k| all[k].filter(|_| read(k))).collect();
+    for &(v, known) in &skip.carried {
+        out[v.index()] = Some(match known {
+            Known::Value(x) => out[x.index()].expect("known values are computed before the condition"),
+            Known::Const(raw) => raw,
+        });
+    }
+    eval_from(p, &mut out, skip.resume, n, inputs, params);
+    p.outputs
+        .iter()
+        .map(|o| out[o.value.index()].unwrap_or_else(|| panic!("output {} skipped", o.name)))
+        .collect()
+}
+
+#[test]
+fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
+    let (mut tried, mut jumped, mut long) = (0, 0, 0);
+    for seed in 0..6000 {
+        let mut rng = Rng::new(seed ^ 0x5c19);
+        let p =
+            random::program(&mut rng, Shape { insts: [20, 50, 90][seed as usize % 3], ..Shape::default() });
+        let p = if seed % 2 == 0 { tcir::passes::optimize(&p) } else { p };
+        let analysis = Analysis::new(&p);
+        let varying = analysis.varying().to_vec();
+        let len = 24;
+        let cols = random::inputs(&mut rng, &p, len);
+        let params = random::params(&mut rng, &p);
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let expected = interp::run(&p, &params, &refs, len).expect("valid buffers");
+        for (k, inst) in p.insts.iter().enumerate() {
+            if inst.ty != Type::Bool || !varying[k] {
+                continue;
+            }
+            for when in [false, true] {
+                let skip = analysis.skip(Value(k as u32), when);
+                tried += 1;
+                if skip.skipped > 0 {
+                    jumped += 1;
+                }
+                if skip.skipped >= 8 {
+                    long += 1;
+                }
+                for px in 0..len {
+                    let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
+                    let mut all = vec![None; p.insts.len()];
+                    eval_from(&p, &mut all, 0, k + 1, &inputs, &params);
+                    if all[k] != Some(when as i64) {
+                        continue;
+                    }
+                    let got = with_jump(&p, &skip, &varying, &inputs, &params);
+                    let want: Vec<i64> = expected.columns.iter().map(|c| c[px]).collect();
+                    assert_eq!(got, want, "seed {seed}, v{k} = {when}, pixel {px}: {skip:?}\n{p}");
+                }
+            }
+        }
+    }
+    // The random programs give the analysis real work: most conditions allow some jump.
+    assert!(jumped * 2 > tried && long * 10 > tried, "{jumped} jumps, {long} long, of {tried} tries");
+}
+
+/// A Julia-like loop: an orbit that stops changing once it escapes, and counts its steps.
+fn escaping_loop(iterations: usize) -> Program {
+    let mut b = Builder::new("loop");
+    let x = b.declare_input("x", Type::DEFAULT);
+    let mut z = b.input(x);
+    let one = b.int_const(Fixed::DEFAULT, 1);
+    let four = b.int_const(Fixed::DEFAULT, 4);
+    let zero = b.int_const(Fixed::DEFAULT, 0);
+    let mut alive = b.cmp(CmpOp::Lt, z, four);
+    let mut count = zero;
+    for _ in 0..iterations {
+        let sq = b.binary(BinaryOp::Mul, z, z);
+        let inside = b.cmp(CmpOp::Lt, sq, four);
+        alive = b.binary(BinaryOp::And, alive, inside);
+        z = b.select(alive, sq, z);
+        let step = b.select(alive, one, zero);
+        count = b.binary(BinaryOp::Add, count, step);
+    }
+    let n = b.binary(BinaryOp::Mul, count, count);
+    b.output("n", n);
+    b.finish()
+}
+
+#[test]
+fn an_escaped_orbit_skips_its_remaining_iterations() {
+    let p = escaping_loop(6);
+    // v4 is the first `alive`; each iteration is six instructions, the last of which is its
+    // count (v10, v16, …, v40), and v41 the final product.
+    let (counts, last) = (|i: u32| Value(4 + 6 * i), p.insts.len() - 1);
+    let chosen = skips::skips(&p, 4, 1);
+    let conds: Vec<Value> = chosen.iter().map(|s| s.cond).collect();
+    // Each iteration's `alive` but the last, whose jump would pass over only three.
+    assert_eq!(conds, [7, 13, 19, 25, 31].map(Value));
+    // Where the first iteration escapes, the count is zero and so is the output: the jump
+    // goes straight to the end and carries the output's constant.
+    assert_eq!((chosen[0].resume, &chosen[0].carried[..]), (last + 1, &[(Value(41), Known::Const(0))][..]));
+    // Later, the count stands at what it was: the jumps land at the final product.
+    for (i, s) in chosen.iter().enumerate().skip(1) {
+        assert!(!s.when);
+        assert_eq!(s.resume, last, "{s:?}");
+        assert_eq!(s.carried, [(counts(6), Known::Value(counts(i as u32)))], "{s:?}");
+    }
+    let end = Analysis::new(&p).skip(Value(37), false);
+    assert_eq!((end.resume, end.skipped), (last, 3), "{end:?}");
+}
