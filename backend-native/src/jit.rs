@@ -18,6 +18,8 @@ pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i
 pub(crate) struct Code {
     module: Option<JITModule>,
     pub(crate) entry: Entry,
+    /// The conditional jumps in the kernel's loop (see `lower::build`).
+    pub(crate) jumps: usize,
 }
 
 /// How to call a kernel: its code and the pixels one iteration of its loop computes.
@@ -104,7 +106,7 @@ pub(crate) fn compile(
         binary: module.declare_func_in_func(binary, &mut ctx.func),
         unary: module.declare_func_in_func(unary, &mut ctx.func),
     };
-    lower::build(&mut ctx.func, program, groups, helpers, module.target_config());
+    let jumps = lower::build(&mut ctx.func, program, groups, helpers, module.target_config());
     ctx.set_disasm(disassemble);
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
@@ -116,7 +118,7 @@ pub(crate) fn compile(
     // signature `KernelFn` describes (lower::signature, the platform's default calling
     // convention), and it stays mapped until `Code` is dropped.
     let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
-    Ok((Code { module: Some(module), entry: Entry { func, step: 4 * groups } }, listing))
+    Ok((Code { module: Some(module), entry: Entry { func, step: 4 * groups }, jumps }, listing))
 }
 
 /// Runs a kernel over `count` pixels (whole iterations) of checked buffers.

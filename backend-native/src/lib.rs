@@ -140,6 +140,14 @@ impl Kernel {
         &self.program
     }
 
+    /// How many places the kernel's loop tests a condition on all the pixels of an
+    /// iteration at once, and where it holds alike on all of them jumps over the part of
+    /// the program that then changes nothing (`tcir::passes::skips`): an escaped Julia
+    /// orbit's remaining iterations.
+    pub fn jumps(&self) -> usize {
+        self.code.jumps
+    }
+
     /// The generated code as Cranelift's listing of it (x86-64 instructions, virtual
     /// register names resolved), where compiled with [`Options::disassemble`].
     pub fn disassembly(&self) -> Option<&str> {

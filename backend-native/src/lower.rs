@@ -12,18 +12,23 @@
 
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
-    types, AbiParam, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData, Signature,
-    Type as ClType, Value as ClValue,
+    types, AbiParam, Block, BlockArg, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData,
+    Signature, Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use tcir::passes::ranges::{self, Range};
+use tcir::passes::skips;
 use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
 
 const V: ClType = types::I32X4;
 
 const W: ClType = types::I64X2;
+
+/// The fewest varying instructions a jump must pass over to be worth its check (a test and
+/// a branch per iteration, about four machine instructions).
+const MIN_SKIP: usize = 16;
 
 /// The host functions a kernel may call: each takes raw operands, the packed types, and
 /// returns the raw result (see [`helpers`]).
@@ -881,7 +886,7 @@ impl Lowering<'_, '_> {
                 // x86 compares for equality in one instruction and needs a second to negate
                 // it: select on `p == q` with the arms swapped instead. (The `ne` itself is
                 // then dead unless something else reads it.)
-                Op::Cmp(CmpOp::Ne, p, q) => {
+                Op::Cmp(CmpOp::Ne, p, q) if vals[p.index()].is_some() && vals[q.index()].is_some() => {
                     let eq = self.b.ins().icmp(IntCC::Equal, arg(p), arg(q));
                     self.b.ins().bitselect(eq, arg(b), arg(a))
                 }
@@ -896,14 +901,15 @@ impl Lowering<'_, '_> {
 }
 
 /// Builds the kernel function of `program`; each iteration of its loop computes `groups`
-/// groups of four pixels (`count` is a multiple of `4 * groups`).
+/// groups of four pixels (`count` is a multiple of `4 * groups`). Returns how many
+/// conditional jumps over skippable parts of the program the loop has.
 pub(crate) fn build(
     func: &mut Function,
     program: &Program,
     groups: usize,
     helpers: Helpers,
     config: TargetFrontendConfig,
-) {
+) -> usize {
     let ptr = config.pointer_type();
     let mut fbc = FunctionBuilderContext::new();
     let mut b = FunctionBuilder::new(func, &mut fbc);
@@ -934,11 +940,10 @@ pub(crate) fn build(
         Lowering { b, program, ranges, low_zeros, helpers, splats: HashMap::new(), splats64: HashMap::new() };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
-    let mut uniform = vec![false; program.insts.len()];
+    let varying = skips::varying(program);
     let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
-    for (k, inst) in program.insts.iter().enumerate() {
-        uniform[k] = !matches!(inst.op, Op::Input(_)) && inst.op.args().iter().all(|a| uniform[a.index()]);
-        if uniform[k] {
+    for k in 0..program.insts.len() {
+        if !varying[k] {
             let v = l.inst(Value(k as u32), &vals, &[], &params);
             vals[k] = Some(v);
         }
@@ -952,6 +957,7 @@ pub(crate) fn build(
     l.b.ins().brif(more, body, &[], exit, &[]);
 
     l.b.switch_to_block(body);
+    let mut loop_blocks = vec![body];
     let offset = l.b.ins().imul_imm_u(i, 4);
     let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
     let input_addrs: Vec<ClValue> = input_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
@@ -974,16 +980,116 @@ pub(crate) fn build(
                     }
                 })
                 .collect();
-            (vals.clone(), inputs)
+            // Input reads are the loads above: available everywhere in the iteration,
+            // whatever a jump passes over.
+            let mut vals = vals.clone();
+            for (k, inst) in program.insts.iter().enumerate() {
+                if let Op::Input(id) = inst.op {
+                    vals[k] = Some(inputs[id.0 as usize]);
+                }
+            }
+            (vals, inputs)
         })
         .collect();
-    for k in 0..program.insts.len() {
-        if !uniform[k] {
+    // Jumps over the parts of the program that a condition, where it holds alike on every
+    // pixel of the iteration, makes compute nothing new (an escaped Julia orbit's remaining
+    // iterations): after the condition, a test of all lanes of all groups and a branch to
+    // the jump's landing block, whose parameters receive the values still read there, each
+    // as the analysis found it (an earlier value, a constant).
+    let all_jumps = skips::skips(program, MIN_SKIP, program.insts.len() / 16);
+    let mut landings: BTreeMap<usize, Vec<Value>> = BTreeMap::new();
+    for jump in &all_jumps {
+        landings.entry(jump.resume).or_default().extend(jump.carried.iter().map(|&(v, _)| v));
+    }
+    let landings: BTreeMap<usize, (Vec<Value>, Block)> = landings
+        .into_iter()
+        .map(|(q, mut carried)| {
+            carried.sort();
+            carried.dedup();
+            let block = l.b.create_block();
+            for _ in 0..carried.len() * groups {
+                l.b.append_block_param(block, V);
+            }
+            (q, (carried, block))
+        })
+        .collect();
+    let mut jumps = all_jumps.iter().peekable();
+    for k in 0..=program.insts.len() {
+        if let Some((carried, block)) = landings.get(&k) {
+            let args: Vec<BlockArg> = lanes
+                .iter()
+                .flat_map(|(vals, _)| carried.iter().map(|v| vals[v.index()].expect("computed").into()))
+                .collect();
+            l.b.ins().jump(*block, &args);
+            l.b.switch_to_block(*block);
+            loop_blocks.push(*block);
+            let params = l.b.block_params(*block).to_vec();
+            // Values a jump here passes over and does not carry are read by nothing from
+            // here on, and their main-path definitions no longer dominate: forget them, so
+            // that no lowering looks through an operand to them (a select on `ne`).
+            let passed: Vec<usize> = all_jumps
+                .iter()
+                .filter(|j| j.resume == k)
+                .flat_map(|j| j.cond.index() + 1..k)
+                .filter(|&v| varying[v] && !matches!(program.insts[v].op, Op::Input(_)))
+                .collect();
+            for (g, (vals, _)) in lanes.iter_mut().enumerate() {
+                for &v in &passed {
+                    vals[v] = None;
+                }
+                for (j, v) in carried.iter().enumerate() {
+                    vals[v.index()] = Some(params[g * carried.len() + j]);
+                }
+            }
+        }
+        if k == program.insts.len() {
+            break;
+        }
+        if varying[k] {
             for (vals, inputs) in lanes.iter_mut() {
                 let v = l.inst(Value(k as u32), vals, inputs, &params);
                 vals[k] = Some(v);
             }
         }
+        let Some(jump) = jumps.next_if(|j| j.cond.index() == k) else { continue };
+        let masks: Vec<ClValue> = lanes.iter().map(|(vals, _)| vals[k].expect("computed")).collect();
+        let all = masks[1..].iter().fold(masks[0], |acc, &m| {
+            if jump.when {
+                l.b.ins().band(acc, m)
+            } else {
+                l.b.ins().bor(acc, m)
+            }
+        });
+        let (skip, stay) = (l.b.create_block(), l.b.create_block());
+        if jump.when {
+            let holds = l.b.ins().vall_true(all);
+            l.b.ins().brif(holds, skip, &[], stay, &[]);
+        } else {
+            let some = l.b.ins().vany_true(all);
+            l.b.ins().brif(some, stay, &[], skip, &[]);
+        }
+        l.b.switch_to_block(skip);
+        loop_blocks.push(skip);
+        let (carried, block) = &landings[&jump.resume];
+        let mut args: Vec<BlockArg> = Vec::with_capacity(carried.len() * groups);
+        for (vals, _) in &lanes {
+            for &v in carried {
+                let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
+                let value = match known {
+                    // Defined before this condition (another jump carries it here).
+                    None => vals[v.index()].expect("computed before the condition"),
+                    Some(skips::Known::Value(x)) => vals[x.index()].expect("computed before the condition"),
+                    Some(skips::Known::Const(raw)) => {
+                        let raw = if program.ty(v) == Type::Bool { -raw } else { raw };
+                        l.splat(raw)
+                    }
+                };
+                args.push(value.into());
+            }
+        }
+        l.b.ins().jump(*block, &args);
+        l.b.switch_to_block(stay);
+        loop_blocks.push(stay);
     }
     let output_addrs: Vec<ClValue> = output_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
     for (g, (vals, _)) in lanes.iter().enumerate() {
@@ -1003,7 +1109,8 @@ pub(crate) fn build(
     l.b.ins().return_(&[]);
     l.b.seal_all_blocks();
     l.b.finalize(config);
-    hoist_invariants(func, entry, body);
+    hoist_invariants(func, entry, &loop_blocks);
+    all_jumps.len()
 }
 
 /// Loop-invariant code motion over the lowered function: every pure instruction of the
@@ -1012,14 +1119,10 @@ pub(crate) fn build(
 /// builds each operation's bounds, masks and saturation values next to their use; where
 /// those derive from uniforms they are computed once per call instead of once per four
 /// pixels. (Cranelift's own optimizer, which would do this, is off: see `jit`.)
-fn hoist_invariants(
-    func: &mut Function,
-    entry: cranelift_codegen::ir::Block,
-    body: cranelift_codegen::ir::Block,
-) {
+fn hoist_invariants(func: &mut Function, entry: Block, loop_blocks: &[Block]) {
     use cranelift_codegen::ir::ValueDef;
     let jump = func.layout.last_inst(entry).expect("the entry block ends in its jump");
-    let insts: Vec<_> = func.layout.block_insts(body).collect();
+    let insts: Vec<_> = loop_blocks.iter().flat_map(|&b| func.layout.block_insts(b)).collect();
     for inst in insts {
         let opcode = func.dfg.insts[inst].opcode();
         if opcode.can_load()

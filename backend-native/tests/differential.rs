@@ -47,6 +47,44 @@ fn ten_thousand_random_programs_agree_with_the_interpreter() {
     }
 }
 
+/// Inputs that repeat each value over runs of 16 pixels (an iteration of four groups), in
+/// every other run, make every condition hold alike across those iterations: the kernels'
+/// jumps over skippable regions are taken there, and must give the same bits.
+#[test]
+fn programs_taking_their_jumps_agree_with_the_interpreter() {
+    // NATIVE_DIFF_JUMPS raises the count for a longer run.
+    let count: u64 = std::env::var("NATIVE_DIFF_JUMPS").ok().and_then(|v| v.parse().ok()).unwrap_or(600);
+    let (mut compiled, mut with_jumps) = (0, 0);
+    for seed in 0..count {
+        let mut rng = Rng::new(seed ^ 0x0ddba11);
+        let shape = Shape { inputs: 2, params: 2, insts: 60 + (seed as usize % 5) * 30, outputs: 2 };
+        let p = random::program(&mut rng, shape);
+        let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
+        let options = backend_native::Options { optimize: seed % 2 == 0, tier, ..Default::default() };
+        let kernel = backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        compiled += 1;
+        if kernel.jumps() == 0 {
+            continue;
+        }
+        with_jumps += 1;
+        let len = 16 * 12 + 5;
+        let mut cols = random::inputs(&mut rng, &p, len);
+        for c in cols.iter_mut() {
+            for run in (0..len).step_by(32) {
+                let v = c[run];
+                c[run..(run + 16).min(len)].fill(v);
+            }
+        }
+        let params = random::params(&mut rng, &p);
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+        let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+        assert_eq!(got, want, "seed {seed}\n{p}\noptimized:\n{}", tcir::passes::optimize(&p));
+    }
+    // The generator's selects give a good share of programs something to jump over.
+    assert!(with_jumps * 5 > compiled, "only {with_jumps} of {compiled} kernels have jumps");
+}
+
 #[test]
 fn long_programs_agree_with_the_interpreter() {
     // NATIVE_DIFF_LONG raises the count for a longer run.

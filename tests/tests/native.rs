@@ -77,3 +77,40 @@ fn uniforms_change_without_recompiling() {
         assert_eq!(kernel.run_canonical(&params, &cols, 64).expect("runs"), want);
     }
 }
+
+/// A conditional whose test holds alike on runs of pixels (here, halves of the frame) lets
+/// the kernel jump over the branch no pixel of an iteration runs; the bits stay the
+/// interpreter's, on the frame and on random inputs where the test varies pixel by pixel.
+#[test]
+fn conditionals_jump_over_branches_no_pixel_runs() {
+    let source = "include \"macros.tc\"\n\
+                  if_lt U; 2\n\
+                  fnoise R, U, V, D; 4, 6, 0.5\n\
+                  else\n\
+                  noise R, U, V\n\
+                  mul R, R, R\n\
+                  sqrt R, R\n\
+                  endif\n\
+                  copy D_Red, R\ncopy D_Green, R\ncopy D_Blue, R\n";
+    let macros = std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("macros");
+    let c = tcasm::compile_str("branches.tc", source, &[("macros.tc", &macros)]);
+    let p = c.program.clone().unwrap_or_else(|| panic!("{}", c.rendered()));
+    let surface = tcasm::render::Surface { width: 96, height: 40, scale: 4 << 16, time: 0 };
+    let frame = tcasm::render::surface_inputs(&p, &surface);
+    let mut rng = Rng::new(5);
+    let len = frame[0].len();
+    let random: Vec<Vec<i64>> =
+        p.inputs.iter().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
+    for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
+        let kernel = backend_native::compile_with(&p, backend_native::Options { tier, ..Default::default() })
+            .expect("compiles");
+        // One jump over each branch.
+        assert_eq!(kernel.jumps(), 2, "{tier:?}");
+        for cols in [&frame, &random] {
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let params = p.default_params();
+            let want = tcir::interp::run(&p, &params, &refs, len).expect("runs");
+            assert_eq!(kernel.run_canonical(&params, &refs, len).expect("runs"), want, "{tier:?}");
+        }
+    }
+}
