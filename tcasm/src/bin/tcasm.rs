@@ -108,7 +108,8 @@ enum Command {
     Bench {
         /// Texture files (default: every stdlib texture).
         files: Vec<PathBuf>,
-        /// Pixels on a side of the benchmark frame.
+        /// Pixels on a side of the benchmark frame (which shows each texture's own view,
+        /// as `tcasm render` does).
         #[arg(long, default_value = "256")]
         size: u32,
         /// Timed runs per texture; the median is reported.
@@ -126,6 +127,18 @@ enum Command {
     },
     /// List the built-in T-codes.
     Ops,
+}
+
+/// A square frame of `size` pixels on a side showing a texture as its source's `# view:`
+/// line asks (4 texture units across and time 0 where it does not say).
+fn viewed_surface(text: &str, size: u32) -> Result<Surface, String> {
+    let view = View::of_source(text);
+    Ok(Surface {
+        width: size,
+        height: size,
+        scale: fixed("view", view.uv_scale.as_deref().unwrap_or("4"))?,
+        time: fixed("view", view.time.as_deref().unwrap_or("0"))?,
+    })
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -360,13 +373,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     std::fs::read_to_string(&f).map_err(|e| format!("cannot read `{}`: {e}", f.display()))?;
                 let program =
                     compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
-                let view = View::of_source(&text);
-                let surface = Surface {
-                    width: size,
-                    height: size,
-                    scale: fixed("view", view.uv_scale.as_deref().unwrap_or("4"))?,
-                    time: fixed("view", view.time.as_deref().unwrap_or("0"))?,
-                };
+                let surface = viewed_surface(&text, size)?;
                 let image = render::shade(&program, &program.default_params(), &surface, Sampling::Filtered)
                     .map_err(|e| e.to_string())?;
                 image.write_png(&pictures.join(format!("{name}.png")))?;
@@ -424,7 +431,10 @@ fn run(cli: Cli) -> Result<(), String> {
                     )
                 });
                 let optimized = tcir::passes::optimize(&program).insts.len();
-                let surface = Surface { width: size, height: size, scale: 8 << 16, time: 1 << 15 };
+                // The frame `tcasm render` draws by default: the texture's own view.
+                let text =
+                    std::fs::read_to_string(&f).map_err(|e| format!("cannot read `{}`: {e}", f.display()))?;
+                let surface = viewed_surface(&text, size)?;
                 let params = program.default_params();
                 let columns = render::surface_inputs(&program, &surface);
                 let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
