@@ -1,4 +1,5 @@
-//! IR → Cranelift: one function whose loop runs the program over groups of four pixels.
+//! IR → Cranelift: one function whose loop runs the program over groups of four pixels,
+//! branching past what a condition uniform across an iteration leaves unchanged.
 //!
 //! Every value lives in an `i32x4`: lane `k` holds pixel `k`'s raw value in canonical form
 //! (sign-extended when signed, zero-extended when unsigned; a `u?.?` of 32 bits as its bit
@@ -994,23 +995,25 @@ pub(crate) fn build(
     // Jumps over the parts of the program that a condition, where it holds alike on every
     // pixel of the iteration, makes compute nothing new (an escaped Julia orbit's remaining
     // iterations): after the condition, a test of all lanes of all groups and a branch to
-    // the jump's landing block, whose parameters receive the values still read there, each
-    // as the analysis found it (an earlier value, a constant).
-    let all_jumps = skips::skips(program, MIN_SKIP, program.insts.len() / 16);
-    let mut landings: BTreeMap<usize, Vec<Value>> = BTreeMap::new();
-    for jump in &all_jumps {
-        landings.entry(jump.resume).or_default().extend(jump.carried.iter().map(|&(v, _)| v));
-    }
-    let landings: BTreeMap<usize, (Vec<Value>, Block)> = landings
+    // the jump's landing block, whose parameters receive the values still read there: the
+    // ones the jump passes over as the analysis found them (an earlier value, a constant),
+    // the others as computed before the condition.
+    let analysis = skips::Analysis::new(program);
+    let all_jumps = analysis.choose(MIN_SKIP, program.insts.len() / 16);
+    // Every value still read at a landing is one of its parameters, so that whichever
+    // path arrives (the main one, or a jump from before an earlier landing) defines it.
+    let landings: BTreeMap<usize, (Vec<Value>, Block)> = all_jumps
+        .iter()
+        .map(|j| j.resume)
+        .collect::<std::collections::BTreeSet<usize>>()
         .into_iter()
-        .map(|(q, mut carried)| {
-            carried.sort();
-            carried.dedup();
+        .map(|q| {
+            let live = analysis.live_across(q);
             let block = l.b.create_block();
-            for _ in 0..carried.len() * groups {
+            for _ in 0..live.len() * groups {
                 l.b.append_block_param(block, V);
             }
-            (q, (carried, block))
+            (q, (live, block))
         })
         .collect();
     let mut jumps = all_jumps.iter().peekable();
@@ -1024,18 +1027,14 @@ pub(crate) fn build(
             l.b.switch_to_block(*block);
             loop_blocks.push(*block);
             let params = l.b.block_params(*block).to_vec();
-            // Values a jump here passes over and does not carry are read by nothing from
-            // here on, and their main-path definitions no longer dominate: forget them, so
-            // that no lowering looks through an operand to them (a select on `ne`).
-            let passed: Vec<usize> = all_jumps
-                .iter()
-                .filter(|j| j.resume == k)
-                .flat_map(|j| j.cond.index() + 1..k)
-                .filter(|&v| varying[v] && !matches!(program.insts[v].op, Op::Input(_)))
-                .collect();
+            // Values computed before here and not read from here on no longer have a
+            // definition on every path: forget them, so that no lowering looks through an
+            // operand to one (a select on `ne`).
             for (g, (vals, _)) in lanes.iter_mut().enumerate() {
-                for &v in &passed {
-                    vals[v] = None;
+                for (v, inst) in program.insts[..k].iter().enumerate() {
+                    if varying[v] && !matches!(inst.op, Op::Input(_)) {
+                        vals[v] = None;
+                    }
                 }
                 for (j, v) in carried.iter().enumerate() {
                     vals[v.index()] = Some(params[g * carried.len() + j]);
@@ -1076,7 +1075,7 @@ pub(crate) fn build(
             for &v in carried {
                 let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
                 let value = match known {
-                    // Defined before this condition (another jump carries it here).
+                    // Defined before this condition.
                     None => vals[v.index()].expect("computed before the condition"),
                     Some(skips::Known::Value(x)) => vals[x.index()].expect("computed before the condition"),
                     Some(skips::Known::Const(raw)) => {

@@ -57,7 +57,9 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
     let (mut compiled, mut with_jumps) = (0, 0);
     for seed in 0..count {
         let mut rng = Rng::new(seed ^ 0x0ddba11);
-        let shape = Shape { inputs: 2, params: 2, insts: 60 + (seed as usize % 5) * 30, outputs: 2 };
+        // Up to 300 instructions: long enough for several jumps, landings and jumps past
+        // landings.
+        let shape = Shape { inputs: 2, params: 2, insts: 60 + (seed as usize % 9) * 30, outputs: 3 };
         let p = random::program(&mut rng, shape);
         let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
         let options = backend_native::Options { optimize: seed % 2 == 0, tier, ..Default::default() };

@@ -204,43 +204,60 @@ impl<'a> Analysis<'a> {
     }
 }
 
-/// The jumps worth making in `program`, in program order: for conditions a select reads,
-/// the longer of the jumps each allows, kept where it passes over at least `min_skip`
-/// varying instructions. A condition is tried only where the select that reads it picks,
-/// under it, a value already known before it (what lets anything after it be known), and
-/// only `spacing` instructions or more after the last one tried: each check costs a test
-/// and a branch, and each try a pass over the rest of the program.
+/// The jumps worth making in `program` (see [`Analysis::choose`]).
 pub fn skips(program: &Program, min_skip: usize, spacing: usize) -> Vec<Skip> {
-    let analysis = Analysis::new(program);
-    let before = |x: Value, c: Value| x.index() < c.index() || !analysis.computed(x.index());
-    // (condition, polarity) pairs, in program order.
-    let mut tries: Vec<(Value, bool)> = program
-        .insts
-        .iter()
-        .filter_map(|inst| match inst.op {
-            Op::Select(c, a, b) if analysis.varying[c.index()] => Some([(c, a), (c, b)]),
-            _ => None,
-        })
-        .flat_map(|[(c, a), (_, b)]| [(before(b, c), (c, false)), (before(a, c), (c, true))])
-        .filter_map(|(plausible, t)| plausible.then_some(t))
-        .collect();
-    tries.sort();
-    tries.dedup();
-    let mut chosen: Vec<Skip> = Vec::new();
-    let mut last: Option<Value> = None;
-    let mut i = 0;
-    while i < tries.len() {
-        let cond = tries[i].0;
-        let polarities: Vec<bool> = tries[i..].iter().take_while(|t| t.0 == cond).map(|t| t.1).collect();
-        i += polarities.len();
-        if last.is_some_and(|l| cond.index() < l.index() + spacing.max(1)) {
-            continue;
+    Analysis::new(program).choose(min_skip, spacing)
+}
+
+impl Analysis<'_> {
+    /// The jumps worth making, in program order: for conditions a select reads, the longer
+    /// of the jumps each allows, kept where it passes over at least `min_skip` instructions
+    /// computed per pixel. A condition is tried only where the select that reads it picks,
+    /// under it, a value already known before it (what lets anything after it be known),
+    /// and only `spacing` instructions or more after the last one tried: each check costs
+    /// a test and a branch, and each try a pass over the rest of the program.
+    pub fn choose(&self, min_skip: usize, spacing: usize) -> Vec<Skip> {
+        let before = |x: Value, c: Value| x.index() < c.index() || !self.computed(x.index());
+        // (condition, polarity) pairs, in program order.
+        let mut tries: Vec<(Value, bool)> = self
+            .program
+            .insts
+            .iter()
+            .filter_map(|inst| match inst.op {
+                Op::Select(c, a, b) if self.varying[c.index()] => Some([(c, a), (c, b)]),
+                _ => None,
+            })
+            .flat_map(|[(c, a), (_, b)]| [(before(b, c), (c, false)), (before(a, c), (c, true))])
+            .filter_map(|(plausible, t)| plausible.then_some(t))
+            .collect();
+        tries.sort();
+        tries.dedup();
+        let mut chosen: Vec<Skip> = Vec::new();
+        let mut last: Option<Value> = None;
+        let mut i = 0;
+        while i < tries.len() {
+            let cond = tries[i].0;
+            let polarities: Vec<bool> = tries[i..].iter().take_while(|t| t.0 == cond).map(|t| t.1).collect();
+            i += polarities.len();
+            if last.is_some_and(|l| cond.index() < l.index() + spacing.max(1)) {
+                continue;
+            }
+            last = Some(cond);
+            let best = polarities.into_iter().map(|when| self.skip(cond, when)).max_by_key(|s| s.skipped);
+            if let Some(best) = best.filter(|s| s.skipped >= min_skip.max(1)) {
+                chosen.push(best);
+            }
         }
-        last = Some(cond);
-        let best = polarities.into_iter().map(|when| analysis.skip(cond, when)).max_by_key(|s| s.skipped);
-        if let Some(best) = best.filter(|s| s.skipped >= min_skip.max(1)) {
-            chosen.push(best);
-        }
+        chosen
     }
-    chosen
+
+    /// The values computed per pixel before instruction `q` and read from `q` on (by an
+    /// instruction or as an output), in program order: what must reach a landing at `q`
+    /// by every path.
+    pub fn live_across(&self, q: usize) -> Vec<Value> {
+        (0..q.min(self.program.insts.len()))
+            .filter(|&v| self.computed(v) && self.last_use[v] >= q)
+            .map(|v| Value(v as u32))
+            .collect()
+    }
 }
