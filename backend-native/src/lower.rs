@@ -243,12 +243,18 @@ impl Lowering<'_, '_> {
 
     /// Joins the low halves of the 64-bit lanes of `lo` and `hi` into one `i32x4`.
     fn narrow(&mut self, lo: ClValue, hi: ClValue) -> ClValue {
+        self.join(lo, hi, 0)
+    }
+
+    /// Joins the 32-bit halves at byte `at` (0: low, 4: high) of the 64-bit lanes of `lo`
+    /// and `hi` into one `i32x4` (one `shufps`).
+    fn join(&mut self, lo: ClValue, hi: ClValue, at: u8) -> ClValue {
         let flags = MemFlagsData::new().with_endianness(Endianness::Little);
         let a = self.b.ins().bitcast(types::I8X16, flags, lo);
         let c = self.b.ins().bitcast(types::I8X16, flags, hi);
         let mut mask = Vec::with_capacity(16);
         for base in [0u8, 8, 16, 24] {
-            mask.extend(base..base + 4);
+            mask.extend(base + at..base + at + 4);
         }
         let imm = self.b.func.dfg.immediates.push(ConstantData::from(mask));
         let s = self.b.ins().shuffle(a, c, imm);
@@ -367,6 +373,43 @@ impl Lowering<'_, '_> {
             }
         }
 
+        if (1..=31).contains(&k) && !wrap && !fits && tr.signed && tr.width() == 32 {
+            // Saturated to the i32 range on all four lanes at once: floor(p / 2^k) fits
+            // exactly when p >> (31 + k), that is h >> (k − 1) for the products' high
+            // halves h, is 0 or −1; past it the result has the product's sign. Two 32-bit
+            // compares and one blend, instead of two 64-bit compares and blends per bound.
+            let ps: Vec<ClValue> = [false, true]
+                .iter()
+                .map(|&high| {
+                    let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
+                    self.b.ins().imul(x, y)
+                })
+                .collect();
+            let qs: Vec<ClValue> = ps.iter().map(|&p| self.b.ins().ushr_imm_u(p, k)).collect();
+            let q = self.narrow(qs[0], qs[1]);
+            let h = self.join(ps[0], ps[1], 4);
+            let bound = 1i64 << (k - 1);
+            return if product.lo >= 0 {
+                // h ≥ 0: h >> (k − 1) is 0 below 2^(k−1).
+                let c = self.splat(bound - 1);
+                let over = self.b.ins().icmp(IntCC::SignedGreaterThan, h, c);
+                let max = self.splat(i32::MAX as i64);
+                self.b.ins().bitselect(over, max, q)
+            } else if product.hi <= 0 {
+                // h ≤ 0: h >> (k − 1) is −1 (or 0, for p = 0) from −2^(k−1) on.
+                let c = self.splat(-bound);
+                let under = self.b.ins().icmp(IntCC::SignedLessThan, h, c);
+                let min = self.splat(i32::MIN as i64);
+                self.b.ins().bitselect(under, min, q)
+            } else {
+                let t = self.b.ins().sshr_imm_u(h, k - 1);
+                let sign = self.b.ins().sshr_imm_u(h, 31);
+                let ok = self.b.ins().icmp(IntCC::Equal, t, sign);
+                let max = self.splat(i32::MAX as i64);
+                let sat = self.b.ins().bxor(sign, max);
+                self.b.ins().bitselect(ok, q, sat)
+            };
+        }
         let halves: Vec<ClValue> = [false, true]
             .iter()
             .map(|&high| {

@@ -132,6 +132,63 @@ fn sqrt_and_div_agree_across_formats() {
     }
 }
 
+/// Products whose rounded value lands just inside and just outside the 32-bit result's
+/// range, for every shift k from 1 to 31: squares (only the maximum can bind), products of
+/// a nonpositive and a nonnegative factor (only the minimum), and of any signs.
+#[test]
+fn products_at_the_edges_of_a_32_bit_result_saturate_exactly() {
+    use tcir::{BinaryOp, Builder, Fixed, Type};
+    let mut rng = Rng::new(31);
+    for k in 1u8..=31 {
+        // s(31−fa).fa × s31.0 → s(31−fr).fr with fa − fr = k; factors of any size.
+        let fa = k.clamp(16, 31);
+        let (ta, tb) =
+            (Fixed { signed: true, int_bits: 31 - fa, frac_bits: fa }, Fixed::new(true, 31, 0).unwrap());
+        let tr = Fixed { signed: true, int_bits: 31 - (fa - k), frac_bits: fa - k };
+        let mut b = Builder::new("t");
+        let (ia, ib) = (b.declare_input("a", Type::Fixed(ta)), b.declare_input("b", Type::Fixed(tb)));
+        let (x, y) = (b.input(ia), b.input(ib));
+        let any = b.binary_to(BinaryOp::Mul, x, y, Type::Fixed(tr));
+        // x² drops 2·fa − fr2 = k bits too.
+        let fr2 = 2 * fa - k;
+        let tsq = Fixed { signed: true, int_bits: 31 - fr2, frac_bits: fr2 };
+        let square = b.binary_to(BinaryOp::Mul, x, x, Type::Fixed(tsq));
+        let (zero_a, zero_b) = (b.constant(Type::Fixed(ta), 0), b.constant(Type::Fixed(tb), 0));
+        let neg = b.binary(BinaryOp::Min, x, zero_a);
+        let pos = b.binary(BinaryOp::Max, y, zero_b);
+        let nonpositive = b.binary_to(BinaryOp::Mul, neg, pos, Type::Fixed(tr));
+        b.output("any", any);
+        b.output("square", square);
+        b.output("nonpositive", nonpositive);
+        let p = b.finish();
+        let kernel = backend_native::compile(&p).expect("compiles");
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        // The bounds of the exact product: ±2^(31+k).
+        let edge = 1i128 << (31 + k);
+        for _ in 0..800 {
+            let a = rng.range(1, i32::MAX as i64) >> rng.below(31);
+            let a = a.max(1) * if rng.chance(50) { -1 } else { 1 };
+            for target in [edge, -edge] {
+                let y = (target / a as i128) as i64;
+                for dy in -2..=2 {
+                    xs.push(a);
+                    ys.push((y + dy).clamp(i32::MIN as i64, i32::MAX as i64));
+                }
+            }
+            // Squares at the edge: a near 2^((31+k)/2).
+            let r = (edge as f64).sqrt() as i64;
+            let j = (r + rng.range(-3, 3)).clamp(i32::MIN as i64, i32::MAX as i64);
+            xs.push(j);
+            ys.push(j);
+            xs.push(-j);
+            ys.push(j);
+        }
+        let cols: [&[i64]; 2] = [&xs, &ys];
+        let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
+        assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want, "k = {k}");
+    }
+}
+
 /// Quotients just below, at and just above integers, with dividends up to the 2^53 limit of
 /// the `f64` division: where a rounding error would show if the argument for its
 /// exactness were wrong.
