@@ -199,15 +199,18 @@ impl Lowering<'_, '_> {
                 // Overflow where the operands' signs make it possible and the result's sign
                 // is wrong; the saturated value has the first operand's sign.
                 let x1 = self.b.ins().bxor(a, r);
-                let x2 = if add { self.b.ins().bxor(b, r) } else { self.b.ins().bxor(a, b) };
-                let both = self.b.ins().band(x1, x2);
-                // A compare makes the mask, so the select is one blend.
-                let z = self.splat(0);
-                let ovf = self.b.ins().icmp(IntCC::SignedLessThan, both, z);
+                // A doubling overflows exactly where the sign changes.
+                let both = if add && a == b {
+                    x1
+                } else {
+                    let x2 = if add { self.b.ins().bxor(b, r) } else { self.b.ins().bxor(a, b) };
+                    self.b.ins().band(x1, x2)
+                };
+                // Overflow is the top bit of `both`, which is what `blendvps` reads.
                 let sign = self.b.ins().sshr_imm_u(a, 31);
                 let max = self.splat(i32::MAX as i64);
                 let sat = self.b.ins().bxor(sign, max);
-                self.b.ins().bitselect(ovf, sat, r)
+                self.b.ins().blendv(both, sat, r)
             }
             (true, _) => self.clamp(r, Fixed::DEFAULT, t.min_raw() as i128, t.max_raw() as i128),
             (false, 32) => {
@@ -926,16 +929,26 @@ impl Lowering<'_, '_> {
                 };
                 self.b.ins().icmp(cc, arg(a), arg(b))
             }
-            Op::Select(c, a, b) => match self.program.insts[c.index()].op {
-                // x86 compares for equality in one instruction and needs a second to negate
-                // it: select on `p == q` with the arms swapped instead. (The `ne` itself is
-                // then dead unless something else reads it.)
-                Op::Cmp(CmpOp::Ne, p, q) if vals[p.index()].is_some() && vals[q.index()].is_some() => {
-                    let eq = self.b.ins().icmp(IntCC::Equal, arg(p), arg(q));
-                    self.b.ins().bitselect(eq, arg(b), arg(a))
+            Op::Select(c, a, b) => {
+                let (mask, yes, no) = match self.program.insts[c.index()].op {
+                    // x86 compares for equality in one instruction and needs a second to
+                    // negate it: select on `p == q` with the arms swapped instead. (The `ne`
+                    // itself is then dead unless something else reads it.)
+                    Op::Cmp(CmpOp::Ne, p, q) if vals[p.index()].is_some() && vals[q.index()].is_some() => {
+                        (self.b.ins().icmp(IntCC::Equal, arg(p), arg(q)), b, a)
+                    }
+                    _ => (arg(c), a, b),
+                };
+                // An arm that is zero makes the select a mask: one `pand` or `pandn`.
+                let zero = |v: Value| self.program.insts[v.index()].op == Op::Const(0);
+                if zero(no) {
+                    self.b.ins().band(mask, arg(yes))
+                } else if zero(yes) {
+                    self.b.ins().band_not(arg(no), mask)
+                } else {
+                    self.b.ins().bitselect(mask, arg(yes), arg(no))
                 }
-                _ => self.b.ins().bitselect(arg(c), arg(a), arg(b)),
-            },
+            }
             Op::Convert(a) => {
                 let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
                 self.convert(arg(a), tyof(a), ty, self.ranges[a.index()], fits)
