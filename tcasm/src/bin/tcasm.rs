@@ -443,21 +443,49 @@ fn run(cli: Cli) -> Result<(), String> {
                 let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
                 let len = (size * size) as usize;
                 let rate = |secs: f64| len as f64 / secs / 1e6;
-                let interp = median_secs(runs.clamp(1, 5), || {
-                    std::hint::black_box(tcir::interp::run(&program, &params, &inputs, len).map(|_| ()))
-                });
                 // Into buffers allocated once, as a renderer (and the Rust below) does.
                 let mut outs: Vec<Vec<i32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
                 let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
-                let native1 = median_secs(runs, || {
-                    std::hint::black_box(kernel.run_into(&params, &lane_refs, &mut views).map(|_| ()))
+                // Each engine once, checked (and warming caches and code up), then one run of
+                // each single-threaded engine in turn, so that the machine's slow moments fall
+                // on all of them alike and the ratios stay fair. All cores come last: their
+                // idle threads spin for a while after a run and would slow the next one.
+                tcir::interp::run(&program, &params, &inputs, len).map_err(|e| e.to_string())?;
+                kernel.run_into(&params, &lane_refs, &mut views).map_err(|e| e.to_string())?;
+                kernel.run_parallel_into(&params, &lane_refs, &mut views).map_err(|e| e.to_string())?;
+                let mut rust_run = competitor(&name, &program, &lanes);
+                if let Some(run) = rust_run.as_mut() {
+                    run();
+                }
+                let mut times: [Vec<f64>; 4] = Default::default();
+                for _ in 0..runs.max(1) {
+                    let mut time = |k: usize, f: &mut dyn FnMut()| {
+                        let t = Instant::now();
+                        f();
+                        times[k].push(t.elapsed().as_secs_f64());
+                    };
+                    time(0, &mut || {
+                        let _ = std::hint::black_box(tcir::interp::run(&program, &params, &inputs, len));
+                    });
+                    time(1, &mut || {
+                        let _ = std::hint::black_box(kernel.run_into(&params, &lane_refs, &mut views));
+                    });
+                    if let Some(run) = rust_run.as_mut() {
+                        time(3, run);
+                    }
+                }
+                for _ in 0..runs.max(1) {
+                    let t = Instant::now();
+                    let _ = std::hint::black_box(kernel.run_parallel_into(&params, &lane_refs, &mut views));
+                    times[2].push(t.elapsed().as_secs_f64());
+                }
+                let [interp, native1, native_n, rust] = times.map(|mut t| {
+                    t.sort_by(f64::total_cmp);
+                    t.get(t.len() / 2).copied()
                 });
-                let native_n = median_secs(runs, || {
-                    std::hint::black_box(
-                        kernel.run_parallel_into(&params, &lane_refs, &mut views).map(|_| ()),
-                    )
-                });
-                let rust = competitor(&name, &program, &lanes).map(|run| median_secs(runs, run));
+                let (Some(interp), Some(native1), Some(native_n)) = (interp, native1, native_n) else {
+                    unreachable!("every engine ran at least once")
+                };
                 let (rust_text, vs_rust) = match rust {
                     Some(r) => (format!("{:.2}", rate(r)), format!("{:.2}x", r / native1)),
                     None => ("-".into(), "-".into()),
