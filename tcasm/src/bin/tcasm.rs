@@ -420,12 +420,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
                 let kernel = backend_native::compile(&program).map_err(|e| e.to_string())?;
                 // Compilation is timed like the rest: the median of several.
-                let jit = median_secs(runs.clamp(1, 5), || {
+                let jit = median_secs(runs, || {
                     std::hint::black_box(backend_native::compile(&program).map(|k| k.compile_time))
                 });
                 let quick_options =
                     backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() };
-                let quick = median_secs(runs.clamp(1, 5), || {
+                let quick = median_secs(runs, || {
                     std::hint::black_box(
                         backend_native::compile_with(&program, quick_options).map(|k| k.compile_time),
                     )
