@@ -6,7 +6,7 @@
 //! into the result type. No intermediate is observable: a backend may compute the same bits
 //! any way it likes, for example 32-bit halves where it has no 64-bit integers.
 
-use crate::ir::{BinaryOp, CmpOp, ShiftOp, UnaryOp};
+use crate::ir::{BinaryOp, CmpOp, Op, Program, ShiftOp, UnaryOp, Value};
 use crate::types::{Fixed, Type};
 
 /// Rescales an exact raw value from `from` fraction bits to `to`, rounding down.
@@ -54,6 +54,31 @@ fn fixed(ty: Type) -> Fixed {
         Type::Fixed(f) => f,
         // Verified programs never ask for this; a bool reads as the integer 0 or 1.
         Type::Bool => Fixed { signed: false, int_bits: 1, frac_bits: 0 },
+    }
+}
+
+/// The raw value instruction `v` of `program` computes on one pixel, from its operands' raw
+/// values (`arg`), the pixel's inputs and the parameters: the definition one instruction at
+/// a time, for evaluators that go pixel by pixel.
+pub fn eval(program: &Program, v: Value, arg: impl Fn(Value) -> i64, inputs: &[i64], params: &[i64]) -> i64 {
+    let inst = &program.insts[v.index()];
+    let t = |x: Value| program.ty(x);
+    match inst.op {
+        Op::Input(id) => inputs[id.0 as usize],
+        Op::Param(id) => params[id.0 as usize],
+        Op::Const(raw) => raw,
+        Op::Unary(op, a) => unary(op, arg(a), t(a), inst.ty),
+        Op::Binary(op, a, b) => binary(op, arg(a), arg(b), t(a), t(b), inst.ty),
+        Op::Shift(op, a, n) => shift(op, arg(a), n, inst.ty),
+        Op::Cmp(op, a, b) => cmp(op, arg(a), arg(b)),
+        Op::Select(c, a, b) => {
+            if arg(c) != 0 {
+                arg(a)
+            } else {
+                arg(b)
+            }
+        }
+        Op::Convert(a) => convert(arg(a), t(a), inst.ty),
     }
 }
 

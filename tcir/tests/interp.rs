@@ -3,32 +3,14 @@
 
 use tcir::interp::{self, InterpError};
 use tcir::random::{self, Rng, Shape};
-use tcir::{semantics, Op, Program};
+use tcir::{semantics, Program};
 
 /// Evaluates one pixel by walking the instructions: the definition, with no arrangement for
 /// speed.
 fn eval_pixel(p: &Program, params: &[i64], inputs: &[i64]) -> Vec<i64> {
     let mut vals: Vec<i64> = Vec::with_capacity(p.insts.len());
-    for inst in &p.insts {
-        let ty = |v: tcir::Value| p.ty(v);
-        let x = |v: tcir::Value| vals[v.index()];
-        let r = match inst.op {
-            Op::Input(id) => inputs[id.0 as usize],
-            Op::Param(id) => params[id.0 as usize],
-            Op::Const(c) => c,
-            Op::Unary(op, a) => semantics::unary(op, x(a), ty(a), inst.ty),
-            Op::Binary(op, a, b) => semantics::binary(op, x(a), x(b), ty(a), ty(b), inst.ty),
-            Op::Shift(op, a, n) => semantics::shift(op, x(a), n, inst.ty),
-            Op::Cmp(op, a, b) => semantics::cmp(op, x(a), x(b)),
-            Op::Select(c, a, b) => {
-                if x(c) != 0 {
-                    x(a)
-                } else {
-                    x(b)
-                }
-            }
-            Op::Convert(a) => semantics::convert(x(a), ty(a), inst.ty),
-        };
+    for (k, inst) in p.insts.iter().enumerate() {
+        let r = semantics::eval(p, tcir::Value(k as u32), |v| vals[v.index()], inputs, params);
         assert!(inst.ty.contains(r), "{r} is outside {} in\n{p}", inst.ty);
         vals.push(r);
     }

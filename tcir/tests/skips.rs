@@ -14,26 +14,8 @@ use tcir::{semantics, BinaryOp, CmpOp, Fixed, Op, Program, Type, Value};
 /// from `vals` (a `None` operand is a skipped value: reading it is the bug to catch).
 fn eval_from(p: &Program, vals: &mut [Option<i64>], from: usize, to: usize, inputs: &[i64], params: &[i64]) {
     for k in from..to {
-        let inst = &p.insts[k];
         let get = |v: Value| vals[v.index()].unwrap_or_else(|| panic!("v{k} reads skipped {v}\n{p}"));
-        let t = |v: Value| p.ty(v);
-        vals[k] = Some(match inst.op {
-            Op::Input(id) => inputs[id.0 as usize],
-            Op::Param(id) => params[id.0 as usize],
-            Op::Const(raw) => raw,
-            Op::Unary(op, a) => semantics::unary(op, get(a), t(a), inst.ty),
-            Op::Binary(op, a, b) => semantics::binary(op, get(a), get(b), t(a), t(b), inst.ty),
-            Op::Shift(op, a, n) => semantics::shift(op, get(a), n, inst.ty),
-            Op::Cmp(op, a, b) => semantics::cmp(op, get(a), get(b)),
-            Op::Select(c, a, b) => {
-                if get(c) != 0 {
-                    get(a)
-                } else {
-                    get(b)
-                }
-            }
-            Op::Convert(a) => semantics::convert(get(a), t(a), inst.ty),
-        });
+        vals[k] = Some(semantics::eval(p, Value(k as u32), get, inputs, params));
     }
 }
 

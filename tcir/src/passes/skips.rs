@@ -144,16 +144,21 @@ impl<'a> Analysis<'a> {
         let same = |a: Value, b: Value| k(a).filter(|&x| k(b) == Some(x));
         let ty = p.insts[q].ty;
         let t = |x: Value| p.ty(x);
-        match p.insts[q].op {
-            Op::Input(_) | Op::Param(_) | Op::Const(_) => unreachable!("not computed per pixel"),
+        let op = &p.insts[q].op;
+        if matches!(op, Op::Input(_) | Op::Param(_) | Op::Const(_)) {
+            unreachable!("not computed per pixel");
+        }
+        // An operation on constants is computed now, by the definition itself.
+        if op.args().iter().all(|&x| konst(x).is_some()) {
+            let raw = semantics::eval(p, Value(q as u32), |x| konst(x).expect("a constant"), &[], &[]);
+            return Some(Known::Const(raw));
+        }
+        match *op {
             Op::Select(s, a, b) => match konst(s) {
                 Some(r) => k(if r != 0 { a } else { b }),
                 None => same(a, b),
             },
             Op::Binary(op, a, b) => {
-                if let (Some(x), Some(y)) = (konst(a), konst(b)) {
-                    return Some(Known::Const(semantics::binary(op, x, y, t(a), t(b), ty)));
-                }
                 let zero = |x: Value| konst(x) == Some(0);
                 // `x` in the result's type: the operation's identity gives `x` itself.
                 let itself = |x: Value| if t(x) == ty { k(x) } else { None };
@@ -189,17 +194,11 @@ impl<'a> Analysis<'a> {
                     _ => None,
                 }
             }
-            Op::Unary(op, a) => konst(a).map(|x| Known::Const(semantics::unary(op, x, t(a), ty))),
-            Op::Shift(op, a, m) => konst(a).map(|x| Known::Const(semantics::shift(op, x, m, ty))),
-            Op::Cmp(op, a, b) => match (konst(a), konst(b)) {
-                (Some(x), Some(y)) => Some(Known::Const(semantics::cmp(op, x, y))),
-                _ => same(a, b).map(|_| Known::Const(matches!(op, CmpOp::Eq | CmpOp::Le | CmpOp::Ge) as i64)),
-            },
-            Op::Convert(a) => match konst(a) {
-                Some(x) => Some(Known::Const(semantics::convert(x, t(a), ty))),
-                None if t(a) == ty => k(a),
-                None => None,
-            },
+            Op::Cmp(op, a, b) => {
+                same(a, b).map(|_| Known::Const(matches!(op, CmpOp::Eq | CmpOp::Le | CmpOp::Ge) as i64))
+            }
+            Op::Convert(a) if t(a) == ty => k(a),
+            _ => None,
         }
     }
 }
