@@ -1074,10 +1074,10 @@ pub(crate) fn build(
         .collect();
     let mut jumps = all_jumps.iter().peekable();
     for k in 0..=program.insts.len() {
-        if let Some((carried, block)) = landings.get(&k) {
+        if let Some((live, block)) = landings.get(&k) {
             let args: Vec<BlockArg> = lanes
                 .iter()
-                .flat_map(|(vals, _)| carried.iter().map(|v| vals[v.index()].expect("computed").into()))
+                .flat_map(|(vals, _)| live.iter().map(|v| vals[v.index()].expect("computed").into()))
                 .collect();
             l.b.ins().jump(*block, &args);
             l.b.switch_to_block(*block);
@@ -1092,8 +1092,8 @@ pub(crate) fn build(
                         vals[v] = None;
                     }
                 }
-                for (j, v) in carried.iter().enumerate() {
-                    vals[v.index()] = Some(params[g * carried.len() + j]);
+                for (j, v) in live.iter().enumerate() {
+                    vals[v.index()] = Some(params[g * live.len() + j]);
                 }
             }
         }
@@ -1125,10 +1125,10 @@ pub(crate) fn build(
         }
         l.b.switch_to_block(skip);
         loop_blocks.push(skip);
-        let (carried, block) = &landings[&jump.resume];
-        let mut args: Vec<BlockArg> = Vec::with_capacity(carried.len() * groups);
+        let (live, block) = &landings[&jump.resume];
+        let mut args: Vec<BlockArg> = Vec::with_capacity(live.len() * groups);
         for (vals, _) in &lanes {
-            for &v in carried {
+            for &v in live {
                 let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
                 let value = match known {
                     // Defined before this condition.
