@@ -148,6 +148,11 @@ impl Kernel {
         self.code.jumps
     }
 
+    /// Pixels one iteration of the kernel's loop computes: four per group.
+    pub fn pixels_per_iteration(&self) -> usize {
+        self.code.entry.step
+    }
+
     /// The generated code as Cranelift's listing of it (x86-64 instructions, virtual
     /// register names resolved), where compiled with [`Options::disassemble`].
     pub fn disassembly(&self) -> Option<&str> {

@@ -512,7 +512,13 @@ fn run(cli: Cli) -> Result<(), String> {
             let options =
                 backend_native::Options { optimize: !no_optimize, disassemble: true, ..Default::default() };
             let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
-            print_listing(kernel.disassembly().unwrap_or_default())
+            let header = format!(
+                "; {} pixels per iteration ({} groups of four); {} jumps over regions a uniform condition leaves unchanged\n",
+                kernel.pixels_per_iteration(),
+                kernel.pixels_per_iteration() / 4,
+                kernel.jumps()
+            );
+            print_listing(&(header + kernel.disassembly().unwrap_or_default()))
         }
         Command::Ops => {
             for t in tcasm::tcodes::TCODES {
