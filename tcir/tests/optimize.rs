@@ -123,3 +123,46 @@ end
     end
     ");
 }
+
+/// A select's arms are bounded by its condition: on values at and next to the compared
+/// bound, for every comparison and both operand orders, each arm's range (and what is
+/// computed from a selected value) still holds every value the interpreter computes.
+#[test]
+fn ranges_under_a_select_condition_hold_at_its_edges() {
+    use tcir::ir::Builder;
+    use tcir::{BinaryOp, CmpOp, Type};
+    let mut rng = Rng::new(0xed9e);
+    for case in 0..3000 {
+        let f = random::fixed(&mut rng);
+        let ty = Type::Fixed(f);
+        let k = random::raw(&mut rng, ty);
+        let op = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge, CmpOp::Eq, CmpOp::Ne][case % 6];
+        let mut b = Builder::new("t");
+        let (ix, iy) = (b.declare_input("x", ty), b.declare_input("y", ty));
+        let (x, y) = (b.input(ix), b.input(iy));
+        let kc = b.constant(ty, k);
+        let c = if case % 12 < 6 { b.cmp(op, x, kc) } else { b.cmp(op, kc, x) };
+        let c = if case % 5 == 0 { b.unary(tcir::UnaryOp::Not, c) } else { c };
+        let yes = b.select(c, x, y);
+        let no = b.select(c, y, x);
+        let diff = b.binary(BinaryOp::SubWrap, x, kc);
+        let arm = b.select(c, diff, kc);
+        let both = b.binary(BinaryOp::AddWrap, yes, no);
+        let nested = b.select(c, arm, both);
+        for (name, v) in [("yes", yes), ("no", no), ("arm", arm), ("nested", nested)] {
+            b.output(name, v);
+        }
+        let p = b.finish();
+        let q = expose_all(&p);
+        let rs = ranges::ranges(&p);
+        let mut xs: Vec<i64> = (-2..=2).map(|d| k + d).filter(|&v| f.contains(v)).collect();
+        xs.extend((0..20).map(|_| random::raw(&mut rng, ty)));
+        let ys: Vec<i64> = xs.iter().map(|_| random::raw(&mut rng, ty)).collect();
+        let out = run(&q, &[], &[xs.clone(), ys], xs.len());
+        for (i, col) in out.columns.iter().enumerate() {
+            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
+                panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
+            }
+        }
+    }
+}

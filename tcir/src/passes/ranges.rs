@@ -2,13 +2,13 @@
 //! inputs and parameters.
 //!
 //! Inputs and parameters may hold anything their types allow (a parameter can change
-//! between frames without recompiling), so only constants and the operations themselves
-//! narrow a range. Every interval is sound: the interpreter never produces a raw value
+//! between frames without recompiling), so only constants, the operations themselves and
+//! the conditions of selects narrow a range. Every interval is sound: the interpreter never produces a raw value
 //! outside it (tested on random programs). The optimizer uses the intervals to replace
 //! saturating operations that cannot saturate by their cheaper wrapping forms and to drop
 //! clamps that cannot bind; backends use them to pick narrower machine arithmetic.
 
-use crate::ir::{BinaryOp, Op, Program, ShiftOp, UnaryOp, Value};
+use crate::ir::{BinaryOp, CmpOp, Op, Program, ShiftOp, UnaryOp, Value};
 use crate::semantics::{isqrt, rescale};
 use crate::types::{Fixed, Type};
 
@@ -48,6 +48,12 @@ impl Range {
 
     fn intersect(self, other: Range) -> Range {
         Range::new(self.lo.max(other.lo), self.hi.min(other.hi))
+    }
+
+    /// The common part, if any.
+    fn meet(self, other: Range) -> Option<Range> {
+        let (lo, hi) = (self.lo.max(other.lo), self.hi.min(other.hi));
+        (lo <= hi).then_some(Range { lo, hi })
     }
 
     fn union(self, other: Range) -> Range {
@@ -95,7 +101,11 @@ pub fn ranges(program: &Program) -> Vec<Range> {
 /// wrapping forms, `shl`, `neg`, `abs`, `convert`); `None` for the others. Where it lies
 /// within `ty`, saturating and wrapping both leave the exact result unchanged.
 pub fn exact(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<Range> {
-    let r = |v: Value| ranges[v.index()];
+    exact_with(program, &|v| ranges[v.index()], op, ty)
+}
+
+/// [`exact`], with the operands' ranges from `r`.
+fn exact_with(program: &Program, r: &dyn Fn(Value) -> Range, op: &Op, ty: Type) -> Option<Range> {
     let frac = |v: Value| program.ty(v).fixed().map_or(0, |f| f.frac_bits as u32);
     let tr = ty.fixed()?;
     Some(match *op {
@@ -154,9 +164,116 @@ fn ones_above(v: i128) -> i128 {
     }
 }
 
-/// The range of the result of `op` of type `ty`, given the ranges of earlier values.
+/// The range of the result of `op` of type `ty`, given the ranges of earlier values. A
+/// select's arms are analysed again under what its condition says where each is taken
+/// (see [`select_range`]).
 pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range {
+    if let Op::Select(c, a, b) = *op {
+        return select_range(program, ranges, c, a, b, &[], ARM_DEPTH);
+    }
+    range_with(program, &|v| ranges[v.index()], op, ty)
+}
+
+/// How many operands deep a select's arms are analysed again under its condition.
+const ARM_DEPTH: u32 = 3;
+
+/// The range of `select(c, a, b)` where `facts` hold: `a`'s range where `c` holds and the
+/// facts do, joined with `b`'s where it does not. In `sin`'s range reduction, `select(p <
+/// 1/4, p, …)` is below a quarter, not the whole fraction.
+fn select_range(
+    program: &Program,
+    ranges: &[Range],
+    c: Value,
+    a: Value,
+    b: Value,
+    facts: &[(Value, Range)],
+    depth: u32,
+) -> Range {
+    let arm = |v: Value, holds: bool| {
+        let mut known = facts.to_vec();
+        facts_of(program, ranges, c, holds, &mut known);
+        under(program, ranges, v, &known, depth)
+    };
+    arm(a, true).union(arm(b, false))
+}
+
+/// The range of `v` on the pixels where every fact (a value lying in a range) holds: its
+/// own range met with the facts about it, and, `depth` operands deep, recomputed from its
+/// operands' ranges there.
+fn under(program: &Program, ranges: &[Range], v: Value, facts: &[(Value, Range)], depth: u32) -> Range {
+    let mut r = ranges[v.index()];
+    for &(x, f) in facts {
+        // Facts that contradict the range leave it as it is (the arm is never taken; any
+        // range is sound for it).
+        if x == v {
+            r = r.meet(f).unwrap_or(r);
+        }
+    }
+    if depth == 0 || facts.is_empty() {
+        return r;
+    }
+    let inst = &program.insts[v.index()];
+    let again = match inst.op {
+        Op::Input(_) | Op::Param(_) | Op::Const(_) => return r,
+        Op::Select(c, a, b) => select_range(program, ranges, c, a, b, facts, depth - 1),
+        _ => range_with(program, &|x| under(program, ranges, x, facts, depth - 1), &inst.op, inst.ty),
+    };
+    again.meet(r).unwrap_or(r)
+}
+
+/// What `c` (a `bool`) being `holds` says about values: a comparison bounds each side by
+/// the other's range, `and` holding (or `or` failing) says both, `not` the opposite.
+fn facts_of(program: &Program, ranges: &[Range], c: Value, holds: bool, out: &mut Vec<(Value, Range)>) {
+    out.push((c, Range::point(holds as i128)));
     let r = |v: Value| ranges[v.index()];
+    match program.insts[c.index()].op {
+        Op::Cmp(op, x, y) => {
+            let op = if holds {
+                op
+            } else {
+                match op {
+                    CmpOp::Lt => CmpOp::Ge,
+                    CmpOp::Le => CmpOp::Gt,
+                    CmpOp::Gt => CmpOp::Le,
+                    CmpOp::Ge => CmpOp::Lt,
+                    CmpOp::Eq => CmpOp::Ne,
+                    CmpOp::Ne => CmpOp::Eq,
+                }
+            };
+            let (rx, ry) = (r(x), r(y));
+            // x below (or at) y's top, y above (or at) x's bottom, and so on.
+            let (x_range, y_range) = match op {
+                CmpOp::Lt => ((rx.lo, ry.hi - 1), (rx.lo + 1, ry.hi)),
+                CmpOp::Le => ((rx.lo, ry.hi), (rx.lo, ry.hi)),
+                CmpOp::Gt => ((ry.lo + 1, rx.hi), (ry.lo, rx.hi - 1)),
+                CmpOp::Ge => ((ry.lo, rx.hi), (ry.lo, rx.hi)),
+                CmpOp::Eq => ((ry.lo, ry.hi), (rx.lo, rx.hi)),
+                CmpOp::Ne => return,
+            };
+            for (v, (lo, hi)) in [(x, x_range), (y, y_range)] {
+                if lo <= hi {
+                    out.push((v, Range::new(lo, hi)));
+                }
+            }
+        }
+        Op::Binary(BinaryOp::And, p, q) if holds => {
+            facts_of(program, ranges, p, true, out);
+            facts_of(program, ranges, q, true, out);
+        }
+        Op::Binary(BinaryOp::Or, p, q) if !holds && program.ty(c) == Type::Bool => {
+            facts_of(program, ranges, p, false, out);
+            facts_of(program, ranges, q, false, out);
+        }
+        Op::Unary(UnaryOp::Not, p) if program.ty(c) == Type::Bool => {
+            facts_of(program, ranges, p, !holds, out)
+        }
+        _ => {}
+    }
+}
+
+/// [`range_of`] for operations other than selects' refinement, with the operands' ranges
+/// from `r`.
+fn range_with(program: &Program, r: &dyn Fn(Value) -> Range, op: &Op, ty: Type) -> Range {
     let whole = Range::of_type(ty);
     let result = match *op {
         Op::Input(_) | Op::Param(_) => whole,
@@ -207,9 +324,9 @@ pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range
         Op::Shift(ShiftOp::Shr, a, n) => r(a).map(|x| x >> n),
         Op::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul, ..)
         | Op::Unary(UnaryOp::Neg | UnaryOp::Abs, _)
-        | Op::Convert(_) => exact(program, ranges, op, ty).expect("an exact range").saturate(ty),
+        | Op::Convert(_) => exact_with(program, r, op, ty).expect("an exact range").saturate(ty),
         Op::Binary(BinaryOp::AddWrap | BinaryOp::SubWrap | BinaryOp::MulWrap, ..)
-        | Op::Shift(ShiftOp::Shl, ..) => exact(program, ranges, op, ty).expect("an exact range").wrap(ty),
+        | Op::Shift(ShiftOp::Shl, ..) => exact_with(program, r, op, ty).expect("an exact range").wrap(ty),
     };
     debug_assert!(result.within(whole), "{op:?} gives {result:?}, outside {ty}");
     result
@@ -260,6 +377,15 @@ pub fn low_zeros(program: &Program, ranges: &[Range]) -> Vec<u32> {
             Op::Select(_, a, b) => z(a).min(z(b)),
             Op::Shift(ShiftOp::Shl, a, k) => (z(a) + k as u32).min(width),
             Op::Shift(ShiftOp::Shr, a, k) => z(a).saturating_sub(k as u32),
+            // A conversion that cannot saturate moves the binary point: a shift.
+            Op::Convert(a) if program.ty(a) != Type::Bool && fits(program, ranges, &inst.op, inst.ty) => {
+                let (fa, fr) = (fixed(program.ty(a)).frac_bits as u32, fixed(inst.ty).frac_bits as u32);
+                if fr >= fa {
+                    (z(a) + (fr - fa)).min(width)
+                } else {
+                    z(a).saturating_sub(fa - fr)
+                }
+            }
             _ => 0,
         };
         out.push(if inst.ty == Type::Bool { 0 } else { n });
