@@ -175,7 +175,7 @@ pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range
 }
 
 /// How many operands deep a select's arms are analysed again under its condition.
-const ARM_DEPTH: u32 = 3;
+const ARM_DEPTH: u32 = 2;
 
 /// The range of `select(c, a, b)` where `facts` hold: `a`'s range where `c` holds and the
 /// facts do, joined with `b`'s where it does not. In `sin`'s range reduction, `select(p <
@@ -191,7 +191,7 @@ fn select_range(
 ) -> Range {
     let arm = |v: Value, holds: bool| {
         let mut known = facts.to_vec();
-        facts_of(program, ranges, c, holds, &mut known);
+        facts_of(program, ranges, c, holds, ARM_DEPTH, &mut known);
         under(program, ranges, v, &known, depth)
     };
     arm(a, true).union(arm(b, false))
@@ -222,9 +222,20 @@ fn under(program: &Program, ranges: &[Range], v: Value, facts: &[(Value, Range)]
 }
 
 /// What `c` (a `bool`) being `holds` says about values: a comparison bounds each side by
-/// the other's range, `and` holding (or `or` failing) says both, `not` the opposite.
-fn facts_of(program: &Program, ranges: &[Range], c: Value, holds: bool, out: &mut Vec<(Value, Range)>) {
+/// the other's range, `and` holding (or `or` failing) says both, `not` the opposite; down
+/// to `depth` such combinations (a Julia orbit's `alive` is a chain of 32 `and`s).
+fn facts_of(
+    program: &Program,
+    ranges: &[Range],
+    c: Value,
+    holds: bool,
+    depth: u32,
+    out: &mut Vec<(Value, Range)>,
+) {
     out.push((c, Range::point(holds as i128)));
+    if depth == 0 {
+        return;
+    }
     let r = |v: Value| ranges[v.index()];
     match program.insts[c.index()].op {
         Op::Cmp(op, x, y) => {
@@ -257,15 +268,15 @@ fn facts_of(program: &Program, ranges: &[Range], c: Value, holds: bool, out: &mu
             }
         }
         Op::Binary(BinaryOp::And, p, q) if holds => {
-            facts_of(program, ranges, p, true, out);
-            facts_of(program, ranges, q, true, out);
+            facts_of(program, ranges, p, true, depth - 1, out);
+            facts_of(program, ranges, q, true, depth - 1, out);
         }
         Op::Binary(BinaryOp::Or, p, q) if !holds && program.ty(c) == Type::Bool => {
-            facts_of(program, ranges, p, false, out);
-            facts_of(program, ranges, q, false, out);
+            facts_of(program, ranges, p, false, depth - 1, out);
+            facts_of(program, ranges, q, false, depth - 1, out);
         }
         Op::Unary(UnaryOp::Not, p) if program.ty(c) == Type::Bool => {
-            facts_of(program, ranges, p, !holds, out)
+            facts_of(program, ranges, p, !holds, depth - 1, out)
         }
         _ => {}
     }
