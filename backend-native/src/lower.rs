@@ -376,18 +376,20 @@ impl Lowering<'_, '_> {
             }
         }
 
+        // Each pair of lanes multiplied exactly in 64 bits: at most one operand is a 32-bit
+        // unsigned value, so |p| < 2^63.
+        let ps: Vec<ClValue> = [false, true]
+            .iter()
+            .map(|&high| {
+                let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
+                self.b.ins().imul(x, y)
+            })
+            .collect();
         if (1..=31).contains(&k) && !wrap && !fits && tr.signed && tr.width() == 32 {
             // Saturated to the i32 range on all four lanes at once: floor(p / 2^k) fits
             // exactly when p >> (31 + k), that is h >> (k − 1) for the products' high
             // halves h, is 0 or −1; past it the result has the product's sign. Two 32-bit
             // compares and one blend, instead of two 64-bit compares and blends per bound.
-            let ps: Vec<ClValue> = [false, true]
-                .iter()
-                .map(|&high| {
-                    let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
-                    self.b.ins().imul(x, y)
-                })
-                .collect();
             let qs: Vec<ClValue> = ps.iter().map(|&p| self.b.ins().ushr_imm_u(p, k)).collect();
             let q = self.narrow(qs[0], qs[1]);
             let h = self.join(ps[0], ps[1], 4);
@@ -413,12 +415,9 @@ impl Lowering<'_, '_> {
                 self.b.ins().bitselect(ok, q, sat)
             };
         }
-        let halves: Vec<ClValue> = [false, true]
-            .iter()
-            .map(|&high| {
-                let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
-                // Exact in i64: at most one operand is a 32-bit unsigned value, so |p| < 2^63.
-                let p = self.b.ins().imul(x, y);
+        let halves: Vec<ClValue> = ps
+            .into_iter()
+            .map(|p| {
                 if k >= 0 {
                     // Bits k.. of the product: a logical shift gives the low 32 of them
                     // exactly, and the bounds are compared on the product itself.
@@ -997,7 +996,8 @@ pub(crate) fn build(
         Lowering { b, program, ranges, low_zeros, helpers, splats: HashMap::new(), splats64: HashMap::new() };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
-    let varying = skips::varying(program);
+    let analysis = skips::Analysis::new(program);
+    let varying = analysis.varying();
     let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
     for k in 0..program.insts.len() {
         if !varying[k] {
@@ -1054,7 +1054,6 @@ pub(crate) fn build(
     // the jump's landing block, whose parameters receive the values still read there: the
     // ones the jump passes over as the analysis found them (an earlier value, a constant),
     // the others as computed before the condition.
-    let analysis = skips::Analysis::new(program);
     let all_jumps = analysis.choose(MIN_SKIP, program.insts.len() / 16);
     // Every value still read at a landing is one of its parameters, so that whichever
     // path arrives (the main one, or a jump from before an earlier landing) defines it.
