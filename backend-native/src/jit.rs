@@ -16,7 +16,9 @@ pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i
 
 /// JIT memory holding one kernel; freed when dropped.
 pub(crate) struct Code {
-    module: Option<JITModule>,
+    /// Touched only when dropped; the mutex makes `Code` (and so `Kernel`) `Sync` without
+    /// `unsafe`, since `JITModule` is `Send` but not `Sync`.
+    module: std::sync::Mutex<Option<JITModule>>,
     pub(crate) entry: Entry,
     /// The conditional jumps in the kernel's loop (see `lower::build`).
     pub(crate) jumps: usize,
@@ -37,7 +39,8 @@ impl std::fmt::Debug for Code {
 
 impl Drop for Code {
     fn drop(&mut self) {
-        if let Some(module) = self.module.take() {
+        let module = self.module.get_mut().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(module) = module.take() {
             // SAFETY: the only pointer into this memory is `entry.func`, which dies with `self`;
             // `Kernel` hands out no copies that outlive it (tiles run inside its methods).
             unsafe { module.free_memory() };
@@ -118,7 +121,10 @@ pub(crate) fn compile(
     // signature `KernelFn` describes (lower::signature, the platform's default calling
     // convention), and it stays mapped until `Code` is dropped.
     let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
-    Ok((Code { module: Some(module), entry: Entry { func, step: 4 * groups }, jumps }, listing))
+    Ok((
+        Code { module: std::sync::Mutex::new(Some(module)), entry: Entry { func, step: 4 * groups }, jumps },
+        listing,
+    ))
 }
 
 /// Runs a kernel over `count` pixels (whole iterations) of checked buffers.

@@ -3,7 +3,9 @@
 //! A kernel runs a program over structure-of-arrays buffers, four pixels to a 128-bit
 //! vector, and computes exactly the bits `tcir::interp` does. Uniform parameters are passed
 //! at call time, so changing a literal needs no recompilation. [`Kernel::run_parallel`]
-//! splits a frame into tiles over all cores.
+//! splits a frame into tiles over all cores. A [`TieredKernel`] runs a few milliseconds
+//! after it is asked for, on the quick tier, and switches to the optimized tier when a
+//! background thread has compiled it: what a texture being edited needs.
 //!
 //! Buffers hold each pixel's raw value as an `i32`: the value itself for types up to 31
 //! bits, the bit pattern for 32-bit unsigned types, and 0 or 1 for `bool`.
@@ -11,6 +13,9 @@
 mod helpers;
 mod jit;
 mod lower;
+mod tiered;
+
+pub use tiered::TieredKernel;
 
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -268,9 +273,29 @@ impl Kernel {
         inputs: &[&[i64]],
         len: usize,
     ) -> Result<tcir::interp::Outputs, RunError> {
+        self.canonical(inputs, |cols| self.run(params, cols, len))
+    }
+
+    /// [`Kernel::run_canonical`], tiles spread over all cores.
+    pub fn run_canonical_parallel(
+        &self,
+        params: &[i64],
+        inputs: &[&[i64]],
+        len: usize,
+    ) -> Result<tcir::interp::Outputs, RunError> {
+        self.canonical(inputs, |cols| self.run_parallel(params, cols, len))
+    }
+
+    /// Converts canonical input columns to lanes, runs `run` on them, and converts its
+    /// output columns back.
+    fn canonical(
+        &self,
+        inputs: &[&[i64]],
+        run: impl FnOnce(&[&[i32]]) -> Result<Vec<Vec<i32>>, RunError>,
+    ) -> Result<tcir::interp::Outputs, RunError> {
         let cols: Vec<Vec<i32>> = inputs.iter().map(|c| c.iter().map(|&r| to_lane(r)).collect()).collect();
         let refs: Vec<&[i32]> = cols.iter().map(|c| c.as_slice()).collect();
-        let outs = self.run(params, &refs, len)?;
+        let outs = run(&refs)?;
         let p = &self.program;
         Ok(tcir::interp::Outputs {
             names: p.outputs.iter().map(|o| o.name.clone()).collect(),

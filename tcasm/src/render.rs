@@ -87,8 +87,9 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
 pub enum Engine<'a> {
     /// The reference interpreter.
     Interp,
-    /// A kernel compiled by the native backend (bit-exact with the interpreter).
-    Native(&'a backend_native::Kernel),
+    /// Kernels compiled by the native backend (bit-exact with the interpreter), all cores:
+    /// each pass runs on the fastest tier compiled by then.
+    Native(&'a backend_native::TieredKernel),
 }
 
 /// Runs `program` over the surface with the interpreter and returns the shaded image.
@@ -118,7 +119,9 @@ pub fn shade_with_progress(
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
             let out = match engine {
                 Engine::Interp => interp::run(program, params, &refs, len).map_err(|e| e.to_string())?,
-                Engine::Native(k) => k.run_canonical(params, &refs, len).map_err(|e| e.to_string())?,
+                Engine::Native(k) => {
+                    k.current().run_canonical_parallel(params, &refs, len).map_err(|e| e.to_string())?
+                }
             };
             let channel = |name: &str| -> Vec<i64> {
                 if let Some(c) = out.get(name) {

@@ -328,7 +328,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 .progress_chars("=> "),
             );
             let kernel = match backend {
-                BackendChoice::Native => Some(backend_native::compile(&program).map_err(|e| e.to_string())?),
+                BackendChoice::Native => {
+                    Some(backend_native::TieredKernel::compile(&program).map_err(|e| e.to_string())?)
+                }
                 BackendChoice::Interp => None,
             };
             let engine = match &kernel {
