@@ -81,9 +81,10 @@ impl Default for Options {
 /// How much compile time to spend on a kernel's speed. The bits are the same either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
-    /// The fastest kernel: several groups of four pixels interleaved in each iteration of
-    /// the loop (more for shorter programs, whose compile time allows it), and Cranelift's
-    /// backtracking register allocator.
+    /// The fastest kernel: three or four groups of four pixels interleaved in each
+    /// iteration of the loop, and Cranelift's backtracking register allocator. It takes
+    /// 2–25 ms to compile a stdlib texture; [`TieredKernel`] hides that behind the quick
+    /// tier.
     Optimized,
     /// The quickest compile, for a texture while it is being edited: one group of four
     /// pixels, and the single-pass register allocator (more spills, about half the speed).
@@ -95,15 +96,18 @@ impl Tier {
     fn groups(self, program: &Program) -> usize {
         match self {
             Tier::Quick => 1,
-            // Interleaving hides the latency of long chains; register allocation time grows
-            // with the instructions of one iteration, so longer programs get fewer groups.
-            Tier::Optimized => (GROUP_BUDGET / program.insts.len().max(1)).clamp(1, 4),
+            // Interleaved groups hide the latency of long dependency chains (a sine's
+            // polynomial, a product's widening). Measured on the stdlib, three beat one or
+            // two on every texture; a fourth pays only in short programs, and in long ones
+            // its spills cost more than it hides.
+            Tier::Optimized if program.insts.len() < FOUR_GROUPS_BELOW => 4,
+            Tier::Optimized => 3,
         }
     }
 }
 
-/// Optimized kernels interleave groups while groups × instructions stays within this.
-const GROUP_BUDGET: usize = 1000;
+/// Optimized kernels of fewer instructions than this interleave four groups, not three.
+const FOUR_GROUPS_BELOW: usize = 320;
 
 /// Compiles a program with the default [`Options`].
 pub fn compile(program: &Program) -> Result<Kernel, CompileError> {

@@ -6,7 +6,8 @@ use tcir::random::{self, Rng, Shape};
 /// Compiles with and without the optimizer on alternate seeds (the first isolates the
 /// backend, the second tests the optimizer and the range-driven lowering it enables), and
 /// every third seed at the quick tier (one group of pixels per iteration, not several).
-fn agree(seed: u64, shape: Shape, len: usize) {
+/// Returns the kernel's groups of four pixels per iteration.
+fn agree(seed: u64, shape: Shape, len: usize) -> usize {
     let mut rng = Rng::new(seed);
     let p = random::program(&mut rng, shape);
     let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
@@ -29,6 +30,7 @@ fn agree(seed: u64, shape: Shape, len: usize) {
             }
         }
     }
+    kernel.pixels_per_iteration() / 4
 }
 
 #[test]
@@ -91,9 +93,15 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
 fn long_programs_agree_with_the_interpreter() {
     // NATIVE_DIFF_LONG raises the count for a longer run.
     let count: u64 = std::env::var("NATIVE_DIFF_LONG").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let mut three_groups = 0;
     for seed in 0..count {
-        agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts: 300, outputs: 4 }, 37);
+        // 300 or 400 instructions, optimized or not (the seed's parity).
+        let insts = 300 + 100 * (seed as usize / 2 % 2);
+        let groups = agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts, outputs: 4 }, 37);
+        three_groups += usize::from(groups == 3);
     }
+    // Long programs are where optimized kernels interleave three groups, not four.
+    assert!(three_groups > 0, "no kernel of three groups among {count}");
 }
 
 /// `sqrt` and `div` between many formats, on values at the range edges and around perfect

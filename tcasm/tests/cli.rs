@@ -69,7 +69,7 @@ fn ir_optimized_with_ranges_and_asm() {
     assert!(listing.contains("block"), "{listing}");
     assert!(listing.starts_with("; 16 pixels per iteration (4 groups of four); 0 jumps"), "{listing}");
     let julia = text(&tcasm(&["asm", "stdlib/julia.tc"]).stdout);
-    assert!(julia.starts_with("; 8 pixels per iteration (2 groups of four); 11 jumps"), "{julia}");
+    assert!(julia.starts_with("; 12 pixels per iteration (3 groups of four); 11 jumps"), "{julia}");
     if cfg!(target_arch = "x86_64") {
         // swave's division runs in f64 vectors.
         assert!(listing.contains("divpd"), "{listing}");
