@@ -269,7 +269,15 @@ impl Lowering<'_, '_> {
     /// a product that fits 32 bits is one `pmulld`; otherwise each pair of lanes is
     /// multiplied exactly in 64 bits (`pmuldq`), and only the bounds the product can pass
     /// are checked.
-    fn mul(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue) -> ClValue {
+    fn mul(
+        &mut self,
+        v: Value,
+        a: Value,
+        b: Value,
+        x: ClValue,
+        y: ClValue,
+        vals: &[Option<ClValue>],
+    ) -> ClValue {
         let Op::Binary(op, ..) = self.program.insts[v.index()].op else { unreachable!("a product") };
         let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
         let mut k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
@@ -314,21 +322,26 @@ impl Lowering<'_, '_> {
         // 32-bit multiply.
         let (mut shift_a, mut shift_b) = (0i64, 0i64);
         if k > 0 {
-            for (v, t, r, z, shift) in [
-                (&mut x, ta, &mut ra, self.low_zeros[a.index()], &mut shift_a),
-                (&mut y, tb, &mut rb, self.low_zeros[b.index()], &mut shift_b),
+            for (operand, v, t, r, z, shift) in [
+                (a, &mut x, ta, &mut ra, self.low_zeros[a.index()], &mut shift_a),
+                (b, &mut y, tb, &mut rb, self.low_zeros[b.index()], &mut shift_b),
             ] {
                 let n = (z as i64).min(k).min(31);
                 *shift = n;
                 if n > 0 {
-                    *v = if t.signed {
-                        self.b.ins().sshr_imm_u(*v, n)
-                    } else {
-                        self.b.ins().ushr_imm_u(*v, n)
+                    *v = match self.scaled_up(operand, vals) {
+                        // A conversion that only appended the n zero bits: its operand.
+                        Some((src, d)) if d == n => src,
+                        _ if t.signed => self.b.ins().sshr_imm_u(*v, n),
+                        _ => self.b.ins().ushr_imm_u(*v, n),
                     };
                     *r = r.shifted_right(n as u32);
                     k -= n;
                 }
+            }
+            // A square's factor divided once.
+            if a == b && shift_a == shift_b {
+                y = x;
             }
         }
         // A square stays a square only if both factors were divided alike.
@@ -452,6 +465,20 @@ impl Lowering<'_, '_> {
         } else {
             r
         }
+    }
+
+    /// Where `v` is a conversion that appends `d` zero bits to a value without saturating
+    /// (`s15.16` to `s1.30`), that value, lowered, and `d`: `v` shifted right by `d`.
+    fn scaled_up(&self, v: Value, vals: &[Option<ClValue>]) -> Option<(ClValue, i64)> {
+        let op = &self.program.insts[v.index()].op;
+        let Op::Convert(src) = *op else { return None };
+        let (Type::Fixed(f), Type::Fixed(r)) = (self.program.ty(src), self.program.ty(v)) else {
+            return None;
+        };
+        let d = r.frac_bits as i64 - f.frac_bits as i64;
+        let fits = ranges::fits(self.program, &self.ranges, op, Type::Fixed(r));
+        (d > 0 && fits).then_some(())?;
+        vals[src.index()].map(|s| (s, d))
     }
 
     /// A rounded product `q`, exact in 32 bits and known to lie in `known`, into `tr`: as is
@@ -862,7 +889,7 @@ impl Lowering<'_, '_> {
                                 crate::helpers::op_code(op),
                             )
                         } else {
-                            self.mul(v, a, b, x, y)
+                            self.mul(v, a, b, x, y, vals)
                         }
                     }
                     BinaryOp::Div => {

@@ -290,3 +290,55 @@ end
     let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
     assert_eq!(kernel.run_canonical(&[], &cols, xs.len()).expect("runs"), want);
 }
+
+/// Products of a value converted to more fraction bits (`s15.16` to `s1.30`, as the sines
+/// do): the kernels multiply the value before the conversion where the conversion only
+/// appended zero bits, and must still saturate and round like the interpreter, also for
+/// squares and where the conversion itself saturates.
+#[test]
+fn products_of_widened_conversions_agree() {
+    use tcir::{BinaryOp, Builder, Fixed, Type};
+    let mut rng = Rng::new(0xc0de);
+    let (mut compiled, mut narrow_inputs) = (0, 0);
+    for case in 0..1500 {
+        let ta = random::fixed(&mut rng);
+        // More fraction bits than the input's, in a random width.
+        let extra = 1 + rng.below(16) as u8;
+        let frac = (ta.frac_bits + extra).min(31);
+        let signed = rng.chance(80);
+        let int = rng.below(u64::from(32 - frac - u8::from(signed)) + 1) as u8;
+        let tc = Fixed { signed, int_bits: int, frac_bits: frac };
+        if tc.width() == 0 || tc.width() > 32 || tc.frac_bits <= ta.frac_bits {
+            continue;
+        }
+        let (tb, tr, ts) = (random::fixed(&mut rng), random::fixed(&mut rng), random::fixed(&mut rng));
+        let mut b = Builder::new("t");
+        let (ia, ib) = (b.declare_input("a", Type::Fixed(ta)), b.declare_input("b", Type::Fixed(tb)));
+        let (a, y) = (b.input(ia), b.input(ib));
+        // Narrowed first on some cases, so that the conversion cannot saturate.
+        let a = if rng.chance(50) {
+            narrow_inputs += 1;
+            let k = b.constant(Type::Fixed(ta), ta.one_raw().min(ta.max_raw()) >> rng.below(4));
+            b.binary(BinaryOp::Min, a, k)
+        } else {
+            a
+        };
+        let c = b.convert(a, Type::Fixed(tc));
+        let op = if rng.chance(50) { BinaryOp::Mul } else { BinaryOp::MulWrap };
+        let p = b.binary_to(op, c, y, Type::Fixed(tr));
+        let sq = b.binary_to(op, c, c, Type::Fixed(ts));
+        b.output("p", p);
+        b.output("sq", sq);
+        let prog = b.finish();
+        let kernel = backend_native::compile(&prog).unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
+        compiled += 1;
+        let len = 64;
+        let cols: Vec<Vec<i64>> =
+            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
+        let got = kernel.run_canonical(&[], &refs, len).expect("runs");
+        assert_eq!(got, want, "case {case}\n{prog}");
+    }
+    assert!(compiled > 1000 && narrow_inputs > 400, "{compiled} programs, {narrow_inputs} narrowed");
+}
