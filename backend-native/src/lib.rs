@@ -83,11 +83,12 @@ impl Default for Options {
 pub enum Tier {
     /// The fastest kernel: three or four groups of four pixels interleaved in each
     /// iteration of the loop, and Cranelift's backtracking register allocator. It takes
-    /// 2–25 ms to compile a stdlib texture; [`TieredKernel`] hides that behind the quick
-    /// tier.
+    /// 1.5–19 ms to compile a stdlib texture; [`TieredKernel`] hides that behind the
+    /// quick tier.
     Optimized,
     /// The quickest compile, for a texture while it is being edited: one group of four
-    /// pixels, and the single-pass register allocator (more spills, about half the speed).
+    /// pixels, and the single-pass register allocator (more spills; 62–81% of the
+    /// optimized tier's speed on the stdlib, compiled 4–10 times sooner).
     Quick,
 }
 

@@ -90,8 +90,9 @@ enum Command {
         /// Average N×N point samples per pixel (a reference image for antialiasing).
         #[arg(long, value_name = "N")]
         supersample: Option<u32>,
-        /// What runs the program: the native backend's compiled kernel (the default; it
-        /// gives the interpreter's bits), or the reference interpreter.
+        /// What runs the program: the native backend's kernels on all cores (the default;
+        /// the quick tier until the optimized one is compiled, both giving the
+        /// interpreter's bits), or the reference interpreter.
         #[arg(long, value_enum, default_value = "native")]
         backend: BackendChoice,
     },
