@@ -14,7 +14,10 @@ use tcir::Program;
 pub struct TieredKernel {
     quick: Kernel,
     optimized: Arc<OnceLock<Result<Kernel, CompileError>>>,
-    /// The thread compiling the optimized tier, until it is joined.
+    /// The thread compiling the optimized tier, until it is joined. Dropping the kernel
+    /// does not wait for it: a texture being edited is replaced by a new kernel at each
+    /// change, and the old one's background compilation finishes (and frees its code) on
+    /// its own.
     worker: Mutex<Option<JoinHandle<()>>>,
 }
 
@@ -75,9 +78,11 @@ impl TieredKernel {
         }
     }
 
+    /// Joins the compiling thread, holding the lock meanwhile so that every caller returns
+    /// only once the optimized tier has ended.
     fn join(&self) {
-        let handle = self.worker.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).take();
-        if let Some(handle) = handle {
+        let mut worker = self.worker.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(handle) = worker.take() {
             if handle.join().is_err() {
                 // The compiler panicked on the optimized tier: keep the quick one.
                 let _ = self
@@ -85,13 +90,5 @@ impl TieredKernel {
                     .set(Err(CompileError::Cranelift("the optimized tier's compilation panicked".into())));
             }
         }
-    }
-}
-
-impl Drop for TieredKernel {
-    /// Waits for the background compilation, so that no thread outlives the kernel and its
-    /// code is freed with it.
-    fn drop(&mut self) {
-        self.join();
     }
 }

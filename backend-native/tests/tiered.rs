@@ -53,13 +53,22 @@ fn a_program_that_does_not_verify_fails_at_once() {
 }
 
 #[test]
-fn dropping_a_kernel_while_it_tiers_up_waits_for_the_compiler() {
-    // Dropped straight away, while the optimized tier is still being compiled; the drop
-    // joins the compiling thread, so nothing of the kernel outlives it.
-    for seed in 0..8u64 {
-        let mut rng = Rng::new(seed ^ 0xd509);
-        let p = random::program(&mut rng, shape(200));
-        let tiered = TieredKernel::compile(&p).expect("compiles");
-        drop(tiered);
+fn a_kernel_dropped_while_it_tiers_up_leaves_the_compiler_to_finish() {
+    // Dropped straight away, while the optimized tier is still being compiled: the
+    // compiling thread keeps its result to itself and frees it when done. Kernels of the
+    // same programs built meanwhile are unaffected.
+    let programs: Vec<_> =
+        (0..8u64).map(|seed| random::program(&mut Rng::new(seed ^ 0xd509), shape(200))).collect();
+    for p in &programs {
+        drop(TieredKernel::compile(p).expect("compiles"));
+    }
+    for (seed, p) in programs.iter().enumerate() {
+        let mut rng = Rng::new(seed as u64);
+        let cols = random::inputs(&mut rng, p, 33);
+        let params = random::params(&mut rng, p);
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(p, &params, &refs, 33).expect("interpreter runs");
+        let tiered = TieredKernel::compile(p).expect("compiles");
+        assert_eq!(tiered.wait().run_canonical(&params, &refs, 33).expect("runs"), want);
     }
 }
