@@ -3,7 +3,7 @@
 //! - [`isa`]: the IGC instruction set at bit level, its timing model, and the textual
 //!   listing format (parse and print round-trip).
 //! - [`sim`]: the bit-sliced simulator, one renderer or a whole frame of them.
-//! - [`reference`]: a per-processor simulator, obviously correct, for differential tests.
+//! - [`reference`](mod@reference): a per-processor simulator, obviously correct, for differential tests.
 //! - [`routines`]: bit-serial arithmetic (add, multiply, divide, square root, compare,
 //!   table lookup, nested conditionals) as instruction sequences, with their costs.
 //!

@@ -7,7 +7,7 @@
 use crate::ir::{BinaryOp, Builder, CmpOp, ShiftOp, Value};
 use crate::types::{Fixed, Type};
 
-/// The largest filter width, in periods, that [`swave`] integrates over. Past it the
+/// The largest filter width, in periods, that [`Builder::swave`] integrates over. Past it the
 /// filtered wave is within `1 / SWAVE_MAX_PERIODS` of its mean; the cap keeps the running
 /// integral's difference far from overflow.
 pub const SWAVE_MAX_PERIODS: i64 = 1024;

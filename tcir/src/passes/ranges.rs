@@ -166,7 +166,7 @@ fn ones_above(v: i128) -> i128 {
 
 /// The range of the result of `op` of type `ty`, given the ranges of earlier values. A
 /// select's arms are analysed again under what its condition says where each is taken
-/// (see [`select_range`]).
+/// (by `select_range`).
 pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range {
     if let Op::Select(c, a, b) = *op {
         return select_range(program, ranges, c, a, b, &[], ARM_DEPTH);
