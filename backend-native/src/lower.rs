@@ -70,6 +70,9 @@ struct Lowering<'a, 'b> {
     /// Splatted constants, made once.
     splats: HashMap<i32, ClValue>,
     splats64: HashMap<i64, ClValue>,
+    /// Factors shifted left for a product's high halves, by value and shift, made once per
+    /// block (a sine's `x²` takes part in four products).
+    raised: HashMap<(ClValue, i64), ClValue>,
 }
 
 fn fixed(t: Type) -> Fixed {
@@ -386,6 +389,45 @@ impl Lowering<'_, '_> {
                 let lo = self.b.ins().ushr_imm_u(lo, k);
                 let q = self.b.ins().iadd(hi, lo);
                 return self.finish_product(q, product.shifted_right(k as u32), tr, fits, wrap);
+            }
+        }
+
+        // Only the low 32 bits of floor(p / 2^k) wanted, and a factor with k − 32 bits to
+        // spare: shifted left by 32 − k, the product's high halves are the result, picked
+        // by one `shufps` instead of two 64-bit shifts and a `shufps`. A factor used in
+        // several such products (a sine's x², in each step of its polynomial) is shifted
+        // once.
+        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+        if (wrap || fits) && (1..=32).contains(&k) {
+            // The raised factor fits an i32 and the other 32 bits, so |p| < 2^63 still.
+            let s = 32 - k;
+            let room = |r: Range| Range::new(r.lo << s, r.hi << s).within(i32s);
+            let raise = if room(ra) && ta.signed {
+                Some((true, x))
+            } else if room(rb) && tb.signed {
+                Some((false, y))
+            } else {
+                None
+            };
+            if let Some((first, f)) = raise {
+                let raised = match self.raised.get(&(f, s)) {
+                    Some(&r) => r,
+                    None => {
+                        let r = if s == 0 { f } else { self.b.ins().ishl_imm_u(f, s) };
+                        self.raised.insert((f, s), r);
+                        r
+                    }
+                };
+                let (x, y) = if first { (raised, y) } else { (x, raised) };
+                let ps: Vec<ClValue> = [false, true]
+                    .iter()
+                    .map(|&high| {
+                        let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
+                        self.b.ins().imul(x, y)
+                    })
+                    .collect();
+                let r = self.join(ps[0], ps[1], 4);
+                return if fits { r } else { self.wrap(r, tr) };
             }
         }
 
@@ -1019,8 +1061,16 @@ pub(crate) fn build(
         .collect();
     let ranges = ranges::ranges(program);
     let low_zeros = ranges::low_zeros(program, &ranges);
-    let mut l =
-        Lowering { b, program, ranges, low_zeros, helpers, splats: HashMap::new(), splats64: HashMap::new() };
+    let mut l = Lowering {
+        b,
+        program,
+        ranges,
+        low_zeros,
+        helpers,
+        splats: HashMap::new(),
+        splats64: HashMap::new(),
+        raised: HashMap::new(),
+    };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
     let analysis = skips::Analysis::new(program);
@@ -1108,6 +1158,8 @@ pub(crate) fn build(
             l.b.ins().jump(*block, &args);
             l.b.switch_to_block(*block);
             loop_blocks.push(*block);
+            // Values shifted on the way here are not defined on the jumps' paths.
+            l.raised.clear();
             let params = l.b.block_params(*block).to_vec();
             // Values computed before here and not read from here on no longer have a
             // definition on every path: forget them, so that no lowering looks through an

@@ -342,3 +342,53 @@ fn products_of_widened_conversions_agree() {
     }
     assert!(compiled > 1000 && narrow_inputs > 400, "{compiled} programs, {narrow_inputs} narrowed");
 }
+
+/// Wrapping and fitting products whose one factor has bits to spare, the case where the
+/// kernels shift that factor up and take the products' high halves: clamped factors of
+/// random formats, several products sharing one factor (as a polynomial's steps share x²),
+/// squares, and results of every format, so that the rounding shift runs from 1 to 32.
+#[test]
+fn products_read_from_their_high_halves_agree() {
+    use tcir::{BinaryOp, Builder, Type};
+    let mut rng = Rng::new(0x41617);
+    let mut compiled = 0;
+    for case in 0..1500 {
+        let ta = random::fixed(&mut rng);
+        let mut b = Builder::new("t");
+        let ids: Vec<_> = (0..3).map(|i| b.declare_input(&format!("in{i}"), Type::Fixed(ta))).collect();
+        let ins: Vec<_> = ids.iter().map(|&id| b.input(id)).collect();
+        // The shared factor, clamped to a random part of its range.
+        let lo = random::raw(&mut rng, Type::Fixed(ta)) >> rng.below(20);
+        let hi = random::raw(&mut rng, Type::Fixed(ta)) >> rng.below(20);
+        let (lo, hi) = (lo.min(hi), lo.max(hi));
+        let (lo, hi) = (b.constant(Type::Fixed(ta), lo), b.constant(Type::Fixed(ta), hi));
+        let x = b.binary(BinaryOp::Max, ins[0], lo);
+        let x = b.binary(BinaryOp::Min, x, hi);
+        for (k, &other) in ins[1..].iter().chain([&x]).enumerate() {
+            let tr = random::fixed(&mut rng);
+            let op = if rng.chance(70) { BinaryOp::MulWrap } else { BinaryOp::Mul };
+            let p = b.binary_to(op, x, other, Type::Fixed(tr));
+            b.output(&format!("p{k}"), p);
+        }
+        // A chain, as a polynomial: x · (x · other + other).
+        let t = b.binary_to(BinaryOp::MulWrap, x, ins[1], Type::Fixed(ta));
+        let t = b.binary(BinaryOp::AddWrap, t, ins[2]);
+        let t = b.binary_to(BinaryOp::MulWrap, t, x, Type::Fixed(ta));
+        b.output("chain", t);
+        let prog = b.finish();
+        compiled += 1;
+        let len = 67;
+        let cols: Vec<Vec<i64>> =
+            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
+        for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
+            let kernel =
+                backend_native::compile_with(&prog, backend_native::Options { tier, ..Default::default() })
+                    .unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
+            let got = kernel.run_canonical(&[], &refs, len).expect("runs");
+            assert_eq!(got, want, "case {case}, {tier:?}\n{prog}");
+        }
+    }
+    assert_eq!(compiled, 1500);
+}
