@@ -360,22 +360,27 @@ impl Builder {
         sum
     }
 
+    /// The phase of `x` (in turns) folded into [−¼, ¼] with the same sine: with p = frac(x),
+    /// p below a quarter turn, ½ − p below three quarters, p − 1 after. Computed as
+    /// ¼ − |frac(x + ¼) − ½|: five operations and no select (the wrapping sum keeps the
+    /// fraction bits). `x`'s format is signed, with at least two fraction bits.
+    pub fn quarter_wave(&mut self, x: Value) -> Value {
+        let ty = self.ty(x);
+        let quarter = self.real(ty, 0.25);
+        let half = self.real(ty, 0.5);
+        let turned = self.binary(BinaryOp::AddWrap, x, quarter);
+        let q = self.frac(turned);
+        let d = self.binary(BinaryOp::Sub, q, half);
+        let a = self.unary(crate::ir::UnaryOp::Abs, d);
+        self.binary(BinaryOp::Sub, quarter, a)
+    }
+
     /// sin(2πx) for x in turns, within 2⁻¹⁵ of the true value (see docs/semantics.md).
     pub fn sin_turns(&mut self, x: Value) -> Value {
         let ty = self.ty(x);
         let f = self.fixed_of(x);
-        // p in [0, 1); u in [−¼, ¼] with sin 2πp = sin 2πu.
-        let p = self.frac(x);
-        let quarter = self.real(ty, 0.25);
-        let three_q = self.real(ty, 0.75);
-        let half = self.real(ty, 0.5);
         let one = self.int_const(f, 1);
-        let u1 = self.binary(BinaryOp::Sub, half, p);
-        let u2 = self.binary(BinaryOp::Sub, p, one);
-        let lt1 = self.cmp(CmpOp::Lt, p, quarter);
-        let lt3 = self.cmp(CmpOp::Lt, p, three_q);
-        let mid = self.select(lt3, u1, u2);
-        let u = self.select(lt1, p, mid);
+        let u = self.quarter_wave(x);
         // Horner in u² with 30 fraction bits for u and 24 for the partial sums.
         let (tu, tp) = (fx(true, 1, 30), fx(true, 7, 24));
         let u = self.convert(u, tu);

@@ -66,6 +66,56 @@ fn sine_is_within_its_bound_at_every_phase() {
     }
 }
 
+/// The sine's phase folding, ¼ − |frac(x + ¼) − ½|, is the piecewise definition
+/// docs/semantics.md gives (p, ½ − p or p − 1 by quarter of the turn), bit for bit: at
+/// every phase of s15.16 and of smaller formats, and at the ends of each format's range.
+#[test]
+fn quarter_wave_is_the_piecewise_folding_bit_for_bit() {
+    use tcir::{CmpOp, Fixed};
+    let formats = [(15, 16), (7, 24), (3, 4), (1, 2), (1, 30), (20, 11)];
+    for (int_bits, frac_bits) in formats {
+        let f = Fixed { signed: true, int_bits, frac_bits };
+        let ty = Type::Fixed(f);
+        let one = 1i64 << frac_bits;
+        // Every phase where a turn has at most 2^16 steps, else a spread of them; whole
+        // turns away, and the range's ends.
+        let step = (one >> 16).max(1);
+        let mut xs: Vec<i64> = (0..one).step_by(step as usize).collect();
+        for k in [-3, -1, 1, 2] {
+            xs.extend(
+                (0..one)
+                    .step_by((one / 97).max(1) as usize)
+                    .map(|x| f.saturate(x as i128 + (k * one) as i128)),
+            );
+        }
+        xs.extend([f.min_raw(), f.min_raw() + 1, f.max_raw(), f.max_raw() - 1, 0, -1, 1]);
+        let run = |build: &dyn Fn(&mut Builder, Value) -> Value| {
+            let mut b = Builder::new("t");
+            let id = b.declare_input("x", ty);
+            let x = b.input(id);
+            let out = build(&mut b, x);
+            b.output("y", out);
+            let p = b.finish();
+            tcir::verify::verify(&p).expect("verifies");
+            interp::run(&p, &[], &[&xs], xs.len()).expect("runs").columns.remove(0)
+        };
+        let folded = run(&|b, x| b.quarter_wave(x));
+        let piecewise = run(&|b, x| {
+            let c = |b: &mut Builder, v: f64| b.constant(ty, (v * one as f64) as i64);
+            let p = b.frac(x);
+            let (quarter, three_q, half) = (c(b, 0.25), c(b, 0.75), c(b, 0.5));
+            let one = b.int_const(f, 1);
+            let u1 = b.binary(tcir::BinaryOp::Sub, half, p);
+            let u2 = b.binary(tcir::BinaryOp::Sub, p, one);
+            let lt1 = b.cmp(CmpOp::Lt, p, quarter);
+            let lt3 = b.cmp(CmpOp::Lt, p, three_q);
+            let mid = b.select(lt3, u1, u2);
+            b.select(lt1, p, mid)
+        });
+        assert_eq!(folded, piecewise, "s{int_bits}.{frac_bits}");
+    }
+}
+
 fn noise2(xs: &[i64], ys: &[i64]) -> Vec<i64> {
     eval(2, &[xs.to_vec(), ys.to_vec()], |b, v| b.noise2(v[0], v[1]))
 }
