@@ -392,7 +392,7 @@ impl Lowering<'_, '_> {
             }
         }
 
-        // Only the low 32 bits of floor(p / 2^k) wanted, and a factor with k − 32 bits to
+        // Only the low 32 bits of floor(p / 2^k) wanted, and a factor with 32 − k bits to
         // spare: shifted left by 32 − k, the product's high halves are the result, picked
         // by one `shufps` instead of two 64-bit shifts and a `shufps`. A factor used in
         // several such products (a sine's x², in each step of its polynomial) is shifted
