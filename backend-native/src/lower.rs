@@ -247,6 +247,14 @@ impl Lowering<'_, '_> {
         }
     }
 
+    /// The exact 64-bit products of the low and the high pairs of lanes of `x` and `y`.
+    fn products64(&mut self, x: ClValue, y: ClValue, ta: Fixed, tb: Fixed) -> [ClValue; 2] {
+        [false, true].map(|high| {
+            let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
+            self.b.ins().imul(x, y)
+        })
+    }
+
     /// Joins the low halves of the 64-bit lanes of `lo` and `hi` into one `i32x4`.
     fn narrow(&mut self, lo: ClValue, hi: ClValue) -> ClValue {
         self.join(lo, hi, 0)
@@ -419,13 +427,7 @@ impl Lowering<'_, '_> {
                     }
                 };
                 let (x, y) = if first { (raised, y) } else { (x, raised) };
-                let ps: Vec<ClValue> = [false, true]
-                    .iter()
-                    .map(|&high| {
-                        let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
-                        self.b.ins().imul(x, y)
-                    })
-                    .collect();
+                let ps = self.products64(x, y, ta, tb);
                 let r = self.join(ps[0], ps[1], 4);
                 return if fits { r } else { self.wrap(r, tr) };
             }
@@ -433,13 +435,7 @@ impl Lowering<'_, '_> {
 
         // Each pair of lanes multiplied exactly in 64 bits: at most one operand is a 32-bit
         // unsigned value, so |p| < 2^63.
-        let ps: Vec<ClValue> = [false, true]
-            .iter()
-            .map(|&high| {
-                let (x, y) = (self.widen(x, ta, high), self.widen(y, tb, high));
-                self.b.ins().imul(x, y)
-            })
-            .collect();
+        let ps = self.products64(x, y, ta, tb);
         if (1..=31).contains(&k) && !wrap && !fits && tr.signed && tr.width() == 32 {
             // Saturated to the i32 range on all four lanes at once: floor(p / 2^k) fits
             // exactly when p >> (31 + k), that is h >> (k − 1) for the products' high
