@@ -53,13 +53,46 @@ fn err(e: impl std::fmt::Display) -> CompileError {
 }
 
 /// Compiles `program` (verified) into machine code for this processor, with its listing
-/// where asked for.
+/// where asked for: with `groups` groups of four pixels per iteration where given, else as
+/// many as the tier chooses (for the optimized tier, as many as fit the code budget).
 pub(crate) fn compile(
     program: &Program,
     tier: crate::Tier,
+    groups: Option<usize>,
     disassemble: bool,
 ) -> Result<(Code, Option<String>), CompileError> {
-    let groups = tier.groups(program);
+    if let Some(groups) = groups {
+        return compile_groups(program, tier, groups, disassemble).map(|(code, listing, _)| (code, listing));
+    }
+    let mut groups = tier.groups(program);
+    let (mut code, mut listing, mut size) = compile_groups(program, tier, groups, disassemble)?;
+    if tier == crate::Tier::Quick {
+        return Ok((code, listing));
+    }
+    // Code size grows about linearly with the groups: over budget, compile again with as
+    // many as the size predicts will fit; well within it, try one more.
+    let budget = crate::CODE_BUDGET;
+    while size > budget && groups > 1 {
+        groups = (groups * budget / size).clamp(1, groups - 1);
+        (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
+    }
+    if groups < crate::MAX_GROUPS && size * (groups + 1) <= budget * groups {
+        let more = compile_groups(program, tier, groups + 1, disassemble)?;
+        if more.2 <= budget {
+            (code, listing) = (more.0, more.1);
+        }
+    }
+    Ok((code, listing))
+}
+
+/// Compiles `program` with `groups` groups of four pixels per iteration; returns the code,
+/// its listing where asked for, and its size in bytes.
+fn compile_groups(
+    program: &Program,
+    tier: crate::Tier,
+    groups: usize,
+    disassemble: bool,
+) -> Result<(Code, Option<String>, usize), CompileError> {
     let mut flags = settings::builder();
     // No Cranelift optimization: `tcir::passes::optimize` has already folded, numbered and
     // simplified the program, and the lowering emits what it means to (constants built once
@@ -77,12 +110,31 @@ pub(crate) fn compile(
     // keep it, to catch a malformed lowering at its source.
     flags.set("enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" }).map_err(err)?;
     let mut isa = cranelift_native::builder().map_err(|e| CompileError::Cranelift(e.to_string()))?;
-    // With AVX-512DQ, Cranelift lowers every i64x2 multiply to vpmullq (3 µops, 15 cycles
-    // on Intel) in preference to the sign-extended pmuldq it otherwise picks for a widened
-    // 32 × 32 product (1 µop): measured, the fractal noise textures ran 25–30% faster
-    // without it. The kernels need nothing else from DQ.
+    // With AVX-512DQ, Cranelift would also lower every i64x2 multiply to vpmullq (3 µops,
+    // 15 cycles on Intel) in preference to the sign-extended pmuldq it otherwise picks for
+    // a widened 32 × 32 product (1 µop): measured, the fractal noise textures ran 25–30%
+    // faster without it.
+    // The kernels use the legacy SSE encodings, not VEX: a VEX variable blend
+    // (`vpblendvb`, `vblendvps`) is three µops on Intel's recent cores and the SSE form
+    // one, and kernels blend at every select, saturation and zero divisor. Measured on the
+    // stdlib, kernels ran 1.05–1.25× faster without AVX, despite the copies that
+    // two-operand forms add (Cranelift 0.135 emits no 256-bit code, so AVX offers them
+    // nothing else).
     if cfg!(target_arch = "x86_64") {
-        isa.set("has_avx512dq", "false").map_err(err)?;
+        for feature in [
+            "has_avx512dq",
+            "has_avx512vl",
+            "has_avx512f",
+            "has_avx512bitalg",
+            "has_avx512vbmi",
+            "has_avx512vnni",
+            "has_avx_vnni",
+            "has_fma",
+            "has_avx2",
+            "has_avx",
+        ] {
+            isa.set(feature, "false").map_err(err)?;
+        }
     }
     let isa = isa.finish(settings::Flags::new(flags)).map_err(err)?;
     let mut jb = JITBuilder::with_isa(isa, cranelift_module::default_libcall_names());
@@ -114,6 +166,7 @@ pub(crate) fn compile(
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
     let listing = ctx.compiled_code().and_then(|c| c.vcode.clone()).filter(|_| disassemble);
+    let size = ctx.compiled_code().map_or(0, |c| c.code_buffer().len());
     module.clear_context(&mut ctx);
     module.finalize_definitions().map_err(err)?;
     let code = module.get_finalized_function(id);
@@ -124,6 +177,7 @@ pub(crate) fn compile(
     Ok((
         Code { module: std::sync::Mutex::new(Some(module)), entry: Entry { func, step: 4 * groups }, jumps },
         listing,
+        size,
     ))
 }
 

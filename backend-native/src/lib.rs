@@ -70,45 +70,58 @@ pub struct Options {
     pub disassemble: bool,
     /// How much compile time to spend on the kernel's speed.
     pub tier: Tier,
+    /// Groups of four pixels each iteration of the loop computes, interleaved (1 to 8).
+    /// `None`, the default, lets the tier choose; a fixed count is for measuring and
+    /// testing the choice.
+    pub groups: Option<usize>,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { optimize: true, disassemble: false, tier: Tier::Optimized }
+        Options { optimize: true, disassemble: false, tier: Tier::Optimized, groups: None }
     }
 }
 
 /// How much compile time to spend on a kernel's speed. The bits are the same either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
-    /// The fastest kernel: three or four groups of four pixels interleaved in each
-    /// iteration of the loop, and Cranelift's backtracking register allocator. It takes
-    /// 1.5–19 ms to compile a stdlib texture; [`TieredKernel`] hides that behind the
-    /// quick tier.
+    /// The fastest kernel: as many groups of four pixels interleaved in each iteration of
+    /// the loop as fit the machine-code budget (up to four), and Cranelift's backtracking
+    /// register allocator. [`TieredKernel`] hides its compile time behind the quick tier.
     Optimized,
     /// The quickest compile, for a texture while it is being edited: one group of four
-    /// pixels, and the single-pass register allocator (more spills; 62–81% of the
-    /// optimized tier's speed on the stdlib, compiled 4–10 times sooner).
+    /// pixels, and the single-pass register allocator (more spills, and a fraction of
+    /// the optimized tier's speed; see docs/perf.md).
     Quick,
 }
 
 impl Tier {
-    /// Groups of four pixels per loop iteration for `program` (as compiled).
+    /// The first guess at the groups of four pixels per loop iteration for `program` (as
+    /// compiled): for the optimized tier, as many as the code budget is likely to hold.
     fn groups(self, program: &Program) -> usize {
         match self {
             Tier::Quick => 1,
-            // Interleaved groups hide the latency of long dependency chains (a sine's
-            // polynomial, a product's widening). Measured on the stdlib, three beat one or
-            // two on every texture; a fourth pays only in short programs, and in long ones
-            // its spills cost more than it hides.
-            Tier::Optimized if program.insts.len() < FOUR_GROUPS_BELOW => 4,
-            Tier::Optimized => 3,
+            Tier::Optimized => {
+                (CODE_BUDGET / (BYTES_PER_INST * program.insts.len().max(1))).clamp(1, MAX_GROUPS)
+            }
         }
     }
 }
 
-/// Optimized kernels of fewer instructions than this interleave four groups, not three.
-const FOUR_GROUPS_BELOW: usize = 320;
+/// Interleaved groups hide the latency of long dependency chains (a sine's polynomial, a
+/// product's widening), and more of them cost more spills; measured on the stdlib, four
+/// beat three wherever the code stays within budget.
+pub(crate) const MAX_GROUPS: usize = 4;
+
+/// Bytes of machine code an optimized kernel may take. Measured on the stdlib, kernels of
+/// more than about 64 KiB ran 12–53% slower than the same texture with fewer groups (as if
+/// instruction fetch no longer kept up with the loop); below it, more groups were faster.
+/// An optimized kernel over budget is compiled again with fewer groups.
+pub(crate) const CODE_BUDGET: usize = 64 * 1024;
+
+/// Bytes of machine code an IR instruction takes in one group, typically (23–40 on the
+/// stdlib): the first guess at the groups, which the code's size then corrects.
+const BYTES_PER_INST: usize = 30;
 
 /// Compiles a program with the default [`Options`].
 pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
@@ -128,7 +141,8 @@ pub fn compile_with(program: &Program, options: Options) -> Result<Kernel, Compi
     } else {
         program
     };
-    let (code, disassembly) = jit::compile(body, options.tier, options.disassemble)?;
+    let groups = options.groups.map(|g| g.clamp(1, 8));
+    let (code, disassembly) = jit::compile(body, options.tier, groups, options.disassemble)?;
     Ok(Kernel { code, program: program.clone(), disassembly, compile_time: start.elapsed() })
 }
 

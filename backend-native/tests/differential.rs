@@ -3,15 +3,23 @@
 
 use tcir::random::{self, Rng, Shape};
 
-/// Compiles with and without the optimizer on alternate seeds (the first isolates the
-/// backend, the second tests the optimizer and the range-driven lowering it enables), and
-/// every third seed at the quick tier (one group of pixels per iteration, not several).
-/// Returns the kernel's groups of four pixels per iteration.
-fn agree(seed: u64, shape: Shape, len: usize) -> usize {
+/// The options a seed compiles with: with and without the optimizer on alternate seeds (the
+/// first isolates the backend, the second tests the optimizer and the range-driven lowering
+/// it enables), every third seed at the quick tier (the single-pass register allocator),
+/// and one to four groups of four pixels per iteration, or as many as the tier chooses,
+/// by the seed modulo 5: every combination within fifteen seeds.
+fn options(seed: u64) -> backend_native::Options {
+    let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
+    let groups = [None, Some(1), Some(2), Some(3), Some(4)][seed as usize % 5];
+    backend_native::Options { optimize: seed % 2 == 0, tier, groups, ..Default::default() }
+}
+
+/// Compiles a random program with the seed's [`options`] and checks its kernel against the
+/// interpreter.
+fn agree(seed: u64, shape: Shape, len: usize) {
     let mut rng = Rng::new(seed);
     let p = random::program(&mut rng, shape);
-    let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
-    let options = backend_native::Options { optimize: seed % 2 == 0, tier, ..Default::default() };
+    let options = options(seed);
     let kernel =
         backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
     let cols = random::inputs(&mut rng, &p, len);
@@ -30,7 +38,6 @@ fn agree(seed: u64, shape: Shape, len: usize) -> usize {
             }
         }
     }
-    kernel.pixels_per_iteration() / 4
 }
 
 #[test]
@@ -63,9 +70,8 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
         // landings.
         let shape = Shape { inputs: 2, params: 2, insts: 60 + (seed as usize % 9) * 30, outputs: 3 };
         let p = random::program(&mut rng, shape);
-        let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
-        let options = backend_native::Options { optimize: seed % 2 == 0, tier, ..Default::default() };
-        let kernel = backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let kernel =
+            backend_native::compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         compiled += 1;
         if kernel.jumps() == 0 {
             continue;
@@ -93,15 +99,37 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
 fn long_programs_agree_with_the_interpreter() {
     // NATIVE_DIFF_LONG raises the count for a longer run.
     let count: u64 = std::env::var("NATIVE_DIFF_LONG").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
-    let mut three_groups = 0;
     for seed in 0..count {
         // 300 or 400 instructions, optimized or not (the seed's parity).
         let insts = 300 + 100 * (seed as usize / 2 % 2);
-        let groups = agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts, outputs: 4 }, 37);
-        three_groups += usize::from(groups == 3);
+        agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts, outputs: 4 }, 37);
     }
-    // Long programs are where optimized kernels interleave three groups, not four.
-    assert!(three_groups > 0, "no kernel of three groups among {count}");
+}
+
+/// A kernel whose four groups would take more machine code than the budget is compiled
+/// with fewer, and still gives the interpreter's bits: a sum of 24 pairs of sine waves,
+/// larger than any stdlib texture, every value live.
+#[test]
+fn kernels_over_the_code_budget_interleave_fewer_groups() {
+    use tcir::{Builder, Fixed, Type};
+    let s15_16 = Fixed::DEFAULT;
+    let mut b = Builder::new("waves");
+    let (iu, iv) = (b.declare_input("U", Type::Fixed(s15_16)), b.declare_input("V", Type::Fixed(s15_16)));
+    let (pf, pg) = (b.declare_param("freq", s15_16, 1 << 16), b.declare_param("gain", s15_16, 1 << 15));
+    let (u, v, freq, gain) = (b.input(iu), b.input(iv), b.param(pf), b.param(pg));
+    let s = b.sines(u, v, 24, freq, gain);
+    b.output("s", s);
+    let p = b.finish();
+    let kernel = backend_native::compile(&p).expect("compiles");
+    let groups = kernel.pixels_per_iteration() / 4;
+    assert!((1..4).contains(&groups), "{} instructions, {groups} groups", p.insts.len());
+    let mut rng = Rng::new(4242);
+    let len = 4 * 12 + 3;
+    let cols = random::inputs(&mut rng, &p, len);
+    let params = random::params(&mut rng, &p);
+    let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+    let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+    assert_eq!(kernel.run_canonical(&params, &refs, len).expect("kernel runs"), want);
 }
 
 /// `sqrt` and `div` between many formats, on values at the range edges and around perfect
