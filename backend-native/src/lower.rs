@@ -647,18 +647,27 @@ impl Lowering<'_, '_> {
         self.b.ins().splat(types::F64X2, k)
     }
 
+    /// The larger of `q` and `bound` (not NaN) in each lane: one `maxpd`.
+    fn max_f64(&mut self, q: ClValue, bound: ClValue) -> ClValue {
+        let flags = MemFlagsData::new().with_endianness(Endianness::Little);
+        let under = self.b.ins().fcmp(FloatCC::LessThan, q, bound);
+        let under = self.b.ins().bitcast(types::F64X2, flags, under);
+        self.b.ins().bitselect(under, bound, q)
+    }
+
     /// `q` where `q <= max` (and `q >= min`, where given), else the bound: lanes of `f64`.
+    /// Each bound is one `minpd` or `maxpd` (the pattern Cranelift matches: `x < y ? x : y`
+    /// with the comparison's operands in that order); a NaN lane (a zero divisor's, which
+    /// the caller replaces) stays NaN.
     fn clamp_f64(&mut self, q: ClValue, min: Option<f64>, max: f64) -> ClValue {
         let flags = MemFlagsData::new().with_endianness(Endianness::Little);
         let max = self.f64_splat(max);
-        let over = self.b.ins().fcmp(FloatCC::GreaterThan, q, max);
+        let over = self.b.ins().fcmp(FloatCC::LessThan, max, q);
         let over = self.b.ins().bitcast(types::F64X2, flags, over);
         let mut q = self.b.ins().bitselect(over, max, q);
         if let Some(min) = min {
             let min = self.f64_splat(min);
-            let under = self.b.ins().fcmp(FloatCC::LessThan, q, min);
-            let under = self.b.ins().bitcast(types::F64X2, flags, under);
-            q = self.b.ins().bitselect(under, min, q);
+            q = self.max_f64(q, min);
         }
         q
     }
@@ -674,15 +683,24 @@ impl Lowering<'_, '_> {
         let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
         let scale = self.f64_splat((1u64 << e) as f64);
         let (n, d) = (self.lanes_as_f64(x), self.lanes_as_f64(y));
+        // A divisor that may be zero but never negative is raised to at least 2^−64: a zero
+        // one then gives n·2^64, past either bound for any nonzero n, and 0 for n = 0,
+        // which is the definition's result for it once saturated; other divisors are
+        // integers, unchanged (one `maxpd`).
+        let tiny = (rb.contains(0) && rb.lo >= 0).then(|| self.f64_splat(f64::powi(2.0, -64)));
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
-            let q = self.b.ins().fdiv(n, d[h]);
+            let d = match tiny {
+                Some(t) => self.max_f64(d[h], t),
+                None => d[h],
+            };
+            let q = self.b.ins().fdiv(n, d);
             let q = self.b.ins().floor(q);
             // Saturate (a zero divisor's infinities and NaNs are replaced below).
             self.clamp_f64(q, Some(tr.min_raw() as f64), tr.max_raw() as f64)
         });
         let q = self.f64_as_lanes(halves);
-        if rb.contains(0) {
+        if rb.contains(0) && tiny.is_none() {
             self.by_zero(q, x, y, ta, ra, tr)
         } else {
             q
