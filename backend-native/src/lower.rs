@@ -73,6 +73,12 @@ struct Lowering<'a, 'b> {
     /// Factors shifted left for a product's high halves, by value and shift, made once per
     /// block (a sine's `x²` takes part in four products).
     raised: HashMap<(ClValue, i64), ClValue>,
+    /// Which values depend on an input; the others are uniform, computed before the loop.
+    varying: Vec<bool>,
+    /// The clamp bounds a uniform operand sets in a saturating sum or difference, by operand
+    /// and case, made once (the hoisting pass moves them before the loop): every group and
+    /// every use shares them, instead of each holding copies in registers.
+    bounds: HashMap<(ClValue, u8), (Option<ClValue>, Option<ClValue>)>,
 }
 
 fn fixed(t: Type) -> Fixed {
@@ -172,25 +178,43 @@ impl Lowering<'_, '_> {
         out
     }
 
+    /// `add`, `sub` and their wrapping forms. A saturating 32-bit signed sum needs an
+    /// overflow test and a blend in general (seven instructions); where one operand is
+    /// uniform or never changes sign, the other is clamped first to where the exact result
+    /// fits, and the plain sum or difference is then exact or the saturated value (three).
     fn add_sub(
         &mut self,
         op: BinaryOp,
-        a: ClValue,
-        b: ClValue,
+        operands: [ClValue; 2],
         t: Fixed,
         ranges: [Range; 2],
+        uniform: [bool; 2],
         fits: bool,
     ) -> ClValue {
+        let [a, b] = operands;
         let [ra, rb] = ranges;
         let add = matches!(op, BinaryOp::Add | BinaryOp::AddWrap);
-        let r = if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) };
+        let plain = |l: &mut Self, a: ClValue, b: ClValue| {
+            if add {
+                l.b.ins().iadd(a, b)
+            } else {
+                l.b.ins().isub(a, b)
+            }
+        };
         if fits {
             // The exact result is in range: nothing to saturate or wrap.
-            return r;
+            return plain(self, a, b);
         }
         if matches!(op, BinaryOp::AddWrap | BinaryOp::SubWrap) {
+            let r = plain(self, a, b);
             return self.wrap(r, t);
         }
+        if t.signed && t.width() == 32 && !(add && ra.lo >= 0 && rb.lo >= 0) {
+            if let Some(r) = self.add_sub_clamped(add, operands, ranges, uniform) {
+                return r;
+            }
+        }
+        let r = plain(self, a, b);
         let w = t.width();
         match (t.signed, w) {
             (true, 32) if add && ra.lo >= 0 && rb.lo >= 0 => {
@@ -235,6 +259,133 @@ impl Lowering<'_, '_> {
                 }
             }
         }
+    }
+
+    /// A saturating `i32` sum or difference `a ± b` as a clamp and a plain `iadd` or `isub`,
+    /// where the bounds for the clamp are uniform or one instruction away: the operand
+    /// clamped is the one the other bounds. With `MIN`/`MAX` the `i32` limits:
+    /// - `a + b`, `b` uniform: `a` into [MIN − min(b, 0), MAX − max(b, 0)] (both bounds
+    ///   computed before the loop); `b ≥ 0`: `a ≤ MAX − b`; `b ≤ 0`: `a ≥ MIN − b`;
+    ///   and the same with the operands' roles exchanged;
+    /// - `a − b`, `b` uniform: `a` into [MIN + max(b, 0), MAX + min(b, 0)]; `b ≥ 0`:
+    ///   `a ≥ MIN + b`; `b ≤ 0`: `a ≤ MAX + b`;
+    /// - `a − b`, `a` uniform: `b` into [max(a, −1) − MAX, min(a, −1) − MIN]; `a ≥ 0`:
+    ///   `b ≥ a − MAX`; `a ≤ −1`: `b ≤ a − MIN`.
+    ///
+    /// None of the bounds overflows, and at a bound the result is exactly the limit it
+    /// saturates to, so the clamped operation gives the saturated result everywhere.
+    fn add_sub_clamped(
+        &mut self,
+        add: bool,
+        operands: [ClValue; 2],
+        ranges: [Range; 2],
+        uniform: [bool; 2],
+    ) -> Option<ClValue> {
+        let (min, max) = (i32::MIN as i64, i32::MAX as i64);
+        // Which operand to clamp (0 or 1), and by what the other operand (`o`) allows.
+        enum Bound {
+            /// Both bounds, from a uniform `o`.
+            Uniform,
+            /// One bound, `o` never negative or never positive.
+            Signed(bool),
+        }
+        let sign = |r: Range| {
+            if r.lo >= 0 {
+                Some(true)
+            } else if r.hi <= 0 {
+                Some(false)
+            } else {
+                None
+            }
+        };
+        let by = |k: usize| {
+            if uniform[k] {
+                Some(Bound::Uniform)
+            } else {
+                sign(ranges[k]).map(Bound::Signed)
+            }
+        };
+        // In a sum either operand may bound the other; in a difference the subtrahend bounds
+        // the minuend, or the minuend the subtrahend.
+        let (clamped, bound) = match (by(1), by(0)) {
+            (Some(b), _) => (0, b),
+            (None, Some(b)) => (1, b),
+            (None, None) => return None,
+        };
+        let (x, o) = (operands[clamped], operands[1 - clamped]);
+        let case = u8::from(add) * 2 + clamped as u8;
+        let cached = matches!(bound, Bound::Uniform).then(|| self.bounds.get(&(o, case)).copied()).flatten();
+        let zero = self.splat(0);
+        let (lo, hi) = if let Some(bounds) = cached {
+            bounds
+        } else if add {
+            // x + o, either order.
+            match bound {
+                Bound::Uniform => {
+                    let (neg, pos) = (self.b.ins().smin(o, zero), self.b.ins().smax(o, zero));
+                    let (mn, mx) = (self.splat(min), self.splat(max));
+                    (Some(self.b.ins().isub(mn, neg)), Some(self.b.ins().isub(mx, pos)))
+                }
+                Bound::Signed(true) => {
+                    let mx = self.splat(max);
+                    (None, Some(self.b.ins().isub(mx, o)))
+                }
+                Bound::Signed(false) => {
+                    let mn = self.splat(min);
+                    (Some(self.b.ins().isub(mn, o)), None)
+                }
+            }
+        } else if clamped == 0 {
+            // x − o.
+            match bound {
+                Bound::Uniform => {
+                    let (neg, pos) = (self.b.ins().smin(o, zero), self.b.ins().smax(o, zero));
+                    let (mn, mx) = (self.splat(min), self.splat(max));
+                    (Some(self.b.ins().iadd(mn, pos)), Some(self.b.ins().iadd(mx, neg)))
+                }
+                Bound::Signed(true) => {
+                    let mn = self.splat(min);
+                    (Some(self.b.ins().iadd(mn, o)), None)
+                }
+                Bound::Signed(false) => {
+                    let mx = self.splat(max);
+                    (None, Some(self.b.ins().iadd(mx, o)))
+                }
+            }
+        } else {
+            // o − x.
+            let minus_one = self.splat(-1);
+            match bound {
+                Bound::Uniform => {
+                    let (mn, mx) = (self.splat(min), self.splat(max));
+                    let up = self.b.ins().smax(o, minus_one);
+                    let down = self.b.ins().smin(o, minus_one);
+                    (Some(self.b.ins().isub(up, mx)), Some(self.b.ins().isub(down, mn)))
+                }
+                Bound::Signed(true) => {
+                    let mx = self.splat(max);
+                    (Some(self.b.ins().isub(o, mx)), None)
+                }
+                // o ≤ −1: o − x never exceeds MAX (o = 0 would, for x = MIN).
+                Bound::Signed(false) if ranges[0].hi <= -1 => {
+                    let mn = self.splat(min);
+                    (None, Some(self.b.ins().isub(o, mn)))
+                }
+                Bound::Signed(false) => return None,
+            }
+        };
+        if matches!(bound, Bound::Uniform) {
+            self.bounds.insert((o, case), (lo, hi));
+        }
+        let mut x = x;
+        if let Some(lo) = lo {
+            x = self.b.ins().smax(x, lo);
+        }
+        if let Some(hi) = hi {
+            x = self.b.ins().smin(x, hi);
+        }
+        let (a, b) = if clamped == 0 { (x, o) } else { (o, x) };
+        Some(if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) })
     }
 
     /// A 64-bit lane vector from two lanes of `v`: signed or zero extension by `t`.
@@ -932,7 +1083,8 @@ impl Lowering<'_, '_> {
                     BinaryOp::Add | BinaryOp::Sub | BinaryOp::AddWrap | BinaryOp::SubWrap => {
                         let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
                         let operands = [self.ranges[a.index()], self.ranges[b.index()]];
-                        self.add_sub(op, x, y, fixed(ty), operands, fits)
+                        let uniform = [!self.varying[a.index()], !self.varying[b.index()]];
+                        self.add_sub(op, [x, y], fixed(ty), operands, uniform, fits)
                     }
                     BinaryOp::Mul | BinaryOp::MulWrap => {
                         let (ta, tb) = (fixed(tyof(a)), fixed(tyof(b)));
@@ -1084,11 +1236,14 @@ pub(crate) fn build(
         splats: HashMap::new(),
         splats64: HashMap::new(),
         raised: HashMap::new(),
+        varying: Vec::new(),
+        bounds: HashMap::new(),
     };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
     let analysis = skips::Analysis::new(program);
     let varying = analysis.varying();
+    l.varying = varying.to_vec();
     let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
     for k in 0..program.insts.len() {
         if !varying[k] {

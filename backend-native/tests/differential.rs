@@ -420,3 +420,58 @@ fn products_read_from_their_high_halves_agree() {
     }
     assert_eq!(compiled, 1500);
 }
+
+/// Saturating 32-bit sums and differences where one operand is uniform or never changes
+/// sign, the cases the kernels compute as a clamp and a plain add: every position of the
+/// bounding operand, parameters at the limits, and operands clamped to one side of zero
+/// (at most −1 or 0, at least 0 or 1).
+#[test]
+fn saturating_sums_with_a_bounding_operand_agree() {
+    use tcir::{BinaryOp, Builder, Fixed, Type};
+    let t = Type::Fixed(Fixed::DEFAULT);
+    let mut rng = Rng::new(0x5a7);
+    let mut b = Builder::new("sums");
+    let (ia, ib) = (b.declare_input("a", t), b.declare_input("b", t));
+    let ip = b.declare_param("p", Fixed::DEFAULT, 0);
+    let (a, x, p) = (b.input(ia), b.input(ib), b.param(ip));
+    let (zero, one, minus_one) = (b.constant(t, 0), b.constant(t, 1), b.constant(t, -1));
+    let at_least_0 = b.binary(BinaryOp::Max, x, zero);
+    let at_least_1 = b.binary(BinaryOp::Max, x, one);
+    let at_most_0 = b.binary(BinaryOp::Min, x, zero);
+    let at_most_minus_1 = b.binary(BinaryOp::Min, x, minus_one);
+    let mut k = 0;
+    for bound in [p, at_least_0, at_least_1, at_most_0, at_most_minus_1] {
+        for op in [BinaryOp::Add, BinaryOp::Sub] {
+            for (l, r) in [(a, bound), (bound, a)] {
+                let v = b.binary(op, l, r);
+                b.output(&format!("o{k}"), v);
+                k += 1;
+            }
+        }
+    }
+    let prog = b.finish();
+    let len = 301;
+    let edges = [i32::MIN as i64, i32::MIN as i64 + 1, -1, 0, 1, i32::MAX as i64 - 1, i32::MAX as i64];
+    let kernels: Vec<_> = [backend_native::Tier::Optimized, backend_native::Tier::Quick]
+        .into_iter()
+        .flat_map(|tier| {
+            [true, false].map(|optimize| backend_native::Options { tier, optimize, ..Default::default() })
+        })
+        .map(|options| (options, backend_native::compile_with(&prog, options).expect("compiles")))
+        .collect();
+    for round in 0..200 {
+        let mut cols = random::inputs(&mut rng, &prog, len);
+        for (i, c) in cols.iter_mut().enumerate() {
+            for (j, v) in c.iter_mut().enumerate().filter(|(j, _)| j % 3 == i) {
+                *v = edges[(j + round) % edges.len()];
+            }
+        }
+        let params = [if round < 7 { edges[round] } else { random::raw(&mut rng, t) }];
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&prog, &params, &refs, len).expect("runs");
+        for (options, kernel) in &kernels {
+            let got = kernel.run_canonical(&params, &refs, len).expect("runs");
+            assert_eq!(got, want, "round {round}, {options:?}, p = {}", params[0]);
+        }
+    }
+}
