@@ -70,6 +70,7 @@ struct Lowering<'a, 'b> {
     /// Splatted constants, made once.
     splats: HashMap<i32, ClValue>,
     splats64: HashMap<i64, ClValue>,
+    splats_f64: HashMap<u64, ClValue>,
     /// Factors shifted left for a product's high halves, by value and shift, made once per
     /// block (a sine's `x²` takes part in four products).
     raised: HashMap<(ClValue, i64), ClValue>,
@@ -793,9 +794,15 @@ impl Lowering<'_, '_> {
         self.b.ins().bitcast(V, flags, q)
     }
 
+    /// A splatted `f64` constant, built once, as [`Lowering::splat`] builds an `i32` one.
     fn f64_splat(&mut self, c: f64) -> ClValue {
+        if let Some(&s) = self.splats_f64.get(&c.to_bits()) {
+            return s;
+        }
         let k = self.b.ins().f64const(c);
-        self.b.ins().splat(types::F64X2, k)
+        let s = self.b.ins().splat(types::F64X2, k);
+        self.splats_f64.insert(c.to_bits(), s);
+        s
     }
 
     /// The larger of `q` and `bound` (not NaN) in each lane: one `maxpd`.
@@ -1046,15 +1053,28 @@ impl Lowering<'_, '_> {
                         }
                     }
                     (UnaryOp::Neg | UnaryOp::Abs, Type::Fixed(f)) => {
-                        let r = if op == UnaryOp::Neg { self.b.ins().ineg(x) } else { self.b.ins().iabs(x) };
+                        let neg = op == UnaryOp::Neg;
                         if ranges::fits(self.program, &self.ranges, &inst.op, ty) {
-                            r
+                            if neg {
+                                self.b.ins().ineg(x)
+                            } else {
+                                self.b.ins().iabs(x)
+                            }
                         } else if f.width() == 32 {
-                            let min = self.splat(i32::MIN as i64);
-                            let is_min = self.b.ins().icmp(IntCC::Equal, x, min);
-                            let max = self.splat(i32::MAX as i64);
-                            self.b.ins().bitselect(is_min, max, r)
+                            // Only the minimum overflows: −x saturates once MIN is raised to
+                            // MIN + 1, and |MIN| is 2^31 as a u32, which an unsigned minimum
+                            // brings down to MAX.
+                            if neg {
+                                let above_min = self.splat(i32::MIN as i64 + 1);
+                                let x = self.b.ins().smax(x, above_min);
+                                self.b.ins().ineg(x)
+                            } else {
+                                let r = self.b.ins().iabs(x);
+                                let max = self.splat(i32::MAX as i64);
+                                self.b.ins().umin(r, max)
+                            }
                         } else {
+                            let r = if neg { self.b.ins().ineg(x) } else { self.b.ins().iabs(x) };
                             let max = self.splat(f.max_raw());
                             self.b.ins().smin(r, max)
                         }
@@ -1235,6 +1255,7 @@ pub(crate) fn build(
         helpers,
         splats: HashMap::new(),
         splats64: HashMap::new(),
+        splats_f64: HashMap::new(),
         raised: HashMap::new(),
         varying: Vec::new(),
         bounds: HashMap::new(),
