@@ -86,7 +86,7 @@ impl Default for Options {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
     /// The fastest kernel: as many groups of four pixels interleaved in each iteration of
-    /// the loop as fit the machine-code budget (up to four), and Cranelift's backtracking
+    /// the loop as fit the machine-code budget (up to eight), and Cranelift's backtracking
     /// register allocator. [`TieredKernel`] hides its compile time behind the quick tier.
     Optimized,
     /// The quickest compile, for a texture while it is being edited: one group of four
@@ -109,9 +109,11 @@ impl Tier {
 }
 
 /// Interleaved groups hide the latency of long dependency chains (a sine's polynomial, a
-/// product's widening), and more of them cost more spills; measured on the stdlib, four
-/// beat three wherever the code stays within budget.
-pub(crate) const MAX_GROUPS: usize = 4;
+/// product's widening), and more of them cost more spills. Measured on the stdlib, the
+/// short textures ran fastest with six to eight (water 14% faster with eight than with
+/// four), the others with as many as the budget allows (fire, 6% slower with six than
+/// with four, the exception).
+pub(crate) const MAX_GROUPS: usize = 8;
 
 /// Bytes of machine code an optimized kernel may take. Measured on the stdlib, kernels of
 /// more than about 64 KiB ran 12–53% slower than the same texture with fewer groups (as if

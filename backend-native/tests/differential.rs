@@ -3,15 +3,17 @@
 
 use tcir::random::{self, Rng, Shape};
 
-/// The options a seed compiles with: with and without the optimizer on alternate seeds (the
-/// first isolates the backend, the second tests the optimizer and the range-driven lowering
-/// it enables), every third seed at the quick tier (the single-pass register allocator),
-/// and one to four groups of four pixels per iteration, or as many as the tier chooses,
-/// by the seed modulo 5: every combination within fifteen seeds.
+/// The options a seed compiles with: every third seed at the quick tier (the single-pass
+/// register allocator); with and without the optimizer (the first isolates the backend, the
+/// second tests the optimizer and the range-driven lowering it enables); and one, two,
+/// three, five or eight groups of four pixels per iteration, or as many as the tier
+/// chooses. The seed's digits in a mixed radix pick each, so every combination occurs
+/// within 36 consecutive seeds.
 fn options(seed: u64) -> backend_native::Options {
     let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
-    let groups = [None, Some(1), Some(2), Some(3), Some(4)][seed as usize % 5];
-    backend_native::Options { optimize: seed % 2 == 0, tier, groups, ..Default::default() }
+    let optimize = seed / 3 % 2 == 0;
+    let groups = [None, Some(1), Some(2), Some(3), Some(5), Some(8)][(seed / 6 % 6) as usize];
+    backend_native::Options { optimize, tier, groups, ..Default::default() }
 }
 
 /// Compiles a random program with the seed's [`options`] and checks its kernel against the
@@ -100,7 +102,7 @@ fn long_programs_agree_with_the_interpreter() {
     // NATIVE_DIFF_LONG raises the count for a longer run.
     let count: u64 = std::env::var("NATIVE_DIFF_LONG").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
     for seed in 0..count {
-        // 300 or 400 instructions, optimized or not (the seed's parity).
+        // 300 or 400 instructions, compiled with the seed's options.
         let insts = 300 + 100 * (seed as usize / 2 % 2);
         agree(1_000_000 + seed, Shape { inputs: 4, params: 3, insts, outputs: 4 }, 37);
     }

@@ -67,7 +67,7 @@ fn ir_optimized_with_ranges_and_asm() {
     assert!(asm.status.success(), "{}", text(&asm.stderr));
     let listing = text(&asm.stdout);
     assert!(listing.contains("block"), "{listing}");
-    assert!(listing.starts_with("; 16 pixels per iteration (4 groups of four); 0 jumps"), "{listing}");
+    assert!(listing.starts_with("; 32 pixels per iteration (8 groups of four); 0 jumps"), "{listing}");
     let julia = text(&tcasm(&["asm", "stdlib/julia.tc"]).stdout);
     assert!(julia.starts_with("; 12 pixels per iteration (3 groups of four); 11 jumps"), "{julia}");
     if cfg!(target_arch = "x86_64") {

@@ -116,6 +116,10 @@ enum Command {
         /// Timed runs per texture; the median is reported.
         #[arg(long, default_value = "9")]
         runs: usize,
+        /// Groups of four pixels per iteration of the native kernels' loop (1 to 8),
+        /// instead of as many as fit the code budget: to measure that choice.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+        groups: Option<u8>,
     },
     /// Print the x86-64 code the native backend generates for a file (Cranelift's
     /// listing): the kernel's loop, four pixels per iteration.
@@ -397,7 +401,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eprintln!("wrote {}", path.display());
             Ok(())
         }
-        Command::Bench { files, size, runs } => {
+        Command::Bench { files, size, runs, groups } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
             println!(
                 "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
@@ -421,10 +425,14 @@ fn run(cli: Cli) -> Result<(), String> {
                 let program =
                     compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
                 let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-                let kernel = backend_native::compile(&program).map_err(|e| e.to_string())?;
+                let options =
+                    backend_native::Options { groups: groups.map(usize::from), ..Default::default() };
+                let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
                 // Compilation is timed like the rest: the median of several.
                 let jit = median_secs(runs, || {
-                    std::hint::black_box(backend_native::compile(&program).map(|k| k.compile_time))
+                    std::hint::black_box(
+                        backend_native::compile_with(&program, options).map(|k| k.compile_time),
+                    )
                 });
                 let quick_options =
                     backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() };
