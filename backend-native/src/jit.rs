@@ -69,20 +69,25 @@ pub(crate) fn compile(
     if tier == crate::Tier::Quick {
         return Ok((code, listing));
     }
-    // Code size grows about linearly with the groups: over budget, compile again with as
-    // many as the size predicts will fit; well within it, try one more.
+    // Code size grows about linearly with the groups, so the first kernel's size predicts
+    // how many fit: over budget, compile again with fewer (and again, if need be); within
+    // it, with as many more as are predicted to fit, kept if they do.
     let budget = crate::CODE_BUDGET;
-    while size > budget && groups > 1 {
-        groups = (groups * budget / size).clamp(1, groups - 1);
-        (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
-    }
-    if groups < crate::MAX_GROUPS && size * (groups + 1) <= budget * groups {
-        let more = compile_groups(program, tier, groups + 1, disassemble)?;
-        if more.2 <= budget {
-            (code, listing) = (more.0, more.1);
+    loop {
+        let fit = (groups * budget / size.max(1)).clamp(1, crate::MAX_GROUPS);
+        if size > budget && groups > 1 {
+            groups = fit.min(groups - 1);
+            (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
+            continue;
         }
+        if fit > groups && size <= budget {
+            let more = compile_groups(program, tier, fit, disassemble)?;
+            if more.2 <= budget {
+                (code, listing) = (more.0, more.1);
+            }
+        }
+        return Ok((code, listing));
     }
-    Ok((code, listing))
 }
 
 /// Compiles `program` with `groups` groups of four pixels per iteration; returns the code,

@@ -117,8 +117,9 @@ pub(crate) const MAX_GROUPS: usize = 8;
 
 /// Bytes of machine code an optimized kernel may take. Measured on the stdlib, kernels of
 /// more than about 64 KiB ran 12–53% slower than the same texture with fewer groups (as if
-/// instruction fetch no longer kept up with the loop); below it, more groups were faster.
-/// An optimized kernel over budget is compiled again with fewer groups.
+/// instruction fetch no longer kept up with the loop); below it, more groups were mostly
+/// faster. An optimized kernel over budget is compiled again with fewer groups, one well
+/// within it with as many more as its size predicts will fit.
 pub(crate) const CODE_BUDGET: usize = 64 * 1024;
 
 /// Bytes of machine code an IR instruction takes in one group, typically (23–40 on the
