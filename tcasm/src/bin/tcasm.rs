@@ -120,6 +120,10 @@ enum Command {
         /// instead of as many as fit the code budget: to measure that choice.
         #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
         groups: Option<u8>,
+        /// Run the quick tier's kernels (what a texture being edited runs first) in the
+        /// native columns, instead of the optimized tier's.
+        #[arg(long)]
+        quick: bool,
     },
     /// Print the x86-64 code the native backend generates for a file (Cranelift's
     /// listing): the kernel's loop, four pixels per iteration.
@@ -401,7 +405,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eprintln!("wrote {}", path.display());
             Ok(())
         }
-        Command::Bench { files, size, runs, groups } => {
+        Command::Bench { files, size, runs, groups, quick } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
             println!(
                 "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
@@ -425,8 +429,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 let program =
                     compile(&Source { file: f.clone(), include: vec![] }).map_err(|_| String::new())?;
                 let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let tier = if quick { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
                 let options =
-                    backend_native::Options { groups: groups.map(usize::from), ..Default::default() };
+                    backend_native::Options { tier, groups: groups.map(usize::from), ..Default::default() };
                 let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
                 // Compilation is timed like the rest: the median of several.
                 let jit = median_secs(runs, || {
