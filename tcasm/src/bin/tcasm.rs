@@ -126,7 +126,7 @@ enum Command {
         quick: bool,
     },
     /// Print the x86-64 code the native backend generates for a file (Cranelift's
-    /// listing): the kernel's loop, four pixels per iteration.
+    /// listing): the kernel's loop, in groups of four pixels per iteration.
     Asm {
         #[command(flatten)]
         source: Source,
