@@ -73,9 +73,12 @@ pub(crate) fn compile(
     // how many fit: over budget, compile again with fewer (and again, if need be); within
     // it, with as many more as are predicted to fit, kept if they do.
     let budget = crate::CODE_BUDGET;
+    // The fewest groups known to be over budget.
+    let mut over = crate::MAX_GROUPS + 1;
     loop {
-        let fit = (groups * budget / size.max(1)).clamp(1, crate::MAX_GROUPS);
+        let fit = (groups * budget / size.max(1)).clamp(1, over - 1);
         if size > budget && groups > 1 {
+            over = groups;
             groups = fit.min(groups - 1);
             (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
             continue;
