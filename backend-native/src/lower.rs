@@ -71,8 +71,9 @@ struct Lowering<'a, 'b> {
     splats: HashMap<i32, ClValue>,
     splats64: HashMap<i64, ClValue>,
     splats_f64: HashMap<u64, ClValue>,
-    /// Factors shifted left for a product's high halves, by value and shift, made once per
-    /// block (a sine's `x²` takes part in four products).
+    /// Values shifted left, by value and shift, made once per block: factors raised for a
+    /// product's high halves (a sine's `x²` takes part in four products), hash bits moved
+    /// to the top for the selects that test them.
     raised: HashMap<(ClValue, i64), ClValue>,
     /// Which values depend on an input; the others are uniform, computed before the loop.
     varying: Vec<bool>,
@@ -122,6 +123,45 @@ impl Lowering<'_, '_> {
             let m = self.splat(((1u64 << w) - 1) as i64);
             self.b.ins().band(v, m)
         }
+    }
+
+    /// `v << s`, made once per value, shift and block.
+    fn shifted_left(&mut self, v: ClValue, s: i64) -> ClValue {
+        if s == 0 {
+            return v;
+        }
+        if let Some(&r) = self.raised.get(&(v, s)) {
+            return r;
+        }
+        let r = self.b.ins().ishl_imm_u(v, s);
+        self.raised.insert((v, s), r);
+        r
+    }
+
+    /// Where `c` tests one bit of a value, `(x & 2^b) != 0` (or `== 0`, with `true` for
+    /// "inverted"), that value, `b` and whether the test is inverted.
+    fn bit_test(&self, c: Value, vals: &[Option<ClValue>]) -> Option<(ClValue, i64, bool)> {
+        let insts = &self.program.insts;
+        let Op::Cmp(op @ (CmpOp::Ne | CmpOp::Eq), p, q) = insts[c.index()].op else { return None };
+        let zero = |v: Value| insts[v.index()].op == Op::Const(0);
+        let masked = if zero(q) {
+            p
+        } else if zero(p) {
+            q
+        } else {
+            return None;
+        };
+        let Op::Binary(BinaryOp::And, x, y) = insts[masked.index()].op else { return None };
+        let power = |v: Value| match insts[v.index()].op {
+            Op::Const(k) if k > 0 && k & (k - 1) == 0 && k <= 1 << 31 => Some(k.trailing_zeros() as i64),
+            _ => None,
+        };
+        let (value, bit) = match (power(x), power(y)) {
+            (_, Some(b)) => (x, b),
+            (Some(b), None) => (y, b),
+            (None, None) => return None,
+        };
+        Some((vals[value.index()]?, bit, op == CmpOp::Eq))
     }
 
     /// Clamps a canonical value of `from` to [lo, hi] (given as exact integers), skipping
@@ -570,14 +610,7 @@ impl Lowering<'_, '_> {
                 None
             };
             if let Some((first, f)) = raise {
-                let raised = match self.raised.get(&(f, s)) {
-                    Some(&r) => r,
-                    None => {
-                        let r = if s == 0 { f } else { self.b.ins().ishl_imm_u(f, s) };
-                        self.raised.insert((f, s), r);
-                        r
-                    }
-                };
+                let raised = self.shifted_left(f, s);
                 let (x, y) = if first { (raised, y) } else { (x, raised) };
                 let ps = self.products64(x, y, ta, tb);
                 let r = self.join(ps[0], ps[1], 4);
@@ -1184,6 +1217,15 @@ impl Lowering<'_, '_> {
                 self.b.ins().icmp(cc, arg(a), arg(b))
             }
             Op::Select(c, a, b) => {
+                let zero = |v: Value| self.program.insts[v.index()].op == Op::Const(0);
+                // A select on one bit of a value (a hash's bits choosing a gradient): the bit
+                // shifted to each lane's top, which is all `blendvps` reads, instead of a
+                // mask, a compare and a blend.
+                if let Some((x, bit, inverted)) = self.bit_test(c, vals).filter(|_| !zero(a) && !zero(b)) {
+                    let top = self.shifted_left(x, 31 - bit);
+                    let (yes, no) = if inverted { (b, a) } else { (a, b) };
+                    return self.b.ins().blendv(top, arg(yes), arg(no));
+                }
                 let (mask, yes, no) = match self.program.insts[c.index()].op {
                     // x86 compares for equality in one instruction and needs a second to
                     // negate it: select on `p == q` with the arms swapped instead. (The `ne`
@@ -1194,7 +1236,6 @@ impl Lowering<'_, '_> {
                     _ => (arg(c), a, b),
                 };
                 // An arm that is zero makes the select a mask: one `pand` or `pandn`.
-                let zero = |v: Value| self.program.insts[v.index()].op == Op::Const(0);
                 if zero(no) {
                     self.b.ins().band(mask, arg(yes))
                 } else if zero(yes) {

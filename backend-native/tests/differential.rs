@@ -477,3 +477,55 @@ fn saturating_sums_with_a_bounding_operand_agree() {
         }
     }
 }
+
+/// Selects on one bit of a value, `(x & 2^b) != 0` or `== 0` with the operands either way
+/// round, which the kernels compute by shifting the bit to the top of each lane: every bit
+/// of random formats, arms of other formats, and a bit tested by several selects.
+#[test]
+fn selects_on_one_bit_agree() {
+    use tcir::{BinaryOp, Builder, CmpOp, Type};
+    let mut rng = Rng::new(0xb175);
+    for case in 0..300 {
+        let tx = random::fixed(&mut rng);
+        let tr = random::fixed(&mut rng);
+        let mut b = Builder::new("bits");
+        let ix = b.declare_input("x", Type::Fixed(tx));
+        let (ia, ib) = (b.declare_input("a", Type::Fixed(tr)), b.declare_input("b", Type::Fixed(tr)));
+        let (x, ya, yb) = (b.input(ix), b.input(ia), b.input(ib));
+        let zero = b.constant(Type::Fixed(tx), 0);
+        let mut k = 0;
+        for bit in 0..32 {
+            let raw = 1i64 << bit;
+            if !tx.contains(raw) {
+                continue;
+            }
+            let m = b.constant(Type::Fixed(tx), raw);
+            let masked =
+                if bit % 2 == 0 { b.binary(BinaryOp::And, x, m) } else { b.binary(BinaryOp::And, m, x) };
+            let op = if bit % 3 == 0 { CmpOp::Eq } else { CmpOp::Ne };
+            let c = if bit % 4 < 2 { b.cmp(op, masked, zero) } else { b.cmp(op, zero, masked) };
+            for (yes, no) in [(ya, yb), (yb, ya)] {
+                let v = b.select(c, yes, no);
+                b.output(&format!("s{k}"), v);
+                k += 1;
+            }
+        }
+        if k == 0 {
+            // A one-bit signed format holds no power of two.
+            continue;
+        }
+        let prog = b.finish();
+        let len = 45;
+        let cols: Vec<Vec<i64>> =
+            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
+        for optimize in [true, false] {
+            let options = backend_native::Options { optimize, ..Default::default() };
+            let kernel =
+                backend_native::compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
+            let got = kernel.run_canonical(&[], &refs, len).expect("runs");
+            assert_eq!(got, want, "case {case}, optimized {optimize}\n{prog}");
+        }
+    }
+}
