@@ -359,38 +359,31 @@ impl Lowering<'_, '_> {
         let zero = self.splat(0);
         let (lo, hi) = if let Some(bounds) = cached {
             bounds
-        } else if add {
-            // x + o, either order.
+        } else if add || clamped == 0 {
+            // x + o (either order) or x − o: each limit moved against the part of o that
+            // pushes the result towards it.
+            let apply = |l: &mut Self, limit: ClValue, part: ClValue| {
+                if add {
+                    l.b.ins().isub(limit, part)
+                } else {
+                    l.b.ins().iadd(limit, part)
+                }
+            };
             match bound {
                 Bound::Uniform => {
                     let (neg, pos) = (self.b.ins().smin(o, zero), self.b.ins().smax(o, zero));
                     let (mn, mx) = (self.splat(min), self.splat(max));
-                    (Some(self.b.ins().isub(mn, neg)), Some(self.b.ins().isub(mx, pos)))
+                    let (towards_min, towards_max) = if add { (neg, pos) } else { (pos, neg) };
+                    (Some(apply(self, mn, towards_min)), Some(apply(self, mx, towards_max)))
                 }
-                Bound::Signed(true) => {
+                // Adding a nonnegative o or subtracting a nonpositive one: only MAX binds.
+                Bound::Signed(nonnegative) if nonnegative == add => {
                     let mx = self.splat(max);
-                    (None, Some(self.b.ins().isub(mx, o)))
+                    (None, Some(apply(self, mx, o)))
                 }
-                Bound::Signed(false) => {
+                Bound::Signed(_) => {
                     let mn = self.splat(min);
-                    (Some(self.b.ins().isub(mn, o)), None)
-                }
-            }
-        } else if clamped == 0 {
-            // x − o.
-            match bound {
-                Bound::Uniform => {
-                    let (neg, pos) = (self.b.ins().smin(o, zero), self.b.ins().smax(o, zero));
-                    let (mn, mx) = (self.splat(min), self.splat(max));
-                    (Some(self.b.ins().iadd(mn, pos)), Some(self.b.ins().iadd(mx, neg)))
-                }
-                Bound::Signed(true) => {
-                    let mn = self.splat(min);
-                    (Some(self.b.ins().iadd(mn, o)), None)
-                }
-                Bound::Signed(false) => {
-                    let mx = self.splat(max);
-                    (None, Some(self.b.ins().iadd(mx, o)))
+                    (Some(apply(self, mn, o)), None)
                 }
             }
         } else {

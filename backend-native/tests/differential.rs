@@ -16,6 +16,11 @@ fn options(seed: u64) -> backend_native::Options {
     backend_native::Options { optimize, tier, groups, ..Default::default() }
 }
 
+/// `len` random raw values (edge-heavy) for each of `prog`'s inputs.
+fn raw_columns(rng: &mut Rng, prog: &tcir::Program, len: usize) -> Vec<Vec<i64>> {
+    prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(rng, i.ty)).collect()).collect()
+}
+
 /// Compiles a random program with the seed's [`options`] and checks its kernel against the
 /// interpreter.
 fn agree(seed: u64, shape: Shape, len: usize) {
@@ -363,8 +368,7 @@ fn products_of_widened_conversions_agree() {
         let kernel = backend_native::compile(&prog).unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
         compiled += 1;
         let len = 64;
-        let cols: Vec<Vec<i64>> =
-            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let cols = raw_columns(&mut rng, &prog, len);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         let got = kernel.run_canonical(&[], &refs, len).expect("runs");
@@ -408,8 +412,7 @@ fn products_read_from_their_high_halves_agree() {
         let prog = b.finish();
         compiled += 1;
         let len = 67;
-        let cols: Vec<Vec<i64>> =
-            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let cols = raw_columns(&mut rng, &prog, len);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
@@ -516,8 +519,7 @@ fn selects_on_one_bit_agree() {
         }
         let prog = b.finish();
         let len = 45;
-        let cols: Vec<Vec<i64>> =
-            prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(&mut rng, i.ty)).collect()).collect();
+        let cols = raw_columns(&mut rng, &prog, len);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         for optimize in [true, false] {
