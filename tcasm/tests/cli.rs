@@ -68,6 +68,9 @@ fn ir_optimized_with_ranges_and_asm() {
     let listing = text(&asm.stdout);
     assert!(listing.contains("block"), "{listing}");
     assert!(listing.starts_with("; 32 pixels per iteration (8 groups of four); 0 jumps"), "{listing}");
+    let one = text(&tcasm(&["asm", "--groups", "1", "stdlib/checker.tc"]).stdout);
+    assert!(one.starts_with("; 4 pixels per iteration (1 group of four); 0 jumps"), "{one}");
+    assert!(one.len() < listing.len() / 4, "one group's loop is shorter:\n{one}");
     let julia = text(&tcasm(&["asm", "stdlib/julia.tc"]).stdout);
     assert!(julia.starts_with("; 12 pixels per iteration (3 groups of four); 11 jumps"), "{julia}");
     if cfg!(target_arch = "x86_64") {

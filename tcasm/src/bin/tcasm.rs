@@ -133,6 +133,10 @@ enum Command {
         /// Compile the program as written, without the optimizer.
         #[arg(long)]
         no_optimize: bool,
+        /// Groups of four pixels per iteration (1 to 8), instead of as many as fit the code
+        /// budget: to read one group's code, or to see what another choice generates.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+        groups: Option<u8>,
     },
     /// List the built-in T-codes.
     Ops,
@@ -523,15 +527,20 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Asm { source, no_optimize } => {
+        Command::Asm { source, no_optimize, groups } => {
             let program = compile(&source).map_err(|_| String::new())?;
-            let options =
-                backend_native::Options { optimize: !no_optimize, disassemble: true, ..Default::default() };
+            let options = backend_native::Options {
+                optimize: !no_optimize,
+                disassemble: true,
+                groups: groups.map(usize::from),
+                ..Default::default()
+            };
             let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
+            let groups = kernel.pixels_per_iteration() / 4;
             let header = format!(
-                "; {} pixels per iteration ({} groups of four); {} jumps over regions a uniform condition leaves unchanged\n",
+                "; {} pixels per iteration ({groups} group{} of four); {} jumps over regions a uniform condition leaves unchanged\n",
                 kernel.pixels_per_iteration(),
-                kernel.pixels_per_iteration() / 4,
+                if groups == 1 { "" } else { "s" },
                 kernel.jumps()
             );
             print_listing(&(header + kernel.disassembly().unwrap_or_default()))
