@@ -81,6 +81,20 @@ struct Lowering<'a, 'b> {
     /// and case, made once (the hoisting pass moves them before the loop): every group and
     /// every use shares them, instead of each holding copies in registers.
     bounds: HashMap<(ClValue, u8), (Option<ClValue>, Option<ClValue>)>,
+    /// Divisions in `f64` whose quotient only a clamp to constant bounds reads (an
+    /// antialiased wave's ramp, clamped to [0, 1]), and the bounds: the clamp is done on
+    /// the `f64` quotient, and its minimum and maximum pass their operand on.
+    clamped_divs: HashMap<Value, ClampedDiv>,
+    /// The minima and maxima whose clamp a division does (see `clamped_divs`).
+    clamps_done: Vec<bool>,
+}
+
+/// The bounds a division's quotient is clamped to: raw, within the result type's, `lo` at
+/// most `hi`.
+#[derive(Clone, Copy, Debug)]
+struct ClampedDiv {
+    lo: i128,
+    hi: i128,
 }
 
 fn fixed(t: Type) -> Fixed {
@@ -872,6 +886,7 @@ impl Lowering<'_, '_> {
         // which is the definition's result for it once saturated; other divisors are
         // integers, unchanged (one `maxpd`).
         let tiny = (rb.contains(0) && rb.lo >= 0).then(|| self.f64_splat(f64::powi(2.0, -64)));
+        let clamp = self.clamped_divs.get(&v).copied();
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
             let d = match tiny {
@@ -879,9 +894,24 @@ impl Lowering<'_, '_> {
                 None => d[h],
             };
             let q = self.b.ins().fdiv(n, d);
-            let q = self.b.ins().floor(q);
-            // Saturate (a zero divisor's infinities and NaNs are replaced below).
-            self.clamp_f64(q, Some(tr.min_raw() as f64), tr.max_raw() as f64)
+            match clamp {
+                // Clamped first and then rounded, the same integer (the bounds are
+                // integers and the floor is monotonic); from 0 up, the conversion's
+                // truncation is the floor.
+                Some(c) => {
+                    let q = self.clamp_f64(q, Some(c.lo as f64), c.hi as f64);
+                    if c.lo >= 0 {
+                        q
+                    } else {
+                        self.b.ins().floor(q)
+                    }
+                }
+                None => {
+                    let q = self.b.ins().floor(q);
+                    // Saturate (a zero divisor's infinities and NaNs are replaced below).
+                    self.clamp_f64(q, Some(tr.min_raw() as f64), tr.max_raw() as f64)
+                }
+            }
         });
         let q = self.f64_as_lanes(halves);
         if rb.contains(0) && tiny.is_none() {
@@ -904,7 +934,8 @@ impl Lowering<'_, '_> {
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
             let r = self.b.ins().sqrt(n);
-            let r = self.b.ins().floor(r);
+            // Never negative, so the conversion's truncation is the floor (and the bound
+            // is an integer, so clamping first gives the same one).
             self.clamp_f64(r, None, tr.max_raw() as f64)
         });
         self.f64_as_lanes(halves)
@@ -1150,21 +1181,21 @@ impl Lowering<'_, '_> {
                         let (ta, tb, tr) = (fixed(tyof(a)), fixed(tyof(b)), fixed(ty));
                         let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
                         // Inline where the scaled dividend fits 63 bits; else the definition.
-                        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
-                        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
-                        let magnitude = ra.lo.abs().max(ra.hi.abs());
-                        if (0..=31).contains(&e)
-                            && ra.within(i32s)
-                            && rb.within(i32s)
-                            && Range::of_type(ty).within(i32s)
-                            && magnitude << e < 1i128 << 53
-                        {
+                        if divides_in_f64(self.program, &self.ranges, v) {
                             self.div_f64(v, a, b, x, y, e)
                         } else if (0..=31).contains(&e) && ta.width() as i64 + e <= 62 {
                             self.div_inline(v, a, b, x, y, e)
                         } else {
                             let args = [(x, tyof(a)), (y, tyof(b))];
                             self.per_lane(self.helpers.binary, &args, ty, crate::helpers::op_code(op))
+                        }
+                    }
+                    // A clamp its division did: the operand that is not the bound.
+                    BinaryOp::Min | BinaryOp::Max if self.clamps_done[v.index()] => {
+                        if matches!(self.program.insts[a.index()].op, Op::Const(_)) {
+                            y
+                        } else {
+                            x
                         }
                     }
                     BinaryOp::Min | BinaryOp::Max => {
@@ -1245,6 +1276,91 @@ impl Lowering<'_, '_> {
     }
 }
 
+/// Whether `div` `v` runs in vector `f64` arithmetic: where its operands and the scaled
+/// dividend (below 2^53) make that exact (see `Lowering::div_f64`).
+fn divides_in_f64(program: &Program, ranges: &[Range], v: Value) -> bool {
+    let Op::Binary(BinaryOp::Div, a, b) = program.insts[v.index()].op else { return false };
+    let (ta, tb, tr) = (fixed(program.ty(a)), fixed(program.ty(b)), fixed(program.ty(v)));
+    let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
+    let (ra, rb) = (ranges[a.index()], ranges[b.index()]);
+    let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+    let magnitude = ra.lo.abs().max(ra.hi.abs());
+    (0..=31).contains(&e)
+        && ra.within(i32s)
+        && rb.within(i32s)
+        && Range::of_type(program.ty(v)).within(i32s)
+        && magnitude << e < 1i128 << 53
+}
+
+/// The `f64` divisions whose quotient only a clamp to constant bounds reads, a minimum and
+/// a maximum in either order (an antialiased wave's ramp, clamped to [0, 1]), and those
+/// minima and maxima. Clamped before it is rounded and converted, the quotient needs no
+/// floor where the lower bound is at least 0 (truncation is the floor there), and no
+/// clamps to the type's bounds and then to the constants. Not where a zero divisor's
+/// results are patched in after the conversion, nor where a jump lands between the
+/// division and its clamp (the values arriving there are the unclamped ones).
+fn clamped_divisions(
+    program: &Program,
+    ranges: &[Range],
+    landings: &[usize],
+) -> (HashMap<Value, ClampedDiv>, Vec<bool>) {
+    let n = program.insts.len();
+    // Each value's only reader, where it has exactly one (an output counts as a reader).
+    let mut readers = vec![0u32; n];
+    let mut reader = vec![None; n];
+    for (k, inst) in program.insts.iter().enumerate() {
+        for a in inst.op.args() {
+            readers[a.index()] += 1;
+            reader[a.index()] = Some(k);
+        }
+    }
+    for o in &program.outputs {
+        readers[o.value.index()] += 2;
+    }
+    let sole = |v: usize| (readers[v] == 1).then(|| reader[v]).flatten();
+    // `k` as a bound applied to `v`: the minimum or maximum and its constant.
+    let bound = |k: usize, v: usize| match program.insts[k].op {
+        Op::Binary(op @ (BinaryOp::Min | BinaryOp::Max), a, b) if program.ty(a) == program.ty(b) => {
+            let other = if a.index() == v { b } else { a };
+            match program.insts[other.index()].op {
+                Op::Const(c) if other.index() != v => Some((op, c as i128)),
+                _ => None,
+            }
+        }
+        _ => None,
+    };
+    let mut divs = HashMap::new();
+    let mut done = vec![false; n];
+    for (v, inst) in program.insts.iter().enumerate() {
+        let Op::Binary(BinaryOp::Div, _, b) = inst.op else { continue };
+        if !divides_in_f64(program, ranges, Value(v as u32)) {
+            continue;
+        }
+        let rb = ranges[b.index()];
+        if rb.contains(0) && rb.lo < 0 {
+            continue;
+        }
+        let Some(first) = sole(v) else { continue };
+        let Some((op1, c1)) = bound(first, v) else { continue };
+        let Some(second) = sole(first) else { continue };
+        let Some((op2, c2)) = bound(second, first) else { continue };
+        let (lo, hi) = match (op1, op2) {
+            (BinaryOp::Max, BinaryOp::Min) => (c1, c2),
+            (BinaryOp::Min, BinaryOp::Max) => (c2, c1),
+            _ => continue,
+        };
+        let tr = fixed(inst.ty);
+        let (lo, hi) = (lo.max(tr.min_raw() as i128), hi.min(tr.max_raw() as i128));
+        if lo > hi || landings.iter().any(|&q| v < q && q <= second) {
+            continue;
+        }
+        divs.insert(Value(v as u32), ClampedDiv { lo, hi });
+        done[first] = true;
+        done[second] = true;
+    }
+    (divs, done)
+}
+
 /// Builds the kernel function of `program`; each iteration of its loop computes `groups`
 /// groups of four pixels (`count` is a multiple of `4 * groups`). Returns how many
 /// conditional jumps over skippable parts of the program the loop has.
@@ -1281,6 +1397,16 @@ pub(crate) fn build(
         .collect();
     let ranges = ranges::ranges(program);
     let low_zeros = ranges::low_zeros(program, &ranges);
+    let analysis = skips::Analysis::new(program);
+    // Jumps over the parts of the program that a condition, where it holds alike on every
+    // pixel of the iteration, makes compute nothing new (an escaped Julia orbit's remaining
+    // iterations): after the condition, a test of all lanes of all groups and a branch to
+    // the jump's landing block, whose parameters receive the values still read there: the
+    // ones the jump passes over as the analysis found them (an earlier value, a constant),
+    // the others as computed before the condition.
+    let all_jumps = analysis.choose(MIN_SKIP, program.insts.len() / 16);
+    let resumes: Vec<usize> = all_jumps.iter().map(|j| j.resume).collect();
+    let (clamped_divs, clamps_done) = clamped_divisions(program, &ranges, &resumes);
     let mut l = Lowering {
         b,
         program,
@@ -1293,10 +1419,11 @@ pub(crate) fn build(
         raised: HashMap::new(),
         varying: Vec::new(),
         bounds: HashMap::new(),
+        clamped_divs,
+        clamps_done,
     };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
-    let analysis = skips::Analysis::new(program);
     let varying = analysis.varying();
     l.varying = varying.to_vec();
     let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
@@ -1349,13 +1476,6 @@ pub(crate) fn build(
             (vals, inputs)
         })
         .collect();
-    // Jumps over the parts of the program that a condition, where it holds alike on every
-    // pixel of the iteration, makes compute nothing new (an escaped Julia orbit's remaining
-    // iterations): after the condition, a test of all lanes of all groups and a branch to
-    // the jump's landing block, whose parameters receive the values still read there: the
-    // ones the jump passes over as the analysis found them (an earlier value, a constant),
-    // the others as computed before the condition.
-    let all_jumps = analysis.choose(MIN_SKIP, program.insts.len() / 16);
     // Every value still read at a landing is one of its parameters, so that whichever
     // path arrives (the main one, or a jump from before an earlier landing) defines it.
     let landings: BTreeMap<usize, (Vec<Value>, Block)> = all_jumps

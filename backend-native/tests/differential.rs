@@ -531,3 +531,71 @@ fn selects_on_one_bit_agree() {
         }
     }
 }
+
+/// Quotients clamped to constant bounds (a wave's ramp, clamped to [0, 1]): the kernels
+/// clamp the `f64` quotient before rounding it, and from a lower bound of 0 up skip the
+/// floor. Random formats and bounds, both orders of the minimum and the maximum and of
+/// their operands, bounds that cross, divisors that may be zero, and dividends whose
+/// quotients land next to either bound.
+#[test]
+fn divisions_clamped_to_constants_agree() {
+    use tcir::{BinaryOp, Builder, Type, UnaryOp};
+    let mut rng = Rng::new(0xc1a3);
+    let (mut in_f64, mut fused) = (0, 0);
+    for case in 0..400 {
+        let (ta, tb, tr) = (random::fixed(&mut rng), random::fixed(&mut rng), random::fixed(&mut rng));
+        let (ta, tb, tr) = (Type::Fixed(ta), Type::Fixed(tb), Type::Fixed(tr));
+        let f = tr.fixed().expect("fixed");
+        let mut b = Builder::new("clamped");
+        let (ia, ib) = (b.declare_input("a", ta), b.declare_input("b", tb));
+        let (a, d) = (b.input(ia), b.input(ib));
+        // Half the divisors never negative (the zero divisor then needs no fix-up).
+        let d = if case % 2 == 0 { b.unary(UnaryOp::Abs, d) } else { d };
+        let q = b.binary_to(BinaryOp::Div, a, d, tr);
+        let bound = |rng: &mut Rng| match rng.below(4) {
+            0 => 0,
+            1 => (1i64 << f.frac_bits).min(f.max_raw()),
+            _ => random::raw(rng, tr),
+        };
+        let (lo, hi) = (bound(&mut rng), bound(&mut rng));
+        let (lo, hi) = if rng.below(8) == 0 { (lo, hi) } else { (lo.min(hi), lo.max(hi)) };
+        let (clo, chi) = (b.constant(tr, lo), b.constant(tr, hi));
+        let (first, second) =
+            if case % 3 == 0 { (BinaryOp::Min, BinaryOp::Max) } else { (BinaryOp::Max, BinaryOp::Min) };
+        let (c1, c2) = if first == BinaryOp::Max { (clo, chi) } else { (chi, clo) };
+        let m = if case % 5 < 2 { b.binary(first, q, c1) } else { b.binary(first, c1, q) };
+        let m = if case % 7 < 3 { b.binary(second, m, c2) } else { b.binary(second, c2, m) };
+        b.output("clamped", m);
+        let prog = b.finish();
+        let len = 301;
+        let mut cols = raw_columns(&mut rng, &prog, len);
+        // Dividends whose quotients lie at the bounds: a ≈ bound·d / 2^e.
+        let (fa, fb) = (ta.fixed().expect("fixed"), tb.fixed().expect("fixed"));
+        let e = fb.frac_bits as i32 + f.frac_bits as i32 - fa.frac_bits as i32;
+        let (dividends, divisors) = cols.split_at_mut(1);
+        for (i, (a, &dv)) in dividends[0].iter_mut().zip(&divisors[0]).take(len / 2).enumerate() {
+            let target = if i % 2 == 0 { lo } else { hi } as i128 + rng.range(-1, 1) as i128;
+            let n = target * (dv as i128).abs();
+            let near = if e >= 0 { n >> e } else { n << -e } + rng.range(-1, 1) as i128;
+            *a = near.clamp(fa.min_raw() as i128, fa.max_raw() as i128) as i64;
+        }
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
+        for optimize in [true, false] {
+            let options = backend_native::Options { optimize, disassemble: true, ..Default::default() };
+            let kernel =
+                backend_native::compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
+            let got = kernel.run_canonical(&[], &refs, len).expect("runs");
+            assert_eq!(got, want, "case {case}, optimized {optimize}: clamp to [{lo}, {hi}]\n{prog}");
+            let listing = kernel.disassembly().unwrap_or_default();
+            if listing.contains("divpd") {
+                in_f64 += 1;
+                if !listing.contains("roundpd") {
+                    fused += 1;
+                }
+            }
+        }
+    }
+    // The floor is skipped often enough for these cases to test it.
+    assert!(fused > 50, "{fused} of {in_f64} kernels dividing in f64 clamped before rounding");
+}
