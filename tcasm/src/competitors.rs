@@ -109,11 +109,17 @@ fn fade(t: i32) -> i32 {
     mul(mul(mul(t, t), t), a)
 }
 
+/// `a × s` for `s` with 14 fraction bits, to `a`'s 16.
+fn mul14(a: i32, s: i32) -> i32 {
+    ((a as i64 * s as i64) >> 14).clamp(i32::MIN as i64, i32::MAX as i64) as i32
+}
+
 fn grad(h: i32, dx: i32, dy: i32) -> i32 {
-    let s = real(std::f64::consts::FRAC_1_SQRT_2);
+    // √½ in s1.14, as the library holds it.
+    let s = (std::f64::consts::FRAC_1_SQRT_2 * 16384.0).round() as i32;
     let diagonal = h & 1 != 0;
-    let straight = if diagonal { mul(dx.saturating_add(dy), s) } else { dx };
-    let turned = if diagonal { mul(dy.saturating_sub(dx), s) } else { dy };
+    let straight = if diagonal { mul14(dx.saturating_add(dy), s) } else { dx };
+    let turned = if diagonal { mul14(dy.saturating_sub(dx), s) } else { dy };
     let d = if h & 2 != 0 { turned } else { straight };
     if h & 4 != 0 {
         neg(d)

@@ -209,10 +209,14 @@ impl Builder {
     }
 
     /// The gradient dot product of 2D noise: one of eight unit gradients at 45° steps,
-    /// chosen by three hash bits, dotted with the offset (dx, dy).
+    /// chosen by three hash bits, dotted with the offset (dx, dy). The diagonals' √½ is
+    /// held to 14 fraction bits (`s1.14`, 2·10⁻⁵ short of √½): ample for a direction, and
+    /// its products with an offset sum of up to 2 in magnitude stay within 32 bits, one
+    /// multiply on a SIMD machine (a 16-bit √½ needs a 64-bit product), and one signed
+    /// digit fewer to multiply by on Pixel-Planes.
     fn grad2(&mut self, h: Value, dx: Value, dy: Value) -> Value {
         let ty = self.ty(dx);
-        let s = self.real(ty, std::f64::consts::FRAC_1_SQRT_2);
+        let s = self.real(fx(true, 1, 14), std::f64::consts::FRAC_1_SQRT_2);
         let (diag, rot, neg) = (self.hash_bit(h, 0), self.hash_bit(h, 1), self.hash_bit(h, 2));
         let sum = self.binary(BinaryOp::Add, dx, dy);
         let diff = self.binary(BinaryOp::Sub, dy, dx);

@@ -179,7 +179,7 @@ fn noise_bits_are_stable() {
     assert_eq!(noise3(&xs, &ys, &xs), [NOISE3_PINNED[0], NOISE3_PINNED[1], NOISE3_PINNED[2]]);
 }
 
-const NOISE2_PINNED: [i64; 3] = [-4800, -18257, -10688];
+const NOISE2_PINNED: [i64; 3] = [-4799, -18255, -10688];
 const NOISE3_PINNED: [i64; 3] = [0, 3315, 5610];
 
 #[test]
