@@ -124,6 +124,46 @@ end
     ");
 }
 
+/// A value whose operands' ranges leave it one possible value is that constant, and what
+/// reads it simplifies in turn (a colour table's product by a zero weight, added to a sum).
+#[test]
+fn a_value_pinned_by_its_ranges_is_a_constant() {
+    let p = text::parse(
+        "program p
+    input x: s15.16
+    input y: s15.16
+    v0: s15.16 = input x
+    v1: s15.16 = input y
+    v2: s15.16 = const 0.0
+    v3: s15.16 = const 0.0000152587890625
+    v4: s15.16 = and v1, v3
+    v5: s15.16 = shr v4, 1
+    v6: s15.16 = mul v5, v0
+    v7: s15.16 = add v6, v1
+    v8: s15.16 = max v0, v2
+    v9: s15.16 = min v8, v2
+    v10: s15.16 = add v7, v9
+    output y = v10
+end
+",
+    )
+    .unwrap();
+    let o = optimize(&p);
+    // (y & 2^-16) >> 1 is always 0, so is the product by it; max(x, 0) then min with 0 is 0.
+    insta::assert_snapshot!(text::print(&o), @"
+    program p
+        input x: s15.16
+        input y: s15.16
+        v0: s15.16 = input y
+        output y = v0
+    end
+    ");
+    let xs: Vec<i64> = vec![-(1 << 31), -1, 0, 1, 65535, 65536, (1 << 31) - 1];
+    let ys: Vec<i64> = xs.iter().rev().copied().collect();
+    let cols = [xs.clone(), ys];
+    assert_eq!(run(&o, &[], &cols, xs.len()), run(&p, &[], &cols, xs.len()));
+}
+
 /// A select's arms are bounded by its condition: on values at and next to the compared
 /// bound, for every comparison and both operand orders, each arm's range (and what is
 /// computed from a selected value) still holds every value the interpreter computes.

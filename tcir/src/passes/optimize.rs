@@ -108,6 +108,14 @@ impl Optimizer {
         if let Some(raw) = self.fold(&op, ty) {
             return Ok(self.constant(ty, raw));
         }
+        // A value its operands' ranges pin to one raw value is that constant (a product by
+        // a zero weight, a sum of a value and its opposite bound).
+        if !matches!(op, Op::Input(_) | Op::Param(_) | Op::Const(_)) {
+            let r = ranges::range_of(&self.out, &self.ranges, &op, ty);
+            if r.lo == r.hi {
+                return Ok(self.constant(ty, r.lo as i64));
+            }
+        }
         let r = |v: Value| self.ranges[v.index()];
         match op {
             Op::Select(c, a, b) => {
