@@ -76,21 +76,29 @@ pub(crate) fn compile(
     // The fewest groups known to be over budget.
     let mut over = crate::MAX_GROUPS + 1;
     loop {
-        let fit = (groups * budget / size.max(1)).clamp(1, over - 1);
         if size > budget && groups > 1 {
             over = groups;
-            groups = fit.min(groups - 1);
+            groups = (groups * budget / size.max(1)).clamp(1, groups - 1);
             (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
             continue;
         }
-        if fit > groups && size <= budget {
-            let more = compile_groups(program, tier, fit, disassemble)?;
+        let more = (groups + 1..over).take_while(|&g| predicted_size(size, groups, g) <= budget).last();
+        if let Some(more) = more {
+            let more = compile_groups(program, tier, more, disassemble)?;
             if more.2 <= budget {
                 (code, listing) = (more.0, more.1);
             }
         }
         return Ok((code, listing));
     }
+}
+
+/// The machine code's size with `to` groups, from its size with `from`: linear in the
+/// groups, plus 4% for each group added, as more values live at once spill more (on the
+/// stdlib one more group took 3–11% more than linear). A prediction that fits is compiled
+/// and kept only if it does.
+fn predicted_size(size: usize, from: usize, to: usize) -> usize {
+    size * to * (25 + to - from) / (25 * from)
 }
 
 /// Compiles `program` with `groups` groups of four pixels per iteration; returns the code,
@@ -203,4 +211,20 @@ pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], p
     // borrowed. It touches no other memory but its own stack frame: its only other effects
     // are calls to `helpers`, which are pure functions of their arguments.
     unsafe { (code.func)(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::predicted_size;
+
+    #[test]
+    fn predicted_sizes_grow_faster_than_the_groups() {
+        assert_eq!(predicted_size(30_000, 3, 3), 30_000);
+        assert_eq!(predicted_size(20_000, 1, 2), 41_600);
+        // Sizes measured on the stdlib: brick's three groups took 49,064 bytes, four 68,002;
+        // fire's six 52,984, seven 64,213. The first is not worth compiling, the second is.
+        assert!(predicted_size(49_064, 3, 4) > crate::CODE_BUDGET);
+        assert!(predicted_size(52_984, 6, 7) <= crate::CODE_BUDGET);
+        assert!(predicted_size(52_984, 6, 7) >= 64_213 * 99 / 100);
+    }
 }
