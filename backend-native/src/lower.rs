@@ -249,13 +249,7 @@ impl Lowering<'_, '_> {
         let [a, b] = operands;
         let [ra, rb] = ranges;
         let add = matches!(op, BinaryOp::Add | BinaryOp::AddWrap);
-        let plain = |l: &mut Self, a: ClValue, b: ClValue| {
-            if add {
-                l.b.ins().iadd(a, b)
-            } else {
-                l.b.ins().isub(a, b)
-            }
-        };
+        let plain = |l: &mut Self, a: ClValue, b: ClValue| l.sum_or_difference(add, a, b);
         if fits {
             // The exact result is in range: nothing to saturate or wrap.
             return plain(self, a, b);
@@ -376,13 +370,7 @@ impl Lowering<'_, '_> {
         } else if add || clamped == 0 {
             // x + o (either order) or x − o: each limit moved against the part of o that
             // pushes the result towards it.
-            let apply = |l: &mut Self, limit: ClValue, part: ClValue| {
-                if add {
-                    l.b.ins().isub(limit, part)
-                } else {
-                    l.b.ins().iadd(limit, part)
-                }
-            };
+            let apply = |l: &mut Self, limit: ClValue, part: ClValue| l.sum_or_difference(!add, limit, part);
             match bound {
                 Bound::Uniform => {
                     let (neg, pos) = (self.b.ins().smin(o, zero), self.b.ins().smax(o, zero));
@@ -433,7 +421,16 @@ impl Lowering<'_, '_> {
             x = self.b.ins().smin(x, hi);
         }
         let (a, b) = if clamped == 0 { (x, o) } else { (o, x) };
-        Some(if add { self.b.ins().iadd(a, b) } else { self.b.ins().isub(a, b) })
+        Some(self.sum_or_difference(add, a, b))
+    }
+
+    /// `a + b` or `a − b`, wrapping.
+    fn sum_or_difference(&mut self, add: bool, a: ClValue, b: ClValue) -> ClValue {
+        if add {
+            self.b.ins().iadd(a, b)
+        } else {
+            self.b.ins().isub(a, b)
+        }
     }
 
     /// A 64-bit lane vector from two lanes of `v`: signed or zero extension by `t`.
