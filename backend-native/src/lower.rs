@@ -11,10 +11,11 @@
 //! 32-bit unsigned values, divisions and roots of huge scaled operands) call that
 //! definition itself, lane by lane.
 
+use cranelift_codegen::cursor::{Cursor, FuncCursor};
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
-    types, AbiParam, Block, BlockArg, ConstantData, Endianness, FuncRef, Function, InstBuilder, MemFlagsData,
-    Signature, Type as ClType, Value as ClValue,
+    types, AbiParam, Block, BlockArg, ConstantData, Endianness, FuncRef, Function, Inst, InstBuilder,
+    MemFlagsData, Signature, Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -87,6 +88,21 @@ struct Lowering<'a, 'b> {
     clamped_divs: HashMap<Value, ClampedDiv>,
     /// The minima and maxima whose clamp a division does (see `clamped_divs`).
     clamps_done: Vec<bool>,
+    /// The entry block's jump into the loop: code that depends only on uniforms and cannot
+    /// be hoisted (it divides) is inserted before it.
+    entry_jump: Option<Inst>,
+    /// The overflow thresholds of products by a uniform factor (see `by_uniform`), by
+    /// factor, its shift, the product's shift and the result's bounds, made once.
+    thresholds: HashMap<(Value, i64, i64, i64, i64), Thresholds>,
+}
+
+/// Where a saturating product `floor(x·c / 2^k)` by a uniform `c` leaves the result's
+/// range: above `above.0` (if checked) it is `above.1`, below `below.0` it is `below.1`;
+/// all four splatted `i32`s.
+#[derive(Clone, Copy, Debug)]
+struct Thresholds {
+    above: Option<(ClValue, ClValue)>,
+    below: Option<(ClValue, ClValue)>,
 }
 
 /// The bounds a division's quotient is clamped to: raw, within the result type's, `lo` at
@@ -624,6 +640,12 @@ impl Lowering<'_, '_> {
 
         // Each pair of lanes multiplied exactly in 64 bits: at most one operand is a 32-bit
         // unsigned value, so |p| < 2^63.
+        if !wrap && !fits && (1..=31).contains(&k) {
+            let factors = [(a, x, ta, ra, shift_a), (b, y, tb, rb, shift_b)];
+            if let Some(r) = self.by_uniform(factors, k, tr, product, vals) {
+                return r;
+            }
+        }
         let ps = self.products64(x, y, ta, tb);
         if (1..=31).contains(&k) && !wrap && !fits && tr.signed && tr.width() == 32 {
             // Saturated to the i32 range on all four lanes at once: floor(p / 2^k) fits
@@ -692,6 +714,165 @@ impl Lowering<'_, '_> {
         } else {
             r
         }
+    }
+
+    /// A saturating product `floor(x·c / 2^k)`, `1 ≤ k ≤ 31`, of a varying `x` by a uniform
+    /// `c`: the low 32 bits of the exact product, and the saturation decided on `x` itself
+    /// by two thresholds that depend on `c` alone (computed once per call), one compare and
+    /// one blend each, instead of the product's high halves gathered, shifted and compared
+    /// (six instructions, one of them a shuffle). Each factor is given as (value, lowered
+    /// factor, type, range, how far it was shifted right); `product` is their product's
+    /// range. With the result's bounds `[min, max]`, `P = (max + 1)·2^k`, `N = −min·2^k`
+    /// and `a = |c|`: for `c > 0` the result is `max` exactly where `x > ⌊(P − 1)/a⌋` and
+    /// `min` where `x < −⌊N/a⌋`; for `c < 0`, `min` where `x > ⌊N/a⌋` and `max` where
+    /// `x < −⌊(P − 1)/a⌋`; for `c = 0` it never saturates.
+    fn by_uniform(
+        &mut self,
+        factors: [(Value, ClValue, Fixed, Range, i64); 2],
+        k: i64,
+        tr: Fixed,
+        product: Range,
+        vals: &[Option<ClValue>],
+    ) -> Option<ClValue> {
+        let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
+        let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
+        if !Range::new(tmin, tmax).within(i32s) {
+            return None;
+        }
+        let uniform = |v: Value| !self.varying[v.index()];
+        let (c, x) = match (uniform(factors[0].0), uniform(factors[1].0)) {
+            (true, false) => (factors[0], factors[1]),
+            (false, true) => (factors[1], factors[0]),
+            _ => return None,
+        };
+        let (cv, _, ct, rc, shift) = c;
+        let (_, xl, _, rx, _) = x;
+        if !rx.within(i32s) {
+            return None;
+        }
+        let (p1, n) = (((tmax + 1) << k) - 1, (-tmin) << k);
+        // Which checks the ranges leave: `x > above` needs a positive x, `x < below` a
+        // negative one; where c's sign is known, each is one bound of the product.
+        let (mut check_above, mut check_below) = (rx.hi > 0, rx.lo < 0);
+        let (high, low) = (product.hi > p1, product.lo < -n);
+        if rc.lo >= 0 {
+            check_above &= high;
+            check_below &= low;
+        } else if rc.hi <= 0 {
+            check_above &= low;
+            check_below &= high;
+        }
+        let key = (cv, shift, k, tmin as i64, tmax as i64);
+        let t = match self.thresholds.get(&key) {
+            Some(&t) => t,
+            None => {
+                let t = match self.program.insts[cv.index()].op {
+                    Op::Const(raw) => self.thresholds_of_constant((raw as i128) >> shift, p1, n, tmin, tmax),
+                    _ => {
+                        let orig = vals[cv.index()].expect("a uniform is lowered before the loop");
+                        self.thresholds_at_entry(orig, ct.signed, shift, p1, n, tmin, tmax)
+                    }
+                };
+                self.thresholds.insert(key, t);
+                t
+            }
+        };
+        let ps = self.products64(factors[0].1, factors[1].1, factors[0].2, factors[1].2);
+        let qs: Vec<ClValue> = ps.iter().map(|&p| self.b.ins().ushr_imm_u(p, k)).collect();
+        let mut out = self.narrow(qs[0], qs[1]);
+        if let (true, Some((limit, value))) = (check_above, t.above) {
+            let over = self.b.ins().icmp(IntCC::SignedGreaterThan, xl, limit);
+            out = self.b.ins().bitselect(over, value, out);
+        }
+        if let (true, Some((limit, value))) = (check_below, t.below) {
+            let under = self.b.ins().icmp(IntCC::SignedLessThan, xl, limit);
+            out = self.b.ins().bitselect(under, value, out);
+        }
+        Some(out)
+    }
+
+    /// [`Thresholds`] for a constant factor `c` (shifted as the product uses it).
+    fn thresholds_of_constant(&mut self, c: i128, p1: i128, n: i128, tmin: i128, tmax: i128) -> Thresholds {
+        let (lo, hi) = (i32::MIN as i128, i32::MAX as i128);
+        let a = c.abs();
+        let pair = |l: &mut Self, limit: i128, value: i128| {
+            (limit.clamp(lo, hi) == limit).then(|| (l.splat(limit as i64), l.splat(value as i64)))
+        };
+        match c.signum() {
+            1 => {
+                let above = pair(self, p1 / a, tmax);
+                let below = pair(self, -(n / a), tmin);
+                Thresholds { above, below }
+            }
+            -1 => {
+                let above = pair(self, n / a, tmin);
+                let below = pair(self, -(p1 / a), tmax);
+                Thresholds { above, below }
+            }
+            _ => Thresholds { above: None, below: None },
+        }
+    }
+
+    /// [`Thresholds`] for a uniform factor computed at run time: scalar code on its first
+    /// lane, inserted at the end of the entry block (it divides, which the hoisting pass
+    /// leaves in place), once per call.
+    #[allow(clippy::too_many_arguments)]
+    fn thresholds_at_entry(
+        &mut self,
+        c: ClValue,
+        signed: bool,
+        shift: i64,
+        p1: i128,
+        n: i128,
+        tmin: i128,
+        tmax: i128,
+    ) -> Thresholds {
+        let jump = self.entry_jump.expect("products by uniforms are lowered in the loop");
+        let mut cur = FuncCursor::new(self.b.func).at_inst(jump);
+        let i64t = types::I64;
+        let lane = cur.ins().extractlane(c, 0);
+        let c = if signed { cur.ins().sextend(i64t, lane) } else { cur.ins().uextend(i64t, lane) };
+        let c = match (shift, signed) {
+            (0, _) => c,
+            (s, true) => cur.ins().sshr_imm_u(c, s),
+            (s, false) => cur.ins().ushr_imm_u(c, s),
+        };
+        let minus = cur.ins().ineg(c);
+        let a = cur.ins().smax(c, minus);
+        let one = cur.ins().iconst(i64t, 1);
+        // A zero factor never saturates; 1 in its place keeps the divisions defined.
+        let a = cur.ins().umax(a, one);
+        let quotient = |cur: &mut FuncCursor, dividend: i128| {
+            let d = cur.ins().iconst(i64t, dividend as i64);
+            cur.ins().udiv(d, a)
+        };
+        let (qp, qn) = (quotient(&mut cur, p1), quotient(&mut cur, n));
+        let zero = cur.ins().iconst(i64t, 0);
+        let positive = cur.ins().icmp(IntCC::SignedGreaterThan, c, zero);
+        let negative = cur.ins().icmp(IntCC::SignedLessThan, c, zero);
+        let (lo, hi) = (cur.ins().iconst(i64t, i32::MIN as i64), cur.ins().iconst(i64t, i32::MAX as i64));
+        // Past the i32 range a threshold is never crossed: at MAX (x > MAX) or MIN (x < MIN).
+        let above = {
+            let t = cur.ins().select(negative, qn, hi);
+            let t = cur.ins().select(positive, qp, t);
+            cur.ins().smin(t, hi)
+        };
+        let below = {
+            let (nqn, nqp) = (cur.ins().ineg(qn), cur.ins().ineg(qp));
+            let t = cur.ins().select(negative, nqp, lo);
+            let t = cur.ins().select(positive, nqn, t);
+            cur.ins().smax(t, lo)
+        };
+        let (vmin, vmax) = (cur.ins().iconst(i64t, tmin as i64), cur.ins().iconst(i64t, tmax as i64));
+        let above_value = cur.ins().select(positive, vmax, vmin);
+        let below_value = cur.ins().select(positive, vmin, vmax);
+        let splat = |cur: &mut FuncCursor, v: ClValue| {
+            let v = cur.ins().ireduce(types::I32, v);
+            cur.ins().splat(V, v)
+        };
+        let above = Some((splat(&mut cur, above), splat(&mut cur, above_value)));
+        let below = Some((splat(&mut cur, below), splat(&mut cur, below_value)));
+        Thresholds { above, below }
     }
 
     /// Where `v` is a conversion that appends `d` zero bits to a value without saturating
@@ -1418,6 +1599,8 @@ pub(crate) fn build(
         bounds: HashMap::new(),
         clamped_divs,
         clamps_done,
+        entry_jump: None,
+        thresholds: HashMap::new(),
     };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
@@ -1431,7 +1614,7 @@ pub(crate) fn build(
         }
     }
     let zero = l.b.ins().iconst(types::I64, 0);
-    l.b.ins().jump(header, &[zero.into()]);
+    l.entry_jump = Some(l.b.ins().jump(header, &[zero.into()]));
 
     l.b.switch_to_block(header);
     let i = l.b.block_params(header)[0];

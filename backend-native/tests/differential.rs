@@ -599,3 +599,82 @@ fn divisions_clamped_to_constants_agree() {
     // The floor is skipped often enough for these cases to test it.
     assert!(fused > 50, "{fused} of {in_f64} kernels dividing in f64 clamped before rounding");
 }
+
+/// Saturating products by a uniform factor (a parameter, changed between calls, or a
+/// constant) decide the saturation on the other factor by thresholds computed from the
+/// uniform: checked on random formats with factors just below, at and just past each
+/// threshold, the factor in either position, and varying factors of one sign (one
+/// threshold checked) as well as of both.
+#[test]
+fn products_by_a_uniform_saturate_at_their_thresholds() {
+    use tcir::{BinaryOp, Builder, Type};
+    let mut rng = Rng::new(0x7e5a);
+    let mut thresholds = 0;
+    for case in 0..300 {
+        let (tx, tc, tr) = (random::fixed(&mut rng), random::fixed(&mut rng), random::fixed(&mut rng));
+        let mut b = Builder::new("by_uniform");
+        let ix = b.declare_input("x", Type::Fixed(tx));
+        let pc = b.declare_param("c", tc, 0);
+        let (x, c) = (b.input(ix), b.param(pc));
+        let zero = b.constant(Type::Fixed(tx), 0);
+        let (neg, pos) = (b.binary(BinaryOp::Min, x, zero), b.binary(BinaryOp::Max, x, zero));
+        let konst = random::raw(&mut rng, Type::Fixed(tc));
+        let k = b.constant(Type::Fixed(tc), konst);
+        let mut outputs = Vec::new();
+        for (i, factor) in [x, neg, pos].into_iter().enumerate() {
+            let (by_param, by_const) = if case % 2 == 0 {
+                (
+                    b.binary_to(BinaryOp::Mul, factor, c, Type::Fixed(tr)),
+                    b.binary_to(BinaryOp::Mul, k, factor, Type::Fixed(tr)),
+                )
+            } else {
+                (
+                    b.binary_to(BinaryOp::Mul, c, factor, Type::Fixed(tr)),
+                    b.binary_to(BinaryOp::Mul, factor, k, Type::Fixed(tr)),
+                )
+            };
+            outputs.push((format!("p{i}"), by_param));
+            outputs.push((format!("k{i}"), by_const));
+        }
+        for (name, v) in outputs {
+            b.output(&name, v);
+        }
+        let prog = b.finish();
+        let kernel = backend_native::compile_with(
+            &prog,
+            backend_native::Options { disassemble: true, ..Default::default() },
+        )
+        .unwrap_or_else(|e| panic!("case {case}: {e}"));
+        if kernel.disassembly().unwrap_or_default().contains("div") {
+            thresholds += 1;
+        }
+        // Where x·c crosses the result's bounds: x ≈ bound·2^k / c.
+        let shift = tx.frac_bits as i32 + tc.frac_bits as i32 - tr.frac_bits as i32;
+        let scaled = |v: i128| if shift >= 0 { v << shift } else { v >> -shift };
+        for round in 0..6 {
+            let cv = match round {
+                0 => konst,
+                1 => 0.clamp(tc.min_raw(), tc.max_raw()),
+                _ => random::raw(&mut rng, Type::Fixed(tc)),
+            };
+            let len = 203;
+            let xs: Vec<i64> = (0..len)
+                .map(|i| {
+                    let cc = if i % 2 == 0 { cv } else { konst } as i128;
+                    if i % 3 == 0 || cc == 0 {
+                        return random::raw(&mut rng, Type::Fixed(tx));
+                    }
+                    let bound = if rng.chance(50) { tr.max_raw() as i128 + 1 } else { tr.min_raw() as i128 };
+                    let target = scaled(bound) / cc + rng.range(-2, 2) as i128;
+                    target.clamp(tx.min_raw() as i128, tx.max_raw() as i128) as i64
+                })
+                .collect();
+            let cols: [&[i64]; 1] = [&xs];
+            let want = tcir::interp::run(&prog, &[cv], &cols, len).expect("runs");
+            let got = kernel.run_canonical(&[cv], &cols, len).expect("runs");
+            assert_eq!(got, want, "case {case}: c = {cv}, constant {konst}\n{prog}");
+        }
+    }
+    // Enough of the cases take the thresholds' path for these to test it.
+    assert!(thresholds > 60, "{thresholds} of 300 kernels computed thresholds");
+}
