@@ -206,3 +206,82 @@ fn ranges_under_a_select_condition_hold_at_its_edges() {
         }
     }
 }
+
+/// A binary operation of a value and a chain of selects on comparisons of that value (a
+/// table's segment index, subtracted from the position) is bounded case by case: on
+/// random chains, random comparisons and arms, every operation in either order, values at
+/// and next to each compared bound stay within the ranges; and a table's position within
+/// its segment is exactly [0, 1].
+#[test]
+fn ranges_split_on_selects_of_the_other_operand_hold() {
+    use tcir::ir::Builder;
+    use tcir::{BinaryOp, CmpOp, Type};
+    let mut rng = Rng::new(0x5b1e);
+    let ops = [
+        BinaryOp::Sub,
+        BinaryOp::SubWrap,
+        BinaryOp::Add,
+        BinaryOp::Mul,
+        BinaryOp::MulWrap,
+        BinaryOp::Min,
+        BinaryOp::Max,
+    ];
+    let cmps = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge, CmpOp::Eq, CmpOp::Ne];
+    for case in 0..3000 {
+        let f = random::fixed(&mut rng);
+        let ty = Type::Fixed(f);
+        let mut b = Builder::new("t");
+        let (ix, iy) = (b.declare_input("x", ty), b.declare_input("y", ty));
+        let (x, y) = (b.input(ix), b.input(iy));
+        let mut bounds = Vec::new();
+        let base = random::raw(&mut rng, ty);
+        let mut chain = b.constant(ty, base);
+        for _ in 0..rng.range(1, 4) {
+            let k = random::raw(&mut rng, ty);
+            bounds.push(k);
+            let kc = b.constant(ty, k);
+            let op = cmps[rng.below(6) as usize];
+            let c = if rng.chance(50) { b.cmp(op, x, kc) } else { b.cmp(op, kc, x) };
+            let arm = match rng.below(3) {
+                0 => kc,
+                1 => y,
+                _ => b.binary(BinaryOp::SubWrap, x, kc),
+            };
+            chain = if rng.chance(70) { b.select(c, arm, chain) } else { b.select(c, chain, arm) };
+        }
+        let op = ops[case % ops.len()];
+        let r = if case % 2 == 0 { b.binary(op, x, chain) } else { b.binary(op, chain, x) };
+        b.output("r", r);
+        let p = b.finish();
+        let q = expose_all(&p);
+        let rs = ranges::ranges(&p);
+        let mut xs: Vec<i64> =
+            bounds.iter().flat_map(|&k| (-2..=2).map(move |d| k + d)).filter(|&v| f.contains(v)).collect();
+        xs.extend((0..20).map(|_| random::raw(&mut rng, ty)));
+        let ys: Vec<i64> = xs.iter().map(|_| random::raw(&mut rng, ty)).collect();
+        let out = run(&q, &[], &[xs.clone(), ys], xs.len());
+        for (i, col) in out.columns.iter().enumerate() {
+            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
+                panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
+            }
+        }
+    }
+    // A four-entry table's position within its segment, in s15.16.
+    let mut b = Builder::new("table");
+    let ty = Type::Fixed(tcir::Fixed::DEFAULT);
+    let ix = b.declare_input("x", ty);
+    let x = b.input(ix);
+    let entries: Vec<_> = (0..4).map(|i| b.constant(ty, i << 16)).collect();
+    let v = b.table(x, &entries);
+    b.output("v", v);
+    let p = b.finish();
+    let rs = ranges::ranges(&p);
+    let t = p
+        .insts
+        .iter()
+        .enumerate()
+        .find(|(_, inst)| matches!(inst.op, tcir::ir::Op::Binary(BinaryOp::Sub, ..)))
+        .map(|(i, _)| i)
+        .expect("the position minus the segment's index");
+    assert_eq!(rs[t], ranges::Range::new(0, 1 << 16), "{p}");
+}

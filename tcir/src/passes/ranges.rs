@@ -171,7 +171,90 @@ pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range
     if let Op::Select(c, a, b) = *op {
         return select_range(program, ranges, c, a, b, &[], ARM_DEPTH);
     }
-    range_with(program, &|v| ranges[v.index()], op, ty)
+    let r = range_with(program, &|v| ranges[v.index()], op, ty);
+    match split_range(program, ranges, op, ty) {
+        Some(cases) => r.meet(cases).unwrap_or(r),
+        None => r,
+    }
+}
+
+/// How many nested selects [`split_range`] splits on.
+const SPLIT_DEPTH: u32 = 16;
+
+/// The range of a binary operation one of whose operands is a select on a comparison of the
+/// other, `x − select(x ≥ 3, 3, select(x ≥ 2, 2, …))` (the position within a table's
+/// segment): the union, over the cases the selects' conditions make, of the operation's
+/// range where each case holds. Operand by operand, intervals lose that the select follows
+/// `x` (that difference would lie in [−3, 4], not [0, 1]). `None` where no operand is such
+/// a select.
+fn split_range(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<Range> {
+    let Op::Binary(_, a, b) = *op else { return None };
+    let on = |c: Value, x: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == x || q == x);
+    let (sel, other) = [(b, a), (a, b)]
+        .into_iter()
+        .find(|&(s, o)| s != o && matches!(program.insts[s.index()].op, Op::Select(c, ..) if on(c, o)))?;
+    split_cases(program, ranges, op, ty, (sel, other), sel, &[], SPLIT_DEPTH)
+}
+
+/// [`split_range`] for the case `facts` describe, where the select operand `pair.0` has
+/// the value of `arm` there; `None` where the case is impossible.
+#[allow(clippy::too_many_arguments)]
+fn split_cases(
+    program: &Program,
+    ranges: &[Range],
+    op: &Op,
+    ty: Type,
+    pair: (Value, Value),
+    arm: Value,
+    facts: &[(Value, Range)],
+    depth: u32,
+) -> Option<Range> {
+    let (sel, other) = pair;
+    let on = |c: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == other || q == other);
+    match program.insts[arm.index()].op {
+        Op::Select(c, t, f) if depth > 0 && on(c) => {
+            let mut out: Option<Range> = None;
+            for (next, holds) in [(t, true), (f, false)] {
+                let mut known = facts.to_vec();
+                facts_of(program, ranges, c, holds, ARM_DEPTH, &mut known);
+                if !feasible(ranges, &known) {
+                    continue;
+                }
+                if let Some(r) = split_cases(program, ranges, op, ty, pair, next, &known, depth - 1) {
+                    out = Some(out.map_or(r, |o| o.union(r)));
+                }
+            }
+            out
+        }
+        _ => {
+            let (ro, ra) = (
+                under(program, ranges, other, facts, ARM_DEPTH),
+                under(program, ranges, arm, facts, ARM_DEPTH),
+            );
+            Some(range_with(
+                program,
+                &|v| {
+                    if v == sel {
+                        ra
+                    } else if v == other {
+                        ro
+                    } else {
+                        ranges[v.index()]
+                    }
+                },
+                op,
+                ty,
+            ))
+        }
+    }
+}
+
+/// Whether the facts can all hold: each meets its value's range and the other facts about
+/// that value.
+fn feasible(ranges: &[Range], facts: &[(Value, Range)]) -> bool {
+    facts.iter().enumerate().all(|(i, &(v, r))| {
+        r.meet(ranges[v.index()]).is_some() && facts[..i].iter().all(|&(w, q)| w != v || r.meet(q).is_some())
+    })
 }
 
 /// How many operands deep a select's arms are analysed again under its condition.
