@@ -164,6 +164,24 @@ end
     assert_eq!(run(&o, &[], &cols, xs.len()), run(&p, &[], &cols, xs.len()));
 }
 
+/// Checks that every value of `p` (inputs `x` and `y` of format `f`) lies in its range,
+/// with `x` at and next to each of `bounds` and at random values, `y` random.
+fn ranges_hold_near(case: usize, p: &tcir::Program, bounds: &[i64], f: tcir::Fixed, rng: &mut Rng) {
+    let ty = tcir::Type::Fixed(f);
+    let q = expose_all(p);
+    let rs = ranges::ranges(p);
+    let mut xs: Vec<i64> =
+        bounds.iter().flat_map(|&k| (-2..=2).map(move |d| k + d)).filter(|&v| f.contains(v)).collect();
+    xs.extend((0..20).map(|_| random::raw(rng, ty)));
+    let ys: Vec<i64> = xs.iter().map(|_| random::raw(rng, ty)).collect();
+    let out = run(&q, &[], &[xs.clone(), ys], xs.len());
+    for (i, col) in out.columns.iter().enumerate() {
+        if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
+            panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
+        }
+    }
+}
+
 /// A select's arms are bounded by its condition: on values at and next to the compared
 /// bound, for every comparison and both operand orders, each arm's range (and what is
 /// computed from a selected value) still holds every value the interpreter computes.
@@ -192,18 +210,7 @@ fn ranges_under_a_select_condition_hold_at_its_edges() {
         for (name, v) in [("yes", yes), ("no", no), ("arm", arm), ("nested", nested)] {
             b.output(name, v);
         }
-        let p = b.finish();
-        let q = expose_all(&p);
-        let rs = ranges::ranges(&p);
-        let mut xs: Vec<i64> = (-2..=2).map(|d| k + d).filter(|&v| f.contains(v)).collect();
-        xs.extend((0..20).map(|_| random::raw(&mut rng, ty)));
-        let ys: Vec<i64> = xs.iter().map(|_| random::raw(&mut rng, ty)).collect();
-        let out = run(&q, &[], &[xs.clone(), ys], xs.len());
-        for (i, col) in out.columns.iter().enumerate() {
-            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
-                panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
-            }
-        }
+        ranges_hold_near(case, &b.finish(), &[k], f, &mut rng);
     }
 }
 
@@ -252,19 +259,7 @@ fn ranges_split_on_selects_of_the_other_operand_hold() {
         let op = ops[case % ops.len()];
         let r = if case % 2 == 0 { b.binary(op, x, chain) } else { b.binary(op, chain, x) };
         b.output("r", r);
-        let p = b.finish();
-        let q = expose_all(&p);
-        let rs = ranges::ranges(&p);
-        let mut xs: Vec<i64> =
-            bounds.iter().flat_map(|&k| (-2..=2).map(move |d| k + d)).filter(|&v| f.contains(v)).collect();
-        xs.extend((0..20).map(|_| random::raw(&mut rng, ty)));
-        let ys: Vec<i64> = xs.iter().map(|_| random::raw(&mut rng, ty)).collect();
-        let out = run(&q, &[], &[xs.clone(), ys], xs.len());
-        for (i, col) in out.columns.iter().enumerate() {
-            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
-                panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
-            }
-        }
+        ranges_hold_near(case, &b.finish(), &bounds, f, &mut rng);
     }
     // A four-entry table's position within its segment, in s15.16.
     let mut b = Builder::new("table");
