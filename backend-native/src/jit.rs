@@ -70,39 +70,43 @@ pub(crate) fn compile(
         return Ok((code, listing));
     }
     // Code size grows about linearly with the groups, so the first kernel's size predicts
-    // how many fit: over budget, compile again with fewer (and again, if need be); within
-    // it, with as many more as are predicted to fit, kept if they do.
+    // how many fit: over budget, compile again with as many as are predicted to fit (and
+    // again, if need be); within it, with as many more as are predicted to fit, kept if
+    // they do (else the counts between are tried).
     let budget = crate::CODE_BUDGET;
     // The fewest groups known to be over budget.
     let mut over = crate::MAX_GROUPS + 1;
     loop {
         if size > budget && groups > 1 {
             over = groups;
-            groups = (groups * budget / size.max(1)).clamp(1, groups - 1);
+            groups = (1..groups).rev().find(|&g| predicted_size(size, over, g) <= budget).unwrap_or(1);
             (code, listing, size) = compile_groups(program, tier, groups, disassemble)?;
             continue;
         }
         let more = (groups + 1..over).take_while(|&g| predicted_size(size, groups, g) <= budget).last();
-        if let Some(more) = more {
-            let more = compile_groups(program, tier, more, disassemble)?;
-            if more.2 <= budget {
-                (code, listing) = (more.0, more.1);
-            }
+        let Some(more) = more else { return Ok((code, listing)) };
+        let compiled = compile_groups(program, tier, more, disassemble)?;
+        if compiled.2 <= budget {
+            (code, listing, size) = compiled;
+            groups = more;
+        } else {
+            // Grown faster than predicted: the counts between may still fit.
+            over = more;
         }
-        return Ok((code, listing));
     }
 }
 
-/// The machine code's size with `to` groups, from its size with `from`: linear in the
-/// groups, plus 4% for each group added, as more values live at once spill more (on the
-/// stdlib one more group took 3–11% more than linear). A prediction that fits is compiled
-/// and kept only if it does.
+/// The loop code's size with `to` groups, from its size with `from`: linear in the groups,
+/// plus 4% for each group added (minus 4% for each removed), as more values live at once
+/// spill more (on the stdlib one more group took 3–17% more than linear). A prediction
+/// that fits is compiled and kept only if it does.
 fn predicted_size(size: usize, from: usize, to: usize) -> usize {
     size * to * (25 + to - from) / (25 * from)
 }
 
 /// Compiles `program` with `groups` groups of four pixels per iteration; returns the code,
-/// its listing where asked for, and its size in bytes.
+/// its listing where asked for, and the size in bytes of its code after the entry block
+/// (the loop, which the code budget bounds).
 fn compile_groups(
     program: &Program,
     tier: crate::Tier,
@@ -122,6 +126,8 @@ fn compile_groups(
         flags.set("regalloc_algorithm", "single_pass").map_err(err)?;
     }
     flags.set("is_pic", "false").map_err(err)?;
+    // Block offsets, to measure the loop's code apart from the entry block's.
+    flags.set("machine_code_cfg_info", "true").map_err(err)?;
     // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
     // keep it, to catch a malformed lowering at its source.
     flags.set("enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" }).map_err(err)?;
@@ -182,7 +188,12 @@ fn compile_groups(
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
     let listing = ctx.compiled_code().and_then(|c| c.vcode.clone()).filter(|_| disassemble);
-    let size = ctx.compiled_code().map_or(0, |c| c.code_buffer().len());
+    // The loop's size: everything after the entry block, which runs once per call (loading
+    // the parameters, computing uniform values and thresholds) and is emitted first.
+    let size = ctx.compiled_code().map_or(0, |c| {
+        let entry = c.bb_starts.get(1).copied().unwrap_or(0) as usize;
+        c.code_buffer().len() - entry
+    });
     module.clear_context(&mut ctx);
     module.finalize_definitions().map_err(err)?;
     let code = module.get_finalized_function(id);
@@ -221,10 +232,16 @@ mod tests {
     fn predicted_sizes_grow_faster_than_the_groups() {
         assert_eq!(predicted_size(30_000, 3, 3), 30_000);
         assert_eq!(predicted_size(20_000, 1, 2), 41_600);
-        // Sizes measured on the stdlib: brick's three groups took 49,064 bytes, four 68,002;
-        // fire's six 52,984, seven 64,213. The first is not worth compiling, the second is.
-        assert!(predicted_size(49_064, 3, 4) > crate::CODE_BUDGET);
-        assert!(predicted_size(52_984, 6, 7) <= crate::CODE_BUDGET);
-        assert!(predicted_size(52_984, 6, 7) >= 64_213 * 99 / 100);
+        // Loop sizes measured on the stdlib: brick's three groups took 46,682 bytes, four
+        // 65,720; fire's six 50,797, seven 61,777; wood's three 42,321, four 58,442. Only
+        // wood's fourth group fits, and only it is worth compiling.
+        assert!(predicted_size(46_682, 3, 4) > crate::CODE_BUDGET);
+        assert!(predicted_size(50_797, 6, 7) > crate::CODE_BUDGET);
+        assert!(predicted_size(42_321, 3, 4) <= crate::CODE_BUDGET);
+        assert!(predicted_size(42_321, 3, 4) >= 58_442 * 99 / 100);
+        // Julia's five groups took 105,893 bytes, three 54,977: from five, three are the most
+        // predicted to fit, and they do.
+        assert!(predicted_size(105_893, 5, 4) > crate::CODE_BUDGET);
+        assert!(predicted_size(105_893, 5, 3) <= crate::CODE_BUDGET);
     }
 }

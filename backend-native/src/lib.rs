@@ -115,16 +115,22 @@ impl Tier {
 /// with four, the exception).
 pub(crate) const MAX_GROUPS: usize = 8;
 
-/// Bytes of machine code an optimized kernel may take. Measured on the stdlib, kernels of
-/// more than about 64 KiB ran 12–53% slower than the same texture with fewer groups (as if
+/// Bytes of machine code an optimized kernel's loop may take (the entry block, which runs
+/// once per call, is not counted: 1–9 KiB on the stdlib, most of it parameters, uniform
+/// values and saturation thresholds). Measured on the stdlib, kernels of more than about
+/// 64 KiB in all ran 12–53% slower than the same texture with fewer groups (as if
 /// instruction fetch no longer kept up with the loop); below it, more groups were mostly
-/// faster. An optimized kernel over budget is compiled again with fewer groups, one well
-/// within it with as many more as its size predicts will fit.
-pub(crate) const CODE_BUDGET: usize = 64 * 1024;
+/// faster, and loops of 58–59 KiB (wood's four groups, marble's and road's three) as fast
+/// as or faster than one group fewer. An optimized kernel over budget is compiled again
+/// with fewer groups, one well within it with as many more as its size predicts will fit.
+pub(crate) const CODE_BUDGET: usize = 60 * 1024;
 
-/// Bytes of machine code an IR instruction takes in one group, typically (23–40 on the
-/// stdlib): the first guess at the groups, which the code's size then corrects.
-const BYTES_PER_INST: usize = 30;
+/// Bytes of loop code an IR instruction takes in one group, typically (18–37 on the
+/// stdlib, most 21–26): the first guess at the groups, which the code's size then
+/// corrects. At the high end, so that a second compilation is usually of more groups,
+/// not after an oversized first one (with 23, clouds, fire and julia first compiled a
+/// group too many, and the stdlib's optimized tiers took 6% longer in all).
+const BYTES_PER_INST: usize = 26;
 
 /// Compiles a program with the default [`Options`].
 pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
