@@ -178,8 +178,9 @@ pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range
     }
 }
 
-/// How many nested selects [`split_range`] splits on.
-const SPLIT_DEPTH: u32 = 16;
+/// How many selects [`split_range`] splits on at most, in all: a chain of 16 (a table of
+/// 17 entries), or fewer where arms branch again.
+const SPLITS: u32 = 16;
 
 /// The range of a binary operation one of whose operands is a select on a comparison of the
 /// other, `x − select(x ≥ 3, 3, select(x ≥ 2, 2, …))` (the position within a table's
@@ -193,11 +194,13 @@ fn split_range(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option
     let (sel, other) = [(b, a), (a, b)]
         .into_iter()
         .find(|&(s, o)| s != o && matches!(program.insts[s.index()].op, Op::Select(c, ..) if on(c, o)))?;
-    split_cases(program, ranges, op, ty, (sel, other), sel, &[], SPLIT_DEPTH)
+    let mut splits = SPLITS;
+    split_cases(program, ranges, op, ty, (sel, other), sel, &[], &mut splits)
 }
 
 /// [`split_range`] for the case `facts` describe, where the select operand `pair.0` has
-/// the value of `arm` there; `None` where the case is impossible.
+/// the value of `arm` there, splitting on at most `splits` more selects; `None` where the
+/// case is impossible.
 #[allow(clippy::too_many_arguments)]
 fn split_cases(
     program: &Program,
@@ -207,12 +210,13 @@ fn split_cases(
     pair: (Value, Value),
     arm: Value,
     facts: &[(Value, Range)],
-    depth: u32,
+    splits: &mut u32,
 ) -> Option<Range> {
     let (sel, other) = pair;
     let on = |c: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == other || q == other);
     match program.insts[arm.index()].op {
-        Op::Select(c, t, f) if depth > 0 && on(c) => {
+        Op::Select(c, t, f) if *splits > 0 && on(c) => {
+            *splits -= 1;
             let mut out: Option<Range> = None;
             for (next, holds) in [(t, true), (f, false)] {
                 let mut known = facts.to_vec();
@@ -220,7 +224,7 @@ fn split_cases(
                 if !feasible(ranges, &known) {
                     continue;
                 }
-                if let Some(r) = split_cases(program, ranges, op, ty, pair, next, &known, depth - 1) {
+                if let Some(r) = split_cases(program, ranges, op, ty, pair, next, &known, splits) {
                     out = Some(out.map_or(r, |o| o.union(r)));
                 }
             }
