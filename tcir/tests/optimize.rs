@@ -280,3 +280,64 @@ fn ranges_split_on_selects_of_the_other_operand_hold() {
         .expect("the position minus the segment's index");
     assert_eq!(rs[t], ranges::Range::new(0, 1 << 16), "{p}");
 }
+
+/// A linear interpolation `a + t·(b − a)` with a weight `t` in [0, 1] lies between `a` and
+/// `b` even where `b − a` saturates, so its sum cannot overflow: on random formats, every
+/// form of the difference, product and sum (saturating or wrapping, either operand order)
+/// and end values at the type's limits, the ranges hold, and the optimized program (which
+/// wraps the sum) computes the same bits.
+#[test]
+fn interpolations_between_two_values_stay_between_them() {
+    use tcir::ir::Builder;
+    use tcir::{BinaryOp, Type};
+    let mut rng = Rng::new(0x1e49);
+    let mut wrapped = 0;
+    for case in 0..3000 {
+        let f = random::fixed(&mut rng);
+        let ft = random::fixed(&mut rng);
+        let (ty, tt) = (Type::Fixed(f), Type::Fixed(ft));
+        let mut b = Builder::new("lerp");
+        let (ia, ib, it) = (b.declare_input("a", ty), b.declare_input("b", ty), b.declare_input("t", tt));
+        let (a, e, t) = (b.input(ia), b.input(ib), b.input(it));
+        // t clamped to [0, 1] where 1 is representable, else all of a fraction's range; in
+        // every sixth case to [0, 2], where the sum can overflow and must saturate.
+        let one = if case % 6 == 5 { 2 * ft.one_raw() } else { ft.one_raw() }.min(ft.max_raw());
+        let (zero_t, one_t) = (b.constant(tt, 0.max(ft.min_raw())), b.constant(tt, one));
+        let t = b.binary(BinaryOp::Max, t, zero_t);
+        let t = b.binary(BinaryOp::Min, t, one_t);
+        let sub = if case % 3 == 0 { BinaryOp::SubWrap } else { BinaryOp::Sub };
+        let d = b.binary(sub, e, a);
+        let mul = if case % 2 == 0 { BinaryOp::MulWrap } else { BinaryOp::Mul };
+        let p = if case % 4 < 2 { b.binary_to(mul, d, t, ty) } else { b.binary_to(mul, t, d, ty) };
+        let add = if case % 5 == 0 { BinaryOp::AddWrap } else { BinaryOp::Add };
+        let s = if case % 7 < 4 { b.binary(add, a, p) } else { b.binary(add, p, a) };
+        b.output("s", s);
+        let prog = b.finish();
+        let o = optimize(&prog);
+        if o.to_string().contains("add.wrap") && add == BinaryOp::Add {
+            wrapped += 1;
+        }
+        let edge = |rng: &mut Rng, ty: Type| match rng.below(4) {
+            0 => ty.min_raw(),
+            1 => ty.max_raw(),
+            _ => random::raw(rng, ty),
+        };
+        let len = 40;
+        let cols: Vec<Vec<i64>> = vec![
+            (0..len).map(|_| edge(&mut rng, ty)).collect(),
+            (0..len).map(|_| edge(&mut rng, ty)).collect(),
+            (0..len).map(|_| edge(&mut rng, tt)).collect(),
+        ];
+        assert_eq!(run(&o, &[], &cols, len), run(&prog, &[], &cols, len), "case {case}\n{prog}\n{o}");
+        let q = expose_all(&prog);
+        let rs = ranges::ranges(&prog);
+        let out = run(&q, &[], &cols, len);
+        for (i, col) in out.columns.iter().enumerate() {
+            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
+                panic!("case {case}: v{i} = {v} is outside {:?}\n{prog}", rs[i]);
+            }
+        }
+    }
+    // The rule applies in most cases (it needs the difference exact or saturating).
+    assert!(wrapped > 1000, "{wrapped} of the saturating sums wrapped");
+}

@@ -110,7 +110,11 @@ fn exact_with(program: &Program, r: &dyn Fn(Value) -> Range, op: &Op, ty: Type) 
     let tr = ty.fixed()?;
     Some(match *op {
         Op::Binary(BinaryOp::Add | BinaryOp::AddWrap, a, b) => {
-            Range::new(r(a).lo + r(b).lo, r(a).hi + r(b).hi)
+            let sum = Range::new(r(a).lo + r(b).lo, r(a).hi + r(b).hi);
+            match lerp_end(program, r, a, b).or_else(|| lerp_end(program, r, b, a)) {
+                Some(end) => sum.meet(r(a).union(r(end))).unwrap_or(sum),
+                None => sum,
+            }
         }
         Op::Binary(BinaryOp::Sub | BinaryOp::SubWrap, a, b) => {
             Range::new(r(a).lo - r(b).hi, r(a).hi - r(b).lo)
@@ -126,6 +130,29 @@ fn exact_with(program: &Program, r: &dyn Fn(Value) -> Range, op: &Op, ty: Type) 
         }
         _ => return None,
     })
+}
+
+/// Where `a + p` is a linear interpolation `a + t·(b − a)`, `b`: with `p` the product of
+/// `d = b − a` (saturating, or wrapping where it fits) by a weight `t` in [0, 1] rounded
+/// to `d`'s format, all in one type. Then `p` lies between 0 and `d`, and the sum between
+/// `a` and `a + d`, which is `b`, or nearer `a` where `d` saturated: between `a` and `b`.
+fn lerp_end(program: &Program, r: &dyn Fn(Value) -> Range, a: Value, p: Value) -> Option<Value> {
+    let ty = program.ty(a);
+    let Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, x, y) = program.insts[p.index()].op else {
+        return None;
+    };
+    let weight = |t: Value| {
+        let f = program.ty(t).fixed()?;
+        r(t).within(Range::new(0, f.one_raw() as i128)).then_some(())
+    };
+    let (d, t) = if weight(y).is_some() { (x, y) } else { (y, x) };
+    weight(t)?;
+    let Op::Binary(sub @ (BinaryOp::Sub | BinaryOp::SubWrap), b, a2) = program.insts[d.index()].op else {
+        return None;
+    };
+    let exact_d = sub == BinaryOp::Sub
+        || r(b).lo - r(a2).hi >= Range::of_type(ty).lo && r(b).hi - r(a2).lo <= Range::of_type(ty).hi;
+    (a2 == a && exact_d && [b, d, p].iter().all(|&v| program.ty(v) == ty)).then_some(b)
 }
 
 /// Whether the exact result of `op` always lies in `ty` (see [`exact`]): then saturation
