@@ -44,6 +44,13 @@ fn optimized_programs_compute_the_same_bits() {
     assert!(removed * 10 > total, "removed only {removed} of {total} instructions");
 }
 
+/// A program given as text, and its optimized form.
+fn parse_and_optimize(source: &str) -> (Program, Program) {
+    let p = text::parse(source).expect("a valid program");
+    let o = optimize(&p);
+    (p, o)
+}
+
 /// Every value of `p` made an output, so the interpreter shows all of them.
 fn expose_all(p: &Program) -> Program {
     let mut q = p.clone();
@@ -85,7 +92,7 @@ fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
 
 #[test]
 fn folding_value_numbering_and_ranges_on_a_small_program() {
-    let p = text::parse(
+    let (_, o) = parse_and_optimize(
         "program p
     input x: s15.16
     v0: s15.16 = input x
@@ -105,9 +112,7 @@ fn folding_value_numbering_and_ranges_on_a_small_program() {
     output y = v13
 end
 ",
-    )
-    .unwrap();
-    let o = optimize(&p);
+    );
     // frac(x) twice is one value; its square lies in [0, 1) so the product cannot saturate
     // and needs no clamp at 2.0; the sum lies in [0, 2) so it cannot saturate or be negative;
     // `* 1.0` is the value itself.
@@ -128,7 +133,7 @@ end
 /// reads it simplifies in turn (a colour table's product by a zero weight, added to a sum).
 #[test]
 fn a_value_pinned_by_its_ranges_is_a_constant() {
-    let p = text::parse(
+    let (p, o) = parse_and_optimize(
         "program p
     input x: s15.16
     input y: s15.16
@@ -146,9 +151,7 @@ fn a_value_pinned_by_its_ranges_is_a_constant() {
     output y = v10
 end
 ",
-    )
-    .unwrap();
-    let o = optimize(&p);
+    );
     // (y & 2^-16) >> 1 is always 0, so is the product by it; max(x, 0) then min with 0 is 0.
     insta::assert_snapshot!(text::print(&o), @"
     program p
@@ -168,13 +171,18 @@ end
 /// with `x` at and next to each of `bounds` and at random values, `y` random.
 fn ranges_hold_near(case: usize, p: &tcir::Program, bounds: &[i64], f: tcir::Fixed, rng: &mut Rng) {
     let ty = tcir::Type::Fixed(f);
-    let q = expose_all(p);
-    let rs = ranges::ranges(p);
     let mut xs: Vec<i64> =
         bounds.iter().flat_map(|&k| (-2..=2).map(move |d| k + d)).filter(|&v| f.contains(v)).collect();
     xs.extend((0..20).map(|_| random::raw(rng, ty)));
     let ys: Vec<i64> = xs.iter().map(|_| random::raw(rng, ty)).collect();
-    let out = run(&q, &[], &[xs.clone(), ys], xs.len());
+    let len = xs.len();
+    ranges_hold(case, p, &[xs, ys], len);
+}
+
+/// Checks that every value of `p` lies in its range on the input columns `cols`.
+fn ranges_hold(case: usize, p: &tcir::Program, cols: &[Vec<i64>], len: usize) {
+    let rs = ranges::ranges(p);
+    let out = run(&expose_all(p), &[], cols, len);
     for (i, col) in out.columns.iter().enumerate() {
         if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
             panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
@@ -329,14 +337,7 @@ fn interpolations_between_two_values_stay_between_them() {
             (0..len).map(|_| edge(&mut rng, tt)).collect(),
         ];
         assert_eq!(run(&o, &[], &cols, len), run(&prog, &[], &cols, len), "case {case}\n{prog}\n{o}");
-        let q = expose_all(&prog);
-        let rs = ranges::ranges(&prog);
-        let out = run(&q, &[], &cols, len);
-        for (i, col) in out.columns.iter().enumerate() {
-            if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
-                panic!("case {case}: v{i} = {v} is outside {:?}\n{prog}", rs[i]);
-            }
-        }
+        ranges_hold(case, &prog, &cols, len);
     }
     // The rule applies in most cases (it needs the difference exact or saturating).
     assert!(wrapped > 1000, "{wrapped} of the saturating sums wrapped");
