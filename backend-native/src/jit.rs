@@ -106,7 +106,8 @@ fn predicted_size(size: usize, from: usize, to: usize) -> usize {
 
 /// Compiles `program` with `groups` groups of four pixels per iteration; returns the code,
 /// its listing where asked for, and the size in bytes of its code after the entry block
-/// (the loop, which the code budget bounds).
+/// (the loop, which the code budget bounds; the whole code at the quick tier, which does
+/// not weigh it).
 fn compile_groups(
     program: &Program,
     tier: crate::Tier,
@@ -126,8 +127,11 @@ fn compile_groups(
         flags.set("regalloc_algorithm", "single_pass").map_err(err)?;
     }
     flags.set("is_pic", "false").map_err(err)?;
-    // Block offsets, to measure the loop's code apart from the entry block's.
-    flags.set("machine_code_cfg_info", "true").map_err(err)?;
+    if tier == crate::Tier::Optimized {
+        // Block offsets, to measure the loop's code apart from the entry block's (only the
+        // optimized tier weighs its size against the code budget).
+        flags.set("machine_code_cfg_info", "true").map_err(err)?;
+    }
     // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
     // keep it, to catch a malformed lowering at its source.
     flags.set("enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" }).map_err(err)?;
