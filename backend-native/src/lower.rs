@@ -945,13 +945,13 @@ impl Lowering<'_, '_> {
             .map(|&high| {
                 let n = self.widen(x, ta, high);
                 let n = if e > 0 { self.b.ins().ishl_imm_u(n, e) } else { n };
+                // A zero divisor divides by 1 instead: where the range allows zero, its
+                // result is the definition's (`by_zero`, below); where it does not, a lane
+                // whose value a jump left unspecified (`skips::Known::Any`) may still hold
+                // zero, and `idiv` must not trap on it.
                 let d = self.widen(y, tb, high);
-                let d = if maybe_zero {
-                    let dz = self.b.ins().icmp(IntCC::Equal, d, zero);
-                    self.b.ins().bitselect(dz, one, d)
-                } else {
-                    d
-                };
+                let dz = self.b.ins().icmp(IntCC::Equal, d, zero);
+                let d = self.b.ins().bitselect(dz, one, d);
                 let negative = self.b.ins().icmp(IntCC::SignedLessThan, d, zero);
                 let sign = self.b.ins().bor(negative, one);
                 let adjust = self.b.ins().isub(sign, d);
@@ -1740,6 +1740,8 @@ pub(crate) fn build(
                         let raw = if program.ty(v) == Type::Bool { -raw } else { raw };
                         l.splat(raw)
                     }
+                    // Nothing past the landing depends on it here: zero will do.
+                    Some(skips::Known::Any) => l.splat(0),
                 };
                 args.push(value.into());
             }

@@ -34,6 +34,11 @@ fn with_jump(p: &Program, skip: &skips::Skip, varying: &[bool], inputs: &[i64], 
         out[v.index()] = Some(match known {
             Known::Value(x) => out[x.index()].expect("known values are computed before the condition"),
             Known::Const(raw) => raw,
+            // Any value will do: an extreme one, to catch a reader that does depend on it.
+            Known::Any => match p.ty(v) {
+                Type::Bool => 1,
+                Type::Fixed(f) => f.min_raw(),
+            },
         });
     }
     eval_from(p, &mut out, skip.resume, n, inputs, params);
@@ -45,7 +50,7 @@ fn with_jump(p: &Program, skip: &skips::Skip, varying: &[bool], inputs: &[i64], 
 
 #[test]
 fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
-    let (mut tried, mut jumped, mut long) = (0, 0, 0);
+    let (mut tried, mut jumped, mut long, mut carried_any) = (0, 0, 0, 0);
     for seed in 0..6000 {
         let mut rng = Rng::new(seed ^ 0x5c19);
         let p =
@@ -71,6 +76,9 @@ fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
                 if skip.skipped >= 8 {
                     long += 1;
                 }
+                if skip.carried.iter().any(|c| c.1 == Known::Any) {
+                    carried_any += 1;
+                }
                 for px in 0..len {
                     let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
                     let mut all = vec![None; p.insts.len()];
@@ -87,6 +95,9 @@ fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
     }
     // The random programs give the analysis real work: most conditions allow some jump.
     assert!(jumped * 2 > tried && long * 10 > tried, "{jumped} jumps, {long} long, of {tried} tries");
+    // And jumps over select arms that the condition decides against, which carry them as
+    // any value.
+    assert!(carried_any * 50 > tried, "{carried_any} jumps carry any value, of {tried} tries");
 }
 
 /// A Julia-like loop: an orbit that stops changing once it escapes, and counts its steps.

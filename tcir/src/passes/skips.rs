@@ -15,7 +15,12 @@
 //! are computed by [`crate::semantics`]. Each rewrite is an identity wherever the
 //! assumption holds, so a value so reduced has, on every pixel of the group, exactly the
 //! bits it would have had; the jump lands at the first instruction from which every value
-//! still needed is known that way. Values that depend on no input (uniform ones) are
+//! still needed is known that way. A value nothing needs under the assumption (the arm of
+//! a select that the condition decides against, and what only it reads) is known to be
+//! [`Known::Any`]: the jump may carry any value of its type for it, since whatever reads it
+//! from the landing on computes the same result whatever it holds. A backend must then
+//! compute safely on arbitrary values there (no trap on a zero divisor that the ranges
+//! ruled out). Values that depend on no input (uniform ones) are
 //! computed once, before any pixel, and inputs are read wherever they are needed, so
 //! neither is ever skipped: both count as known before any condition.
 
@@ -30,6 +35,9 @@ pub enum Known {
     Value(Value),
     /// This raw value of the skipped value's type.
     Const(i64),
+    /// Any value of its type: where the condition holds, nothing the jump lands on reads it
+    /// in a way that matters (the arm of a select the condition decides against).
+    Any,
 }
 
 /// A jump over part of a program, taken where `cond` is `when` on every pixel of a group.
@@ -96,9 +104,16 @@ impl<'a> Analysis<'a> {
         let n = self.program.insts.len();
         let c = cond.index();
         let mut known: Vec<Option<Known>> = vec![None; n];
+        for q in c + 1..n {
+            if self.computed(q) {
+                known[q] = self.reduce(&known, cond, when, q);
+            }
+        }
+        let needed = self.needed(&known, cond, when);
         let mut resume = c + 1;
         // The last reader of any value past `cond` that must still be computed: a jump may
-        // land only beyond it.
+        // land only beyond it. A value nothing needs there blocks nothing: the jump carries
+        // it as any value.
         let mut blocked = 0;
         for q in c + 1..=n {
             if blocked < q {
@@ -107,10 +122,11 @@ impl<'a> Analysis<'a> {
             if q == n || blocked >= n {
                 break;
             }
-            if self.computed(q) {
-                known[q] = self.reduce(&known, cond, when, q);
-                if known[q].is_none() {
+            if self.computed(q) && known[q].is_none() {
+                if needed[q] {
                     blocked = blocked.max(self.last_use[q]);
+                } else {
+                    known[q] = Some(Known::Any);
                 }
             }
         }
@@ -120,6 +136,49 @@ impl<'a> Analysis<'a> {
             .collect();
         let skipped = (c + 1..resume).filter(|&v| self.computed(v)).count();
         Skip { cond, when, resume, carried, skipped }
+    }
+
+    /// Which values past `cond` the outputs need where it is `when`: an output needs its
+    /// value, a needed instruction that must be computed needs its operands, and a select
+    /// whose condition the assumption decides needs only the arm it picks. A value `known`
+    /// is needed by nothing through it: whatever its operands hold, it computes what it
+    /// is known to equal (each reduction is an identity whatever the unknown operands are).
+    fn needed(&self, known: &[Option<Known>], cond: Value, when: bool) -> Vec<bool> {
+        let p = self.program;
+        let c = cond.index();
+        let mut needed = vec![false; p.insts.len()];
+        for o in &p.outputs {
+            needed[o.value.index()] = true;
+        }
+        let decided = |x: Value| -> Option<bool> {
+            if x == cond {
+                Some(when)
+            } else if let Op::Const(raw) = p.insts[x.index()].op {
+                Some(raw != 0)
+            } else {
+                match known[x.index()] {
+                    Some(Known::Const(raw)) if x.index() > c => Some(raw != 0),
+                    _ => None,
+                }
+            }
+        };
+        for q in (c + 1..p.insts.len()).rev() {
+            if !needed[q] || !self.computed(q) || known[q].is_some() {
+                continue;
+            }
+            match p.insts[q].op {
+                Op::Select(s, a, b) if decided(s).is_some() => {
+                    let arm = if decided(s) == Some(true) { a } else { b };
+                    needed[arm.index()] = true;
+                }
+                ref op => {
+                    for a in op.args() {
+                        needed[a.index()] = true;
+                    }
+                }
+            }
+        }
+        needed
     }
 
     /// What instruction `q` equals under the assumption, if that is known.
