@@ -454,12 +454,16 @@ impl Lowerer<'_> {
                     let w = if op == "actable" { self.src(item, 4).map(Some) } else { Some(None) };
                     let (Some(x), Some(w)) = (x, w) else { return };
                     let lits: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
-                    for c in 0..3 {
-                        let entries: Vec<Value> = lits.iter().skip(c).step_by(3).copied().collect();
-                        let v = match w {
-                            Some(w) => self.b.table_filtered(x, w, &entries),
-                            None => self.b.table(x, &entries),
-                        };
+                    let channels: Vec<Vec<Value>> =
+                        (0..3).map(|c| lits.iter().skip(c).step_by(3).copied().collect()).collect();
+                    let values: Vec<Value> = match w {
+                        Some(w) => {
+                            let tables: Vec<&[Value]> = channels.iter().map(|c| c.as_slice()).collect();
+                            self.b.tables_filtered(x, w, &tables)
+                        }
+                        None => channels.iter().map(|entries| self.b.table(x, entries)).collect(),
+                    };
+                    for (c, v) in values.into_iter().enumerate() {
                         let dest = item.operands[c].clone();
                         self.write(item, &dest, v);
                     }

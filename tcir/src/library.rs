@@ -636,36 +636,53 @@ impl Builder {
     /// piecewise quadratic) at the window's ends; a window of no width inside the domain is
     /// the plain lookup.
     pub fn table_filtered(&mut self, x: Value, w: Value, entries: &[Value]) -> Value {
+        self.tables_filtered(x, w, &[entries])[0]
+    }
+
+    /// [`Builder::table_filtered`] of several tables (a colour's channels) at one `x` and
+    /// `w`. The window's test comes after every table's mean and before the plain lookups
+    /// it falls back to, so that where no pixel of a group has a window of no width, a
+    /// backend can jump over all of the lookups at once (`passes::skips`).
+    pub fn tables_filtered(&mut self, x: Value, w: Value, tables: &[&[Value]]) -> Vec<Value> {
         let ty = self.ty(x);
         let f = self.fixed_of(x);
-        let spans = entries.len() - 1;
-        let n = self.int_const(f, spans as i64);
-        // Prefix sums: the integral from 0 to each knot, in knot units.
-        let mut prefix = vec![self.c(ty, 0)];
-        let half = self.real(ty, 0.5);
-        for i in 0..spans {
-            let s = self.binary(BinaryOp::Add, entries[i], entries[i + 1]);
-            let s = self.binary_to(BinaryOp::Mul, s, half, ty);
-            let next = self.binary(BinaryOp::Add, prefix[i], s);
-            prefix.push(next);
-        }
         let w = self.unary(crate::ir::UnaryOp::Abs, w);
-        let wn = self.binary_to(BinaryOp::Mul, w, n, ty);
-        let xn = self.binary_to(BinaryOp::Mul, x, n, ty);
-        let hw = self.shift(ShiftOp::Shr, wn, 1);
-        let a = self.binary(BinaryOp::Sub, xn, hw);
-        let b = self.binary(BinaryOp::Add, a, wn);
-        // The input of a table lies in its domain, so the window is clipped to it.
+        let half = self.real(ty, 0.5);
         let zero = self.c(ty, 0);
-        let a = self.binary(BinaryOp::Max, a, zero);
-        let b = self.binary(BinaryOp::Min, b, n);
-        let ia = self.table_integral(a, entries, &prefix);
-        let ib = self.table_integral(b, entries, &prefix);
-        let area = self.binary(BinaryOp::Sub, ib, ia);
-        let width = self.binary(BinaryOp::Sub, b, a);
-        let mean = self.binary_to(BinaryOp::Div, area, width, ty);
-        let point = self.table(x, entries);
-        let none = self.cmp(CmpOp::Le, width, zero);
-        self.select(none, point, mean)
+        // Each table's mean over the window, and the window's width in its knot units.
+        let mut means = Vec::with_capacity(tables.len());
+        for entries in tables {
+            let spans = entries.len() - 1;
+            let n = self.int_const(f, spans as i64);
+            // Prefix sums: the integral from 0 to each knot, in knot units.
+            let mut prefix = vec![self.c(ty, 0)];
+            for i in 0..spans {
+                let s = self.binary(BinaryOp::Add, entries[i], entries[i + 1]);
+                let s = self.binary_to(BinaryOp::Mul, s, half, ty);
+                let next = self.binary(BinaryOp::Add, prefix[i], s);
+                prefix.push(next);
+            }
+            let wn = self.binary_to(BinaryOp::Mul, w, n, ty);
+            let xn = self.binary_to(BinaryOp::Mul, x, n, ty);
+            let hw = self.shift(ShiftOp::Shr, wn, 1);
+            let a = self.binary(BinaryOp::Sub, xn, hw);
+            let b = self.binary(BinaryOp::Add, a, wn);
+            // The input of a table lies in its domain, so the window is clipped to it.
+            let a = self.binary(BinaryOp::Max, a, zero);
+            let b = self.binary(BinaryOp::Min, b, n);
+            let ia = self.table_integral(a, entries, &prefix);
+            let ib = self.table_integral(b, entries, &prefix);
+            let area = self.binary(BinaryOp::Sub, ib, ia);
+            let width = self.binary(BinaryOp::Sub, b, a);
+            means.push((self.binary_to(BinaryOp::Div, area, width, ty), width));
+        }
+        let nones: Vec<Value> = means.iter().map(|&(_, width)| self.cmp(CmpOp::Le, width, zero)).collect();
+        let points: Vec<Value> = tables.iter().map(|entries| self.table(x, entries)).collect();
+        means
+            .iter()
+            .zip(nones)
+            .zip(points)
+            .map(|((&(mean, _), none), point)| self.select(none, point, mean))
+            .collect()
     }
 }

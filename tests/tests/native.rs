@@ -114,3 +114,52 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
         }
     }
 }
+
+/// An antialiased colour table falls back to plain lookups where its window has no width;
+/// where every window of an iteration has width, the kernel jumps over all three lookups
+/// (what the jump skips is carried as any value, since only the selects the condition
+/// decides against read it). The bits stay the interpreter's where D is nowhere zero (the
+/// jump taken), zero everywhere (never taken), and zero on scattered pixels or runs.
+#[test]
+fn antialiased_tables_jump_over_their_plain_lookups() {
+    for name in ["marble.tc", "wood.tc"] {
+        let p = tcasm_tests::compile_stdlib(name);
+        let surface = tcasm::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
+        let frame = tcasm::render::surface_inputs(&p, &surface);
+        let len = frame[0].len();
+        let d = p.input_id("D").expect("a D input").0 as usize;
+        let mut rng = Rng::new(11);
+        let with_d = |f: &dyn Fn(usize) -> Option<i64>| -> Vec<Vec<i64>> {
+            let mut cols = frame.clone();
+            for (i, v) in cols[d].iter_mut().enumerate() {
+                if let Some(x) = f(i) {
+                    *v = x;
+                }
+            }
+            cols
+        };
+        let scattered: Vec<bool> = (0..len).map(|_| rng.chance(10)).collect();
+        let cases = [
+            with_d(&|_| None),
+            with_d(&|_| Some(0)),
+            with_d(&|i| scattered[i].then_some(0)),
+            with_d(&|i| (i / 40 % 2 == 0).then_some(0)),
+        ];
+        for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
+            let kernel =
+                backend_native::compile_with(&p, backend_native::Options { tier, ..Default::default() })
+                    .expect("compiles");
+            assert_eq!(kernel.jumps(), 1, "{name}, {tier:?}");
+            for cols in &cases {
+                let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+                let params = p.default_params();
+                let want = tcir::interp::run(&p, &params, &refs, len).expect("runs");
+                assert_eq!(
+                    kernel.run_canonical(&params, &refs, len).expect("runs"),
+                    want,
+                    "{name}, {tier:?}"
+                );
+            }
+        }
+    }
+}
