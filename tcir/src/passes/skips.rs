@@ -166,16 +166,14 @@ impl<'a> Analysis<'a> {
             if !needed[q] || !self.computed(q) || known[q].is_some() {
                 continue;
             }
-            match p.insts[q].op {
-                Op::Select(s, a, b) if decided(s).is_some() => {
-                    let arm = if decided(s) == Some(true) { a } else { b };
-                    needed[arm.index()] = true;
-                }
-                ref op => {
-                    for a in op.args() {
-                        needed[a.index()] = true;
-                    }
-                }
+            let op = &p.insts[q].op;
+            let picked = match *op {
+                Op::Select(s, a, b) => decided(s).map(|picks_a| if picks_a { a } else { b }),
+                _ => None,
+            };
+            match picked {
+                Some(arm) => needed[arm.index()] = true,
+                None => op.args().iter().for_each(|a| needed[a.index()] = true),
             }
         }
         needed
