@@ -20,8 +20,8 @@ pub(crate) struct Code {
     /// `unsafe`, since `JITModule` is `Send` but not `Sync`.
     module: std::sync::Mutex<Option<JITModule>>,
     pub(crate) entry: Entry,
-    /// The conditional jumps in the kernel's loop (see `lower::build`).
-    pub(crate) jumps: usize,
+    /// What the kernel's loop tests to go past parts of the program (see `lower::build`).
+    pub(crate) shortcuts: lower::Shortcuts,
 }
 
 /// How to call a kernel: its code and the pixels one iteration of its loop computes.
@@ -187,7 +187,7 @@ fn compile_groups(
         binary: module.declare_func_in_func(binary, &mut ctx.func),
         unary: module.declare_func_in_func(unary, &mut ctx.func),
     };
-    let jumps = lower::build(&mut ctx.func, program, groups, helpers, module.target_config());
+    let shortcuts = lower::build(&mut ctx.func, program, groups, helpers, module.target_config());
     ctx.set_disasm(disassemble);
     let id = module.declare_function("kernel", Linkage::Export, &ctx.func.signature).map_err(err)?;
     module.define_function(id, &mut ctx).map_err(|e| CompileError::Cranelift(format!("{e:?}")))?;
@@ -206,7 +206,11 @@ fn compile_groups(
     // convention), and it stays mapped until `Code` is dropped.
     let func = unsafe { std::mem::transmute::<*const u8, KernelFn>(code) };
     Ok((
-        Code { module: std::sync::Mutex::new(Some(module)), entry: Entry { func, step: 4 * groups }, jumps },
+        Code {
+            module: std::sync::Mutex::new(Some(module)),
+            entry: Entry { func, step: 4 * groups },
+            shortcuts,
+        },
         listing,
         size,
     ))

@@ -178,7 +178,15 @@ impl Kernel {
     /// the program that then changes nothing (`tcir::passes::skips`): an escaped Julia
     /// orbit's remaining iterations.
     pub fn jumps(&self) -> usize {
-        self.code.jumps
+        self.code.shortcuts.jumps
+    }
+
+    /// How many stretches of values that depend on only some of the inputs the kernel's
+    /// loop reuses from its last iteration where those inputs repeat on every pixel of the
+    /// iteration (`tcir::passes::repeats`): along a row of a flat surface, the values of V
+    /// and D.
+    pub fn reuses(&self) -> usize {
+        self.code.shortcuts.reuses
     }
 
     /// Pixels one iteration of the kernel's loop computes: four per group.

@@ -15,13 +15,13 @@ use cranelift_codegen::cursor::{Cursor, FuncCursor};
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{
     types, AbiParam, Block, BlockArg, ConstantData, Endianness, FuncRef, Function, Inst, InstBuilder,
-    MemFlagsData, Signature, Type as ClType, Value as ClValue,
+    MemFlagsData, Signature, StackSlotData, StackSlotKind, Type as ClType, Value as ClValue,
 };
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use std::collections::{BTreeMap, HashMap};
 use tcir::passes::ranges::{self, Range};
-use tcir::passes::skips;
+use tcir::passes::{repeats, skips};
 use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
 
 const V: ClType = types::I32X4;
@@ -31,6 +31,24 @@ const W: ClType = types::I64X2;
 /// The fewest varying instructions a jump must pass over to be worth its check (a test and
 /// a branch per iteration, about four machine instructions).
 const MIN_SKIP: usize = 16;
+
+/// The least weight (see [`weight`]) a stretch of values of some of the inputs must have,
+/// beyond three for each value it keeps, for its reuse to be worth a test of its inputs each
+/// iteration (a compare per input and group, and a branch) and the stores and loads of the
+/// values it keeps.
+const MIN_REUSE: usize = 4;
+
+/// A rough cost of computing an instruction for four pixels, in machine instructions:
+/// products, quotients and roots take several (widening, narrowing, saturation checks),
+/// selects and compares two, the rest one.
+fn weight(op: &Op) -> usize {
+    match op {
+        Op::Binary(BinaryOp::Mul | BinaryOp::Div, ..) | Op::Unary(UnaryOp::Sqrt, _) => 8,
+        Op::Select(..) | Op::Cmp(..) | Op::Convert(_) => 2,
+        Op::Input(_) | Op::Param(_) | Op::Const(_) => 0,
+        _ => 1,
+    }
+}
 
 /// The host functions a kernel may call: each takes raw operands, the packed types, and
 /// returns the raw result (see [`helpers`]).
@@ -118,6 +136,18 @@ fn fixed(t: Type) -> Fixed {
 }
 
 impl Lowering<'_, '_> {
+    /// Group `g`'s pixels of an input of type `ty` whose iteration starts at `addr`.
+    fn read_input(&mut self, addr: ClValue, g: usize, ty: Type) -> ClValue {
+        let v = self.b.ins().load(V, MemFlagsData::new(), addr, (16 * g) as i32);
+        if ty == Type::Bool {
+            // Raw 0 or 1 becomes a lane mask.
+            let z = self.splat(0);
+            self.b.ins().isub(z, v)
+        } else {
+            v
+        }
+    }
+
     /// A splatted `i32` constant, built once (the hoisting pass moves it before the loop).
     fn splat(&mut self, v: i64) -> ClValue {
         let v = v as i32;
@@ -1539,16 +1569,57 @@ fn clamped_divisions(
     (divs, done)
 }
 
+/// What a kernel's loop tests to go past part of its program (see [`build`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Shortcuts {
+    /// Conditional jumps over the parts a condition uniform across an iteration leaves
+    /// unchanged.
+    pub jumps: usize,
+    /// Stretches of values of some of the inputs, reused where those inputs repeat.
+    pub reuses: usize,
+}
+
 /// Builds the kernel function of `program`; each iteration of its loop computes `groups`
-/// groups of four pixels (`count` is a multiple of `4 * groups`). Returns how many
-/// conditional jumps over skippable parts of the program the loop has.
+/// groups of four pixels (`count` is a multiple of `4 * groups`). Returns what its loop
+/// tests to go past parts of the program.
 pub(crate) fn build(
     func: &mut Function,
     program: &Program,
     groups: usize,
     helpers: Helpers,
     config: TargetFrontendConfig,
-) -> usize {
+) -> Shortcuts {
+    // The values of some of the inputs first, a stretch for each set of inputs
+    // (`tcir::passes::repeats`): where a stretch is worth it, each iteration tests whether
+    // its inputs are what they were in the last one (pixels arrive in raster order: along a
+    // row V repeats, across a frame Time), and where they are on every pixel of the
+    // iteration, goes past the stretch and reloads the values kept from that iteration. A
+    // stretch keeps its values in a stack slot of its own, which every iteration that
+    // computes them writes.
+    //
+    // Gathering a stretch moves its values out of the parts of the program a condition
+    // chooses between (a noise's steps along U, out of both branches of a test on U), so
+    // where the program as written has jumps that pass over more, it is kept as written,
+    // without stretches.
+    let spacing = program.insts.len() / 16;
+    let mut arranged = repeats::arrange(program);
+    if !arranged.stretches.is_empty() {
+        let skipped = |p: &Program| -> usize {
+            skips::Analysis::new(p).choose(MIN_SKIP, spacing).iter().map(|j| j.skipped).sum()
+        };
+        if skipped(&arranged.program) < skipped(program) {
+            arranged = repeats::Arranged { program: program.clone(), stretches: Vec::new() };
+        }
+    }
+    let program = &arranged.program;
+    let worth: Vec<&repeats::Stretch> = arranged
+        .stretches
+        .iter()
+        .filter(|s| {
+            let w: usize = program.insts[s.start..s.end].iter().map(|i| weight(&i.op)).sum();
+            w >= MIN_REUSE + 3 * s.carried.len()
+        })
+        .collect();
     let ptr = config.pointer_type();
     let mut fbc = FunctionBuilderContext::new();
     let mut b = FunctionBuilder::new(func, &mut fbc);
@@ -1582,8 +1653,23 @@ pub(crate) fn build(
     // the jump's landing block, whose parameters receive the values still read there: the
     // ones the jump passes over as the analysis found them (an earlier value, a constant),
     // the others as computed before the condition.
-    let all_jumps = analysis.choose(MIN_SKIP, program.insts.len() / 16);
-    let resumes: Vec<usize> = all_jumps.iter().map(|j| j.resume).collect();
+    // A jump stays within one reused stretch or outside them all: a stretch's values are
+    // defined where it ends, on both its paths. Where a jump would leave or pass over a
+    // stretch, the jump is kept and the stretch computed every iteration (a condition on U
+    // alone, whose stretch of U's values no row repeats).
+    let all_jumps = analysis.choose(MIN_SKIP, spacing);
+    // A jump stays within one reused stretch or outside them all: a stretch's values are
+    // defined where it ends, on both its paths. Where a jump would leave or pass over a
+    // stretch, the jump is kept and the stretch computed every iteration (a condition on U
+    // alone, whose stretch of U's values no row repeats).
+    let crosses = |j: &skips::Skip, s: &repeats::Stretch| {
+        let (a, b) = (j.cond.index(), j.resume);
+        (a < s.start && s.start < b) || (a < s.end && s.end < b)
+    };
+    let reused: Vec<&repeats::Stretch> =
+        worth.into_iter().filter(|s| !all_jumps.iter().any(|j| crosses(j, s))).collect();
+    let resumes: Vec<usize> =
+        all_jumps.iter().map(|j| j.resume).chain(reused.iter().flat_map(|s| [s.start, s.end])).collect();
     let (clamped_divs, clamps_done) = clamped_divisions(program, &ranges, &resumes);
     let mut l = Lowering {
         b,
@@ -1629,33 +1715,40 @@ pub(crate) fn build(
     // Independent groups of four pixels per iteration, their instructions interleaved: the
     // out-of-order core overlaps one group's long chains (a division, a multiply's widening
     // and narrowing) with the others'. Group g reads and writes 16·g bytes further on.
-    let mut lanes: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> = (0..groups)
-        .map(|g| {
-            let inputs: Vec<ClValue> = input_addrs
-                .iter()
-                .zip(&program.inputs)
-                .map(|(&addr, input)| {
-                    let v = l.b.ins().load(V, flags, addr, (16 * g) as i32);
-                    if input.ty == Type::Bool {
-                        // Raw 0 or 1 becomes a lane mask.
-                        let z = l.splat(0);
-                        l.b.ins().isub(z, v)
-                    } else {
-                        v
-                    }
-                })
-                .collect();
-            // Input reads are the loads above: available everywhere in the iteration,
-            // whatever a jump passes over.
-            let mut vals = vals.clone();
-            for (k, inst) in program.insts.iter().enumerate() {
-                if let Op::Input(id) = inst.op {
-                    vals[k] = Some(inputs[id.0 as usize]);
-                }
+    // Each instruction that reads an input loads it (the load may become its memory operand):
+    // no input occupies a register or a spill slot through the iteration, and an input read
+    // only where a reused stretch is computed is not read where it is gone past.
+    let mut lanes: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> =
+        (0..groups).map(|_| (vals.clone(), Vec::new())).collect();
+    // Where each input a reused stretch depends on held the last iteration's pixels (in the
+    // first iteration, this one's own: there the stretch is computed whatever they hold).
+    let later = l.b.ins().icmp_imm_s(IntCC::NotEqual, i, 0);
+    let mut last_addrs: HashMap<usize, ClValue> = HashMap::new();
+    for s in &reused {
+        for &x in &s.inputs {
+            if let std::collections::hash_map::Entry::Vacant(e) = last_addrs.entry(x) {
+                let back = l.b.ins().iadd_imm_s(input_addrs[x], -16 * groups as i64);
+                e.insert(l.b.ins().select(later, back, input_addrs[x]));
             }
-            (vals, inputs)
+        }
+    }
+    // For each, where it starts: its index, the block where both paths meet, and its stack
+    // slot.
+    let reused_at: BTreeMap<usize, (usize, Block, cranelift_codegen::ir::StackSlot)> = reused
+        .iter()
+        .enumerate()
+        .map(|(r, s)| {
+            let size = (16 * groups * s.carried.len()) as u32;
+            let slot = l.b.create_sized_stack_slot(StackSlotData::new(StackSlotKind::ExplicitSlot, size, 4));
+            (s.start, (r, l.b.create_block(), slot))
         })
         .collect();
+    let reuse_ends: BTreeMap<usize, usize> = reused.iter().enumerate().map(|(r, s)| (s.end, r)).collect();
+    // Past its stretch, where a kept value lies in its slot: group g's at 16 × (g × `n` + `j`),
+    // by value. Each read of it loads it there, so that it occupies no register in between
+    // (and the load may become the reading instruction's memory operand).
+    let mut kept: HashMap<usize, (cranelift_codegen::ir::StackSlot, usize, usize)> = HashMap::new();
+    let kept_at = |g: usize, j: usize, n: usize| (16 * (g * n + j)) as i32;
     // Every value still read at a landing is one of its parameters, so that whichever
     // path arrives (the main one, or a jump from before an earlier landing) defines it.
     let landings: BTreeMap<usize, (Vec<Value>, Block)> = all_jumps
@@ -1664,7 +1757,9 @@ pub(crate) fn build(
         .collect::<std::collections::BTreeSet<usize>>()
         .into_iter()
         .map(|q| {
-            let live = analysis.live_across(q);
+            // A reused stretch's kept values are read from its slot on every path.
+            let mut live = analysis.live_across(q);
+            live.retain(|v| !reused.iter().any(|s| s.end < q && s.carried.contains(v)));
             let block = l.b.create_block();
             for _ in 0..live.len() * groups {
                 l.b.append_block_param(block, V);
@@ -1673,6 +1768,7 @@ pub(crate) fn build(
         })
         .collect();
     let mut jumps = all_jumps.iter().peekable();
+    let mut before_stretch: Vec<Vec<Option<ClValue>>> = Vec::new();
     for k in 0..=program.insts.len() {
         if let Some((live, block)) = landings.get(&k) {
             let args: Vec<BlockArg> = lanes
@@ -1699,61 +1795,162 @@ pub(crate) fn build(
                 }
             }
         }
+        // The end of a reused stretch: where it was computed, its values are kept for the
+        // iterations after; where it was gone past, they are read back. Both paths meet here.
+        if let Some(&r) = reuse_ends.get(&k) {
+            let s = reused[r];
+            let (_, landing, slot) = reused_at[&s.start];
+            let n = s.carried.len();
+            for (g, (vals, _)) in lanes.iter().enumerate() {
+                for (j, v) in s.carried.iter().enumerate() {
+                    let x = vals[v.index()].expect("computed in the stretch");
+                    l.b.ins().stack_store(ptr, x, slot, kept_at(g, j, n));
+                }
+            }
+            l.b.ins().jump(landing, &[]);
+            l.b.switch_to_block(landing);
+            loop_blocks.push(landing);
+            l.raised.clear();
+            // The values from before the stretch as they were where it began (a jump within
+            // it lands where they are parameters of a block only its computing path runs).
+            for ((vals, _), before) in lanes.iter_mut().zip(&before_stretch) {
+                vals[..s.start].copy_from_slice(&before[..s.start]);
+                for v in &mut vals[s.start..s.end] {
+                    *v = None;
+                }
+            }
+            for (j, v) in s.carried.iter().enumerate() {
+                kept.insert(v.index(), (slot, j, n));
+            }
+        }
+        // The jump whose condition was computed just before here.
+        if let Some(jump) = jumps.next_if(|j| j.cond.index() + 1 == k) {
+            let c = jump.cond.index();
+            let masks: Vec<ClValue> = (0..groups)
+                .map(|g| match program.insts[c].op {
+                    Op::Input(id) => l.read_input(input_addrs[id.0 as usize], g, Type::Bool),
+                    _ => lanes[g].0[c].expect("computed"),
+                })
+                .collect();
+            let all = masks[1..].iter().fold(masks[0], |acc, &m| {
+                if jump.when {
+                    l.b.ins().band(acc, m)
+                } else {
+                    l.b.ins().bor(acc, m)
+                }
+            });
+            let (skip, stay) = (l.b.create_block(), l.b.create_block());
+            if jump.when {
+                let holds = l.b.ins().vall_true(all);
+                l.b.ins().brif(holds, skip, &[], stay, &[]);
+            } else {
+                let some = l.b.ins().vany_true(all);
+                l.b.ins().brif(some, stay, &[], skip, &[]);
+            }
+            l.b.switch_to_block(skip);
+            loop_blocks.push(skip);
+            let (live, block) = &landings[&jump.resume];
+            let mut args: Vec<BlockArg> = Vec::with_capacity(live.len() * groups);
+            for (g, (vals, _)) in lanes.iter().enumerate() {
+                for &v in live {
+                    let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
+                    let value = match known {
+                        // Defined before this condition.
+                        None => vals[v.index()].expect("computed before the condition"),
+                        Some(skips::Known::Value(x)) if kept.contains_key(&x.index()) => {
+                            let (slot, j, n) = kept[&x.index()];
+                            l.b.ins().stack_load(ptr, V, slot, kept_at(g, j, n))
+                        }
+                        Some(skips::Known::Value(x)) => match program.insts[x.index()].op {
+                            Op::Input(id) => l.read_input(input_addrs[id.0 as usize], g, program.ty(x)),
+                            _ => vals[x.index()].expect("computed before the condition"),
+                        },
+                        Some(skips::Known::Const(raw)) => {
+                            let raw = if program.ty(v) == Type::Bool { -raw } else { raw };
+                            l.splat(raw)
+                        }
+                        // Nothing past the landing depends on it here: zero will do.
+                        Some(skips::Known::Any) => l.splat(0),
+                    };
+                    args.push(value.into());
+                }
+            }
+            l.b.ins().jump(*block, &args);
+            l.b.switch_to_block(stay);
+            loop_blocks.push(stay);
+        }
         if k == program.insts.len() {
             break;
         }
+        // The start of a reused stretch: where its inputs repeat, straight to its end.
+        // The test compares the first group's pixels first: where an input changes along the
+        // row (U), it fails there, after a few instructions.
+        if let Some(&(r, landing, _)) = reused_at.get(&k) {
+            before_stretch = lanes.iter().map(|(vals, _)| vals.clone()).collect();
+            let compute = l.b.create_block();
+            let mut tested = 0;
+            while tested < groups {
+                let upto = if tested == 0 { 1 } else { groups };
+                let mut same: Option<ClValue> = None;
+                for g in tested..upto {
+                    for &x in &reused[r].inputs {
+                        let now = l.b.ins().load(V, flags, input_addrs[x], (16 * g) as i32);
+                        let before = l.b.ins().load(V, flags, last_addrs[&x], (16 * g) as i32);
+                        let eq = l.b.ins().icmp(IntCC::Equal, now, before);
+                        same = Some(match same {
+                            Some(acc) => l.b.ins().band(acc, eq),
+                            None => eq,
+                        });
+                    }
+                }
+                let mut go_on = l.b.ins().vall_true(same.expect("an input"));
+                if tested == 0 {
+                    go_on = l.b.ins().band(go_on, later);
+                }
+                tested = upto;
+                let next = if tested == groups { landing } else { l.b.create_block() };
+                l.b.ins().brif(go_on, next, &[], compute, &[]);
+                if next != landing {
+                    l.b.switch_to_block(next);
+                    loop_blocks.push(next);
+                }
+            }
+            l.b.switch_to_block(compute);
+            loop_blocks.push(compute);
+        }
         if varying[k] {
-            for (vals, inputs) in lanes.iter_mut() {
+            if matches!(program.insts[k].op, Op::Input(_)) {
+                continue;
+            }
+            for (g, (vals, inputs)) in lanes.iter_mut().enumerate() {
+                // Inputs and kept values are loaded for the instruction that reads them, and
+                // only for it (a load made here may not be on every path to a later reader).
+                let args = program.insts[k].op.args();
+                for a in &args {
+                    if let Some(&(slot, j, n)) = kept.get(&a.index()) {
+                        vals[a.index()] = Some(l.b.ins().stack_load(ptr, V, slot, kept_at(g, j, n)));
+                    } else if let Op::Input(id) = program.insts[a.index()].op {
+                        vals[a.index()] = Some(l.read_input(input_addrs[id.0 as usize], g, program.ty(*a)));
+                    }
+                }
                 let v = l.inst(Value(k as u32), vals, inputs, &params);
+                for a in &args {
+                    if kept.contains_key(&a.index()) || matches!(program.insts[a.index()].op, Op::Input(_)) {
+                        vals[a.index()] = None;
+                    }
+                }
                 vals[k] = Some(v);
             }
         }
-        let Some(jump) = jumps.next_if(|j| j.cond.index() == k) else { continue };
-        let masks: Vec<ClValue> = lanes.iter().map(|(vals, _)| vals[k].expect("computed")).collect();
-        let all = masks[1..].iter().fold(masks[0], |acc, &m| {
-            if jump.when {
-                l.b.ins().band(acc, m)
-            } else {
-                l.b.ins().bor(acc, m)
-            }
-        });
-        let (skip, stay) = (l.b.create_block(), l.b.create_block());
-        if jump.when {
-            let holds = l.b.ins().vall_true(all);
-            l.b.ins().brif(holds, skip, &[], stay, &[]);
-        } else {
-            let some = l.b.ins().vany_true(all);
-            l.b.ins().brif(some, stay, &[], skip, &[]);
-        }
-        l.b.switch_to_block(skip);
-        loop_blocks.push(skip);
-        let (live, block) = &landings[&jump.resume];
-        let mut args: Vec<BlockArg> = Vec::with_capacity(live.len() * groups);
-        for (vals, _) in &lanes {
-            for &v in live {
-                let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
-                let value = match known {
-                    // Defined before this condition.
-                    None => vals[v.index()].expect("computed before the condition"),
-                    Some(skips::Known::Value(x)) => vals[x.index()].expect("computed before the condition"),
-                    Some(skips::Known::Const(raw)) => {
-                        let raw = if program.ty(v) == Type::Bool { -raw } else { raw };
-                        l.splat(raw)
-                    }
-                    // Nothing past the landing depends on it here: zero will do.
-                    Some(skips::Known::Any) => l.splat(0),
-                };
-                args.push(value.into());
-            }
-        }
-        l.b.ins().jump(*block, &args);
-        l.b.switch_to_block(stay);
-        loop_blocks.push(stay);
     }
     let output_addrs: Vec<ClValue> = output_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
     for (g, (vals, _)) in lanes.iter().enumerate() {
         for (o, &addr) in program.outputs.iter().zip(&output_addrs) {
-            let mut v = vals[o.value.index()].expect("every value lowered");
+            let mut v = match (kept.get(&o.value.index()), &program.insts[o.value.index()].op) {
+                (Some(&(slot, j, n)), _) => l.b.ins().stack_load(ptr, V, slot, kept_at(g, j, n)),
+                (None, Op::Input(id)) => l.read_input(input_addrs[id.0 as usize], g, program.ty(o.value)),
+                (None, _) => vals[o.value.index()].expect("every value lowered"),
+            };
             if program.ty(o.value) == Type::Bool {
                 let one = l.splat(1);
                 v = l.b.ins().band(v, one);
@@ -1769,7 +1966,7 @@ pub(crate) fn build(
     l.b.seal_all_blocks();
     l.b.finalize(config);
     hoist_invariants(func, entry, &loop_blocks);
-    all_jumps.len()
+    Shortcuts { jumps: all_jumps.len(), reuses: reused.len() }
 }
 
 /// Loop-invariant code motion over the lowered function: every pure instruction of the

@@ -98,8 +98,75 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
         let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
         assert_eq!(got, want, "seed {seed}\n{p}\noptimized:\n{}", tcir::passes::optimize(&p));
     }
-    // The generator's selects give a good share of programs something to jump over.
-    assert!(with_jumps * 5 > compiled, "only {with_jumps} of {compiled} kernels have jumps");
+    // The generator's selects give a good share of programs something to jump over (fewer
+    // where a jump would leave a reused stretch of values of some of the inputs).
+    assert!(with_jumps * 6 > compiled, "only {with_jumps} of {compiled} kernels have jumps");
+}
+
+/// Inputs that repeat from one iteration to the next, as V and D do along a row: kernels
+/// reuse what they computed from them, and must give the same bits. Each input column is
+/// chosen from four patterns: random pixels; runs of a random length (from 1 to 80 pixels,
+/// so that a run ends anywhere in an iteration of any groups); one value throughout but for
+/// single pixels changed here and there (one lane of one group differs); one value
+/// throughout.
+#[test]
+fn programs_reusing_values_of_repeating_inputs_agree_with_the_interpreter() {
+    // NATIVE_DIFF_REPEATS raises the count for a longer run.
+    let count: u64 = std::env::var("NATIVE_DIFF_REPEATS").ok().and_then(|v| v.parse().ok()).unwrap_or(600);
+    let (mut compiled, mut reusing) = (0, 0);
+    for seed in 0..count {
+        let mut rng = Rng::new(seed ^ 0x5eed_cafe);
+        let shape = Shape {
+            inputs: 2 + seed as usize % 3,
+            params: 2,
+            insts: 30 + (seed as usize % 8) * 30,
+            outputs: 3,
+        };
+        let p = random::program(&mut rng, shape);
+        let kernel =
+            backend_native::compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        compiled += 1;
+        if kernel.reuses() == 0 {
+            continue;
+        }
+        reusing += 1;
+        let len = 32 * 9 + 7;
+        let mut cols = random::inputs(&mut rng, &p, len);
+        for (c, input) in cols.iter_mut().zip(&p.inputs) {
+            match rng.below(4) {
+                0 => {}
+                1 => {
+                    let mut at = 0;
+                    while at < len {
+                        let run = 1 + rng.below(80) as usize;
+                        let v = c[at];
+                        c[at..(at + run).min(len)].fill(v);
+                        at += run;
+                    }
+                }
+                2 => {
+                    let v = c[0];
+                    c.fill(v);
+                    for _ in 0..4 {
+                        let at = rng.below(len as u64) as usize;
+                        c[at] = random::raw(&mut rng, input.ty);
+                    }
+                }
+                _ => {
+                    let v = c[0];
+                    c.fill(v);
+                }
+            }
+        }
+        let params = random::params(&mut rng, &p);
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+        let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+        assert_eq!(got, want, "seed {seed}\n{p}\noptimized:\n{}", tcir::passes::optimize(&p));
+    }
+    // Random programs have many selects, and often jumps that would pass over more where
+    // written than gathered, so a share of them keeps its order (and reuses nothing).
+    assert!(reusing * 5 > compiled, "only {reusing} of {compiled} kernels reuse values");
 }
 
 #[test]

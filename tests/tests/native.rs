@@ -61,6 +61,45 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
     }
 }
 
+/// On the frames `tcasm render` draws, V repeats along each row and D (and Time) over the
+/// whole frame, so the kernels go past what they computed from those inputs in the last
+/// iteration. Widths that end rows in the middle of an iteration, and a frame of one row,
+/// at both tiers, serial and parallel: the interpreter's bits.
+#[test]
+fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&name);
+        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let quick = backend_native::compile_with(
+            &p,
+            backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() },
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(kernel.reuses() > 0 && quick.reuses() > 0, "{name} reuses nothing");
+        for (width, height, time) in [(100, 37, 0), (256, 9, 3 << 15), (61, 1, -(5 << 16))] {
+            let surface = tcasm::render::Surface { width, height, scale: 4 << 16, time };
+            let cols = tcasm::render::surface_inputs(&p, &surface);
+            let len = (width * height) as usize;
+            let params = p.default_params();
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+            for (k, what) in [(&kernel, "optimized"), (&quick, "quick tier")] {
+                let got = k.run_canonical(&params, &refs, len).expect("kernel runs");
+                assert_eq!(got, want, "{name}, {width}×{height}, {what}");
+                let lanes: Vec<Vec<i32>> =
+                    cols.iter().map(|c| c.iter().map(|&r| backend_native::to_lane(r)).collect()).collect();
+                let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
+                assert_eq!(
+                    k.run_parallel(&params, &lane_refs, len).expect("runs"),
+                    k.run(&params, &lane_refs, len).expect("runs"),
+                    "{name}, {width}×{height}, {what}: parallel and serial runs differ"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn uniforms_change_without_recompiling() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");

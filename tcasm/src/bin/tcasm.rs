@@ -538,10 +538,11 @@ fn run(cli: Cli) -> Result<(), String> {
             let kernel = backend_native::compile_with(&program, options).map_err(|e| e.to_string())?;
             let groups = kernel.pixels_per_iteration() / 4;
             let header = format!(
-                "; {} pixels per iteration ({groups} group{} of four); {} jumps over regions a uniform condition leaves unchanged\n",
+                "; {} pixels per iteration ({groups} group{} of four); {} jumps over regions a uniform condition leaves unchanged; {} stretches of values reused where their inputs repeat\n",
                 kernel.pixels_per_iteration(),
                 if groups == 1 { "" } else { "s" },
-                kernel.jumps()
+                kernel.jumps(),
+                kernel.reuses()
             );
             print_listing(&(header + kernel.disassembly().unwrap_or_default()))
         }

@@ -3,6 +3,7 @@
 
 mod optimize;
 pub mod ranges;
+pub mod repeats;
 pub mod skips;
 mod specialize;
 

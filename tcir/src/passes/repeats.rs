@@ -1,0 +1,185 @@
+//! Values that depend on only some of a program's inputs, gathered so that a backend can
+//! reuse them where those inputs repeat.
+//!
+//! A frame's pixels arrive in raster order, and many inputs repeat from one pixel to the
+//! next: along a row of a flat, screen-aligned surface V and D stay the same, and Time is one
+//! value for the whole frame. A value that depends on nothing but inputs which have not
+//! changed since the pixels a kernel computed last is what it was then. [`arrange`] orders a
+//! program so that the values depending on exactly the same proper subset of its inputs form
+//! one contiguous stretch, the stretches before everything else: a backend that keeps each
+//! stretch's results from one iteration of its loop to the next can test whether the
+//! stretch's inputs repeat and, where they do, go past it.
+
+use crate::ir::{Op, Program, Value};
+
+/// A stretch of an arranged program: the values that depend on exactly `inputs`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Stretch {
+    /// The inputs its values depend on (indices into `program.inputs`), in order: all of
+    /// them, and no others. Never every input the program reads.
+    pub inputs: Vec<usize>,
+    /// Its instructions: `start..end` of the arranged program.
+    pub start: usize,
+    pub end: usize,
+    /// Its values read after it, by an instruction or as an output, in order: what a
+    /// backend keeps to reuse.
+    pub carried: Vec<Value>,
+}
+
+/// A program in the order [`arrange`] gives it, and its stretches in that order.
+#[derive(Clone, Debug)]
+pub struct Arranged {
+    pub program: Program,
+    pub stretches: Vec<Stretch>,
+}
+
+/// `program` (verified), reordered: first the values computed once for all pixels and the
+/// input reads, then one stretch for each proper subset of the inputs that some values
+/// depend on exactly, fewest inputs first, then the values that depend on every input the
+/// program reads. Within each part the instructions keep their order, so every operand is
+/// still defined before its use (a value depends on the inputs of its operands, a subset of
+/// its own). The outputs are the same values, renumbered.
+///
+/// A program that reads one input, or more than 64, has no stretches and keeps its order.
+pub fn arrange(program: &Program) -> Arranged {
+    let n = program.insts.len();
+    let unchanged = || Arranged { program: program.clone(), stretches: Vec::new() };
+    if program.inputs.len() > 64 {
+        return unchanged();
+    }
+    // Each value's inputs, as a bit set.
+    let mut deps = vec![0u64; n];
+    for (k, inst) in program.insts.iter().enumerate() {
+        deps[k] = match inst.op {
+            Op::Input(id) => 1 << id.0,
+            _ => inst.op.args().iter().fold(0, |acc, a| acc | deps[a.index()]),
+        };
+    }
+    let all = deps.iter().fold(0, |acc, &d| acc | d);
+    // Where each value goes: 0 for the uniform values and the input reads (available to
+    // every pixel from the start), then the subsets (fewest inputs first), then `u64::MAX`
+    // for the values of every input.
+    let class = |k: usize| -> u64 {
+        let d = deps[k];
+        if d == 0 || matches!(program.insts[k].op, Op::Input(_)) {
+            0
+        } else if d == all {
+            u64::MAX
+        } else {
+            (u64::from(d.count_ones()) << 56) | d
+        }
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&k| class(k));
+    if !order.iter().any(|&k| class(k) != 0 && class(k) != u64::MAX) {
+        return unchanged();
+    }
+    let mut renumbered = vec![Value(0); n];
+    for (new, &old) in order.iter().enumerate() {
+        renumbered[old] = Value(new as u32);
+    }
+    let mut arranged = program.clone();
+    arranged.insts = order
+        .iter()
+        .map(|&old| {
+            let mut inst = program.insts[old].clone();
+            inst.op.map_args(|a| renumbered[a.index()]);
+            inst
+        })
+        .collect();
+    for o in &mut arranged.outputs {
+        o.value = renumbered[o.value.index()];
+    }
+    // The stretches, and what is read after each.
+    let mut last_read = vec![0usize; n];
+    for (k, inst) in arranged.insts.iter().enumerate() {
+        for a in inst.op.args() {
+            last_read[a.index()] = k;
+        }
+    }
+    for o in &arranged.outputs {
+        last_read[o.value.index()] = n;
+    }
+    let mut stretches: Vec<Stretch> = Vec::new();
+    let mut k = 0;
+    while k < n {
+        let c = class(order[k]);
+        let end = (k..n).find(|&q| class(order[q]) != c).unwrap_or(n);
+        if c != 0 && c != u64::MAX {
+            let d = deps[order[k]];
+            stretches.push(Stretch {
+                inputs: (0..program.inputs.len()).filter(|&i| d >> i & 1 == 1).collect(),
+                start: k,
+                end,
+                carried: (k..end).filter(|&q| last_read[q] >= end).map(|q| Value(q as u32)).collect(),
+            });
+        }
+        k = end;
+    }
+    Arranged { program: arranged, stretches }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BinaryOp, Builder, Fixed, Type};
+
+    #[test]
+    fn values_of_fewer_inputs_come_first_in_stretches() {
+        let t = Type::Fixed(Fixed::DEFAULT);
+        let mut b = Builder::new("p");
+        let (iu, iv, id) = (b.declare_input("U", t), b.declare_input("V", t), b.declare_input("D", t));
+        let (u, v, d) = (b.input(iu), b.input(iv), b.input(id));
+        let uv = b.binary(BinaryOp::Add, u, v);
+        let dd = b.binary(BinaryOp::Mul, d, d);
+        let vd = b.binary(BinaryOp::Add, v, dd);
+        let vd2 = b.binary(BinaryOp::Mul, vd, vd);
+        let r = b.binary(BinaryOp::Add, uv, vd2);
+        b.output("r", r);
+        b.output("vd", vd);
+        let p = b.finish();
+        crate::verify::verify(&p).expect("valid");
+        let a = arrange(&p);
+        crate::verify::verify(&a.program).expect("the arranged program is valid");
+        assert_eq!(a.program.insts.len(), p.insts.len());
+        // The inputs, then {D}: d·d, then {U, V}: u + v, then {V, D}: v + d·d and its square,
+        // then {U, V, D}.
+        let want = [
+            (vec![2], 3, 4, vec![Value(3)]),
+            (vec![0, 1], 4, 5, vec![Value(4)]),
+            (vec![1, 2], 5, 7, vec![Value(5), Value(6)]),
+        ];
+        let got: Vec<_> =
+            a.stretches.iter().map(|s| (s.inputs.clone(), s.start, s.end, s.carried.clone())).collect();
+        assert_eq!(got, want);
+        assert_eq!(a.program.insts[7].op, Op::Binary(BinaryOp::Add, Value(4), Value(6)));
+        assert_eq!(a.program.outputs[1].value, Value(5));
+    }
+
+    #[test]
+    fn arranged_random_programs_compute_the_same_outputs() {
+        use crate::random::{self, Rng, Shape};
+        let mut with_stretches = 0;
+        for seed in 0..400 {
+            let mut rng = Rng::new(seed);
+            let p = random::program(&mut rng, Shape { inputs: 3, params: 1, insts: 40, outputs: 3 });
+            let a = arrange(&p);
+            crate::verify::verify(&a.program).unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{}", a.program));
+            if !a.stretches.is_empty() {
+                with_stretches += 1;
+            }
+            for s in &a.stretches {
+                assert!(s.start < s.end && s.end <= a.program.insts.len(), "seed {seed}");
+                assert!(!s.inputs.is_empty() && s.inputs.len() < p.inputs.len(), "seed {seed}");
+            }
+            let len = 9;
+            let cols = random::inputs(&mut rng, &p, len);
+            let params = random::params(&mut rng, &p);
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let want = crate::interp::run(&p, &params, &refs, len).expect("runs");
+            let got = crate::interp::run(&a.program, &params, &refs, len).expect("runs");
+            assert_eq!(got, want, "seed {seed}");
+        }
+        assert!(with_stretches > 200, "{with_stretches}");
+    }
+}
