@@ -1597,29 +1597,45 @@ pub(crate) fn build(
     // stretch keeps its values in a stack slot of its own, which every iteration that
     // computes them writes.
     //
-    // Gathering a stretch moves its values out of the parts of the program a condition
-    // chooses between (a noise's steps along U, out of both branches of a test on U), so
-    // where the program as written has jumps that pass over more, it is kept as written,
-    // without stretches.
+    // A jump stays within one reused stretch or outside them all: a stretch's values are
+    // defined where it ends, on both its paths; where a jump would leave or pass over a
+    // stretch, the stretch is kept and the jump left out. Gathering a stretch also moves
+    // its values out of the parts of the program a condition chooses between (a noise's
+    // steps along U, out of both branches of a test on U), so where the program as written
+    // has jumps that pass over more than those left, it is kept as written, without
+    // stretches.
     let spacing = program.insts.len() / 16;
+    let crosses = |j: &skips::Skip, s: &repeats::Stretch| {
+        let (a, b) = (j.cond.index(), j.resume);
+        (a < s.start && s.start < b) || (a < s.end && s.end < b)
+    };
+    let worth = |a: &repeats::Arranged| -> Vec<repeats::Stretch> {
+        a.stretches
+            .iter()
+            .filter(|s| {
+                let w: usize = a.program.insts[s.start..s.end].iter().map(|i| weight(&i.op)).sum();
+                w >= MIN_REUSE + 3 * s.carried.len()
+            })
+            .cloned()
+            .collect()
+    };
     let mut arranged = repeats::arrange(program);
+    let mut reused = worth(&arranged);
+    let mut all_jumps: Vec<skips::Skip> = skips::Analysis::new(&arranged.program)
+        .choose(MIN_SKIP, spacing)
+        .into_iter()
+        .filter(|j| !reused.iter().any(|s| crosses(j, s)))
+        .collect();
     if !arranged.stretches.is_empty() {
-        let skipped = |p: &Program| -> usize {
-            skips::Analysis::new(p).choose(MIN_SKIP, spacing).iter().map(|j| j.skipped).sum()
-        };
-        if skipped(&arranged.program) < skipped(program) {
+        let as_written = skips::Analysis::new(program).choose(MIN_SKIP, spacing);
+        let skipped = |js: &[skips::Skip]| js.iter().map(|j| j.skipped).sum::<usize>();
+        if skipped(&all_jumps) < skipped(&as_written) {
             arranged = repeats::Arranged { program: program.clone(), stretches: Vec::new() };
+            reused = Vec::new();
+            all_jumps = as_written;
         }
     }
     let program = &arranged.program;
-    let worth: Vec<&repeats::Stretch> = arranged
-        .stretches
-        .iter()
-        .filter(|s| {
-            let w: usize = program.insts[s.start..s.end].iter().map(|i| weight(&i.op)).sum();
-            w >= MIN_REUSE + 3 * s.carried.len()
-        })
-        .collect();
     let ptr = config.pointer_type();
     let mut fbc = FunctionBuilderContext::new();
     let mut b = FunctionBuilder::new(func, &mut fbc);
@@ -1653,21 +1669,6 @@ pub(crate) fn build(
     // the jump's landing block, whose parameters receive the values still read there: the
     // ones the jump passes over as the analysis found them (an earlier value, a constant),
     // the others as computed before the condition.
-    // A jump stays within one reused stretch or outside them all: a stretch's values are
-    // defined where it ends, on both its paths. Where a jump would leave or pass over a
-    // stretch, the jump is kept and the stretch computed every iteration (a condition on U
-    // alone, whose stretch of U's values no row repeats).
-    let all_jumps = analysis.choose(MIN_SKIP, spacing);
-    // A jump stays within one reused stretch or outside them all: a stretch's values are
-    // defined where it ends, on both its paths. Where a jump would leave or pass over a
-    // stretch, the jump is kept and the stretch computed every iteration (a condition on U
-    // alone, whose stretch of U's values no row repeats).
-    let crosses = |j: &skips::Skip, s: &repeats::Stretch| {
-        let (a, b) = (j.cond.index(), j.resume);
-        (a < s.start && s.start < b) || (a < s.end && s.end < b)
-    };
-    let reused: Vec<&repeats::Stretch> =
-        worth.into_iter().filter(|s| !all_jumps.iter().any(|j| crosses(j, s))).collect();
     let resumes: Vec<usize> =
         all_jumps.iter().map(|j| j.resume).chain(reused.iter().flat_map(|s| [s.start, s.end])).collect();
     let (clamped_divs, clamps_done) = clamped_divisions(program, &ranges, &resumes);
@@ -1798,7 +1799,7 @@ pub(crate) fn build(
         // The end of a reused stretch: where it was computed, its values are kept for the
         // iterations after; where it was gone past, they are read back. Both paths meet here.
         if let Some(&r) = reuse_ends.get(&k) {
-            let s = reused[r];
+            let s = &reused[r];
             let (_, landing, slot) = reused_at[&s.start];
             let n = s.carried.len();
             for (g, (vals, _)) in lanes.iter().enumerate() {
