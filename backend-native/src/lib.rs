@@ -49,7 +49,13 @@ pub enum RunError {
 /// A compiled program.
 #[derive(Debug)]
 pub struct Kernel {
+    /// The code for every parameter value.
     code: jit::Code,
+    /// Where the optimized tier compiles a program with parameters, code compiled assuming
+    /// that each lies within its bounds (`tcir::passes::param_bounds` of the values the
+    /// program was compiled with: from 0 to twice the value), run by the calls whose
+    /// parameters all do (see [`Options::bound_params`]).
+    bounded: Option<(jit::Code, Vec<(i64, i64)>)>,
     program: Program,
     disassembly: Option<String>,
     /// How long compilation took (the optimizer's passes included).
@@ -74,11 +80,23 @@ pub struct Options {
     /// `None`, the default, lets the tier choose; a fixed count is for measuring and
     /// testing the choice.
     pub groups: Option<usize>,
+    /// At the optimized tier, also compile the program for parameters near the values it
+    /// was compiled with (each from 0 to twice its value), where the range analysis can
+    /// drop checks that parameters outside would need (a product by a factor of at most 6
+    /// needs no saturation test); calls whose parameters lie there run that code, others
+    /// the code for any value. The default; off, one kernel is compiled, in half the time.
+    pub bound_params: bool,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { optimize: true, disassemble: false, tier: Tier::Optimized, groups: None }
+        Options {
+            optimize: true,
+            disassemble: false,
+            tier: Tier::Optimized,
+            groups: None,
+            bound_params: true,
+        }
     }
 }
 
@@ -151,8 +169,22 @@ pub fn compile_with(program: &Program, options: Options) -> Result<Kernel, Compi
         program
     };
     let groups = options.groups.map(|g| g.clamp(1, 8));
-    let (code, disassembly) = jit::compile(body, options.tier, groups, options.disassemble)?;
-    Ok(Kernel { code, program: program.clone(), disassembly, compile_time: start.elapsed() })
+    let bounded = if options.bound_params && options.tier == Tier::Optimized && !program.params.is_empty() {
+        let bounds = tcir::passes::param_bounds(program, &program.default_params());
+        let within = tcir::passes::bound_params(program, &bounds);
+        let within = if options.optimize { tcir::passes::optimize(&within) } else { within };
+        Some((jit::compile(&within, options.tier, groups, options.disassemble)?, bounds))
+    } else {
+        None
+    };
+    let (code, disassembly) =
+        jit::compile(body, options.tier, groups, options.disassemble && bounded.is_none())?;
+    // The listing shows the code the program's own values run.
+    let (bounded, disassembly) = match bounded {
+        Some(((code, listing), bounds)) => (Some((code, bounds)), listing),
+        None => (None, disassembly),
+    };
+    Ok(Kernel { code, bounded, program: program.clone(), disassembly, compile_time: start.elapsed() })
 }
 
 /// A raw value as a buffer holds it.
@@ -173,12 +205,33 @@ impl Kernel {
         &self.program
     }
 
+    /// The code a call with these parameters (checked) runs.
+    fn entry(&self, params: &[i64]) -> jit::Entry {
+        match &self.bounded {
+            Some((code, bounds)) if params.iter().zip(bounds).all(|(p, (lo, hi))| (lo..=hi).contains(&p)) => {
+                code.entry
+            }
+            _ => self.code.entry,
+        }
+    }
+
+    /// The code the program's own parameter values run (the kernel's figures describe it).
+    fn own(&self) -> &jit::Code {
+        self.bounded.as_ref().map_or(&self.code, |(code, _)| code)
+    }
+
+    /// Whether the kernel also has code for parameters near the program's values (see
+    /// [`Options::bound_params`]), and their bounds.
+    pub fn param_bounds(&self) -> Option<&[(i64, i64)]> {
+        self.bounded.as_ref().map(|(_, b)| b.as_slice())
+    }
+
     /// How many places the kernel's loop tests a condition on all the pixels of an
     /// iteration at once, and where it holds alike on all of them jumps over the part of
     /// the program that then changes nothing (`tcir::passes::skips`): an escaped Julia
     /// orbit's remaining iterations.
     pub fn jumps(&self) -> usize {
-        self.code.shortcuts.jumps
+        self.own().shortcuts.jumps
     }
 
     /// How many stretches of values that depend on only some of the inputs the kernel's
@@ -186,12 +239,12 @@ impl Kernel {
     /// iteration (`tcir::passes::repeats`): along a row of a flat surface, the values of V
     /// and D.
     pub fn reuses(&self) -> usize {
-        self.code.shortcuts.reuses
+        self.own().shortcuts.reuses
     }
 
     /// Pixels one iteration of the kernel's loop computes: four per group.
     pub fn pixels_per_iteration(&self) -> usize {
-        self.code.entry.step
+        self.own().entry.step
     }
 
     /// The generated code as Cranelift's listing of it (x86-64 instructions, virtual
@@ -261,8 +314,9 @@ impl Kernel {
         inputs: &[&[i32]],
         outputs: &mut [&mut [i32]],
     ) -> Result<(), RunError> {
+        let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
-        run_span(self.code.entry, inputs, outputs, &params, len);
+        run_span(entry, inputs, outputs, &params, len);
         Ok(())
     }
 
@@ -283,8 +337,8 @@ impl Kernel {
         inputs: &[&[i32]],
         outputs: &mut [&mut [i32]],
     ) -> Result<(), RunError> {
+        let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
-        let entry = self.code.entry;
         // Split every output column into tiles, then run tile t of all columns together.
         let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
         for column in outputs.iter_mut() {

@@ -31,16 +31,43 @@ fn agree(seed: u64, shape: Shape, len: usize) {
         backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
     let cols = random::inputs(&mut rng, &p, len);
     let params = random::params(&mut rng, &p);
+    for params in &param_sets(&kernel, &p, params) {
+        agree_on(seed, &p, &kernel, params, &cols, len);
+    }
+}
+
+/// Random parameters (mostly outside the bounds of a kernel's code for parameters near the
+/// program's values), and, where it has such code, the values themselves and the bounds'
+/// ends, which run it.
+fn param_sets(kernel: &backend_native::Kernel, p: &tcir::Program, random: Vec<i64>) -> Vec<Vec<i64>> {
+    let mut sets = vec![random];
+    if let Some(bounds) = kernel.param_bounds() {
+        sets.push(p.default_params());
+        sets.push(bounds.iter().map(|b| b.0).collect());
+        sets.push(bounds.iter().map(|b| b.1).collect());
+    }
+    sets
+}
+
+/// Checks `kernel` against the interpreter on one set of parameters and inputs.
+fn agree_on(
+    seed: u64,
+    p: &tcir::Program,
+    kernel: &backend_native::Kernel,
+    params: &[i64],
+    cols: &[Vec<i64>],
+    len: usize,
+) {
     let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-    let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
-    let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+    let want = tcir::interp::run(p, params, &refs, len).expect("interpreter runs");
+    let got = kernel.run_canonical(params, &refs, len).expect("kernel runs");
     if got != want {
         for (k, (g, w)) in got.columns.iter().zip(&want.columns).enumerate() {
             if let Some(px) = (0..len).find(|&i| g[i] != w[i]) {
                 let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
                 panic!(
                     "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}\noptimized:\n{}",
-                    want.names[k], g[px], w[px], tcir::passes::optimize(&p)
+                    want.names[k], g[px], w[px], tcir::passes::optimize(p)
                 );
             }
         }
@@ -92,11 +119,17 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
                 c[run..(run + 16).min(len)].fill(v);
             }
         }
-        let params = random::params(&mut rng, &p);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-        let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
-        let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
-        assert_eq!(got, want, "seed {seed}\n{p}\noptimized:\n{}", tcir::passes::optimize(&p));
+        for params in param_sets(&kernel, &p, random::params(&mut rng, &p)) {
+            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+            let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+            assert_eq!(
+                got,
+                want,
+                "seed {seed}, params {params:?}\n{p}\noptimized:\n{}",
+                tcir::passes::optimize(&p)
+            );
+        }
     }
     // The generator's selects give a good share of programs something to jump over (fewer
     // where a jump would leave a reused stretch of values of some of the inputs).
@@ -158,11 +191,17 @@ fn programs_reusing_values_of_repeating_inputs_agree_with_the_interpreter() {
                 }
             }
         }
-        let params = random::params(&mut rng, &p);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-        let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
-        let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
-        assert_eq!(got, want, "seed {seed}\n{p}\noptimized:\n{}", tcir::passes::optimize(&p));
+        for params in param_sets(&kernel, &p, random::params(&mut rng, &p)) {
+            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
+            let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
+            assert_eq!(
+                got,
+                want,
+                "seed {seed}, params {params:?}\n{p}\noptimized:\n{}",
+                tcir::passes::optimize(&p)
+            );
+        }
     }
     // Random programs have many selects, and often jumps that would pass over more where
     // written than gathered, so a share of them keeps its order (and reuses nothing).
@@ -707,9 +746,11 @@ fn products_by_a_uniform_saturate_at_their_thresholds() {
             b.output(&name, v);
         }
         let prog = b.finish();
+        // The code for any value of `c` (the listing would show the code for c near its
+        // value, 0, which has no thresholds to compute).
         let kernel = backend_native::compile_with(
             &prog,
-            backend_native::Options { disassemble: true, ..Default::default() },
+            backend_native::Options { disassemble: true, bound_params: false, ..Default::default() },
         )
         .unwrap_or_else(|e| panic!("case {case}: {e}"));
         if kernel.disassembly().unwrap_or_default().contains("div") {

@@ -100,6 +100,36 @@ fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
     }
 }
 
+/// The optimized kernels also carry code for parameters near the program's values (each
+/// from 0 to twice it): at the ends of those bounds and just past them (where the code for
+/// any value runs), every stdlib texture gives the interpreter's bits.
+#[test]
+fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&name);
+        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let bounds =
+            kernel.param_bounds().unwrap_or_else(|| panic!("{name}: no code for its values")).to_vec();
+        let surface = tcasm::render::Surface { width: 67, height: 13, scale: 4 << 16, time: 1 << 15 };
+        let cols = tcasm::render::surface_inputs(&p, &surface);
+        let len = cols[0].len();
+        let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+        let types: Vec<tcir::Type> = p.params.iter().map(|q| tcir::Type::Fixed(q.ty)).collect();
+        let lows: Vec<i64> = bounds.iter().map(|b| b.0).collect();
+        let highs: Vec<i64> = bounds.iter().map(|b| b.1).collect();
+        let above: Vec<i64> = bounds.iter().zip(&types).map(|(b, t)| (b.1 + 1).min(t.max_raw())).collect();
+        let below: Vec<i64> = bounds.iter().zip(&types).map(|(b, t)| (b.0 - 1).max(t.min_raw())).collect();
+        for (params, what) in
+            [(&lows, "low ends"), (&highs, "high ends"), (&above, "above"), (&below, "below")]
+        {
+            let want = tcir::interp::run(&p, params, &refs, len).expect("interpreter runs");
+            let got = kernel.run_canonical(params, &refs, len).expect("kernel runs");
+            assert_eq!(got, want, "{name}, parameters at the bounds' {what}");
+        }
+    }
+}
+
 #[test]
 fn uniforms_change_without_recompiling() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");

@@ -8,4 +8,4 @@ pub mod skips;
 mod specialize;
 
 pub use optimize::optimize;
-pub use specialize::specialize;
+pub use specialize::{bound_params, param_bounds, specialize};
