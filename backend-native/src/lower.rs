@@ -112,6 +112,9 @@ struct Lowering<'a, 'b> {
     /// The overflow thresholds of products by a uniform factor (see `by_uniform`), by
     /// factor, its shift, the product's shift and the result's bounds, made once.
     thresholds: HashMap<(Value, i64, i64, i64, i64), Thresholds>,
+    /// The divisor of the `f64` division being lowered, already as its two halves, where a
+    /// reused stretch keeps it so (its conversion done where the stretch is computed).
+    prepared_divisor: Option<[ClValue; 2]>,
 }
 
 /// Where a saturating product `floor(x·c / 2^k)` by a uniform `c` leaves the result's
@@ -1084,24 +1087,36 @@ impl Lowering<'_, '_> {
     /// its floor is floor(n / d). (Were fl(n/d) to round up to the next integer m + 1, the
     /// gap 1 − frac(n/d) ≥ 1/|d| would be at most half an ulp, |n/d|·2^−53, so |n| ≥ 2^53;
     /// likewise downwards.) Round-to-nearest is the mode Rust code runs in.
+    /// An `f64` division's divisor `b` (lowered `y`) as two `f64x2` halves. A divisor that
+    /// may be zero but never negative is raised to at least 2^−64: a zero one then gives
+    /// n·2^64, past either bound for any nonzero n, and 0 for n = 0, which is the
+    /// definition's result for it once saturated; other divisors are integers, unchanged
+    /// (one `maxpd`).
+    fn divisor_f64(&mut self, b: Value, y: ClValue) -> [ClValue; 2] {
+        let rb = self.ranges[b.index()];
+        let d = self.lanes_as_f64(y);
+        if rb.contains(0) && rb.lo >= 0 {
+            let t = self.f64_splat(f64::powi(2.0, -64));
+            [self.max_f64(d[0], t), self.max_f64(d[1], t)]
+        } else {
+            d
+        }
+    }
+
     fn div_f64(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
         let (ta, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(v)));
         let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
         let scale = self.f64_splat((1u64 << e) as f64);
-        let (n, d) = (self.lanes_as_f64(x), self.lanes_as_f64(y));
-        // A divisor that may be zero but never negative is raised to at least 2^−64: a zero
-        // one then gives n·2^64, past either bound for any nonzero n, and 0 for n = 0,
-        // which is the definition's result for it once saturated; other divisors are
-        // integers, unchanged (one `maxpd`).
-        let tiny = (rb.contains(0) && rb.lo >= 0).then(|| self.f64_splat(f64::powi(2.0, -64)));
+        let n = self.lanes_as_f64(x);
+        let d = match self.prepared_divisor.take() {
+            Some(d) => d,
+            None => self.divisor_f64(b, y),
+        };
+        let tiny = rb.contains(0) && rb.lo >= 0;
         let clamp = self.clamped_divs.get(&v).copied();
         let halves = [0, 1].map(|h| {
             let n = if e > 0 { self.b.ins().fmul(n[h], scale) } else { n[h] };
-            let d = match tiny {
-                Some(t) => self.max_f64(d[h], t),
-                None => d[h],
-            };
-            let q = self.b.ins().fdiv(n, d);
+            let q = self.b.ins().fdiv(n, d[h]);
             match clamp {
                 // Clamped first and then rounded, the same integer (the bounds are
                 // integers and the floor is monotonic); from 0 up, the conversion's
@@ -1122,7 +1137,7 @@ impl Lowering<'_, '_> {
             }
         });
         let q = self.f64_as_lanes(halves);
-        if rb.contains(0) && tiny.is_none() {
+        if rb.contains(0) && !tiny {
             self.by_zero(q, x, y, ta, ra, tr)
         } else {
             q
@@ -1688,6 +1703,7 @@ pub(crate) fn build(
         clamps_done,
         entry_jump: None,
         thresholds: HashMap::new(),
+        prepared_divisor: None,
     };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
@@ -1735,11 +1751,29 @@ pub(crate) fn build(
     }
     // For each, where it starts: its index, the block where both paths meet, and its stack
     // slot.
+    // The kept values that divide in `f64` after their stretch (a wave's filter width):
+    // kept also as the division's two `f64` halves, converted where the stretch computes.
+    let divisors: Vec<Vec<Value>> = reused
+        .iter()
+        .map(|s| {
+            s.carried
+                .iter()
+                .copied()
+                .filter(|&d| {
+                    (s.end..program.insts.len()).any(|k| {
+                        matches!(program.insts[k].op, Op::Binary(BinaryOp::Div, _, b) if b == d)
+                            && divides_in_f64(program, &l.ranges, Value(k as u32))
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let stride = |r: usize| reused[r].carried.len() + 2 * divisors[r].len();
     let reused_at: BTreeMap<usize, (usize, Block, cranelift_codegen::ir::StackSlot)> = reused
         .iter()
         .enumerate()
         .map(|(r, s)| {
-            let size = (16 * groups * s.carried.len()) as u32;
+            let size = (16 * groups * stride(r)) as u32;
             let slot = l.b.create_sized_stack_slot(StackSlotData::new(StackSlotKind::ExplicitSlot, size, 4));
             (s.start, (r, l.b.create_block(), slot))
         })
@@ -1749,6 +1783,8 @@ pub(crate) fn build(
     // by value. Each read of it loads it there, so that it occupies no register in between
     // (and the load may become the reading instruction's memory operand).
     let mut kept: HashMap<usize, (cranelift_codegen::ir::StackSlot, usize, usize)> = HashMap::new();
+    // Where a kept divisor's `f64` halves lie, likewise (the first of the two).
+    let mut kept_f64: HashMap<usize, (cranelift_codegen::ir::StackSlot, usize, usize)> = HashMap::new();
     let kept_at = |g: usize, j: usize, n: usize| (16 * (g * n + j)) as i32;
     // Every value still read at a landing is one of its parameters, so that whichever
     // path arrives (the main one, or a jump from before an earlier landing) defines it.
@@ -1801,11 +1837,19 @@ pub(crate) fn build(
         if let Some(&r) = reuse_ends.get(&k) {
             let s = &reused[r];
             let (_, landing, slot) = reused_at[&s.start];
-            let n = s.carried.len();
+            let n = stride(r);
+            let base = s.carried.len();
             for (g, (vals, _)) in lanes.iter().enumerate() {
                 for (j, v) in s.carried.iter().enumerate() {
                     let x = vals[v.index()].expect("computed in the stretch");
                     l.b.ins().stack_store(ptr, x, slot, kept_at(g, j, n));
+                }
+                for (i, d) in divisors[r].iter().enumerate() {
+                    let y = vals[d.index()].expect("computed in the stretch");
+                    let halves = l.divisor_f64(*d, y);
+                    for (h, half) in halves.into_iter().enumerate() {
+                        l.b.ins().stack_store(ptr, half, slot, kept_at(g, base + 2 * i + h, n));
+                    }
                 }
             }
             l.b.ins().jump(landing, &[]);
@@ -1822,6 +1866,9 @@ pub(crate) fn build(
             }
             for (j, v) in s.carried.iter().enumerate() {
                 kept.insert(v.index(), (slot, j, n));
+            }
+            for (i, d) in divisors[r].iter().enumerate() {
+                kept_f64.insert(d.index(), (slot, base + 2 * i, n));
             }
         }
         // The jump whose condition was computed just before here.
@@ -1934,7 +1981,17 @@ pub(crate) fn build(
                         vals[a.index()] = Some(l.read_input(input_addrs[id.0 as usize], g, program.ty(*a)));
                     }
                 }
+                if let Op::Binary(BinaryOp::Div, _, d) = program.insts[k].op {
+                    if let Some(&(slot, j, n)) = kept_f64.get(&d.index()) {
+                        if divides_in_f64(program, &l.ranges, Value(k as u32)) {
+                            let halves = [0, 1]
+                                .map(|h| l.b.ins().stack_load(ptr, types::F64X2, slot, kept_at(g, j + h, n)));
+                            l.prepared_divisor = Some(halves);
+                        }
+                    }
+                }
                 let v = l.inst(Value(k as u32), vals, inputs, &params);
+                l.prepared_divisor = None;
                 for a in &args {
                     if kept.contains_key(&a.index()) || matches!(program.insts[a.index()].op, Op::Input(_)) {
                         vals[a.index()] = None;
