@@ -7,6 +7,12 @@
 //! after it is asked for, on the quick tier, and switches to the optimized tier when a
 //! background thread has compiled it: what a texture being edited needs.
 //!
+//! Pixels are best given in raster order: a kernel reuses, from one iteration of its loop
+//! to the next, what it computed from inputs that repeat there (V along a row, D and Time
+//! across a frame; [`Kernel::reuses`]). The optimized tier also carries code for
+//! parameters near the values it was compiled with ([`Options::bound_params`]). Neither
+//! changes a bit of the output.
+//!
 //! Buffers hold each pixel's raw value as an `i32`: the value itself for types up to 31
 //! bits, the bit pattern for 32-bit unsigned types, and 0 or 1 for `bool`.
 
