@@ -124,6 +124,11 @@ enum Command {
         /// native columns, instead of the optimized tier's.
         #[arg(long)]
         quick: bool,
+        /// Shuffle the frame's pixels (one order for every input, so each pixel keeps its
+        /// own inputs), so that no input repeats from one pixel to the next: what the
+        /// engines do where pixels do not come in raster order.
+        #[arg(long)]
+        scattered: bool,
     },
     /// Print the x86-64 code the native backend generates for a file (Cranelift's
     /// listing): the kernel's loop, in groups of four pixels per iteration.
@@ -409,7 +414,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eprintln!("wrote {}", path.display());
             Ok(())
         }
-        Command::Bench { files, size, runs, groups, quick } => {
+        Command::Bench { files, size, runs, groups, quick, scattered } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
             println!(
                 "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
@@ -456,7 +461,19 @@ fn run(cli: Cli) -> Result<(), String> {
                     std::fs::read_to_string(&f).map_err(|e| format!("cannot read `{}`: {e}", f.display()))?;
                 let surface = viewed_surface(&text, size)?;
                 let params = program.default_params();
-                let columns = render::surface_inputs(&program, &surface);
+                let mut columns = render::surface_inputs(&program, &surface);
+                if scattered {
+                    // Fisher–Yates with a fixed seed: every run shuffles alike.
+                    let mut rng = tcir::random::Rng::new(0x5ca7_7e2ed);
+                    let n = columns.first().map_or(0, |c| c.len());
+                    let mut order: Vec<usize> = (0..n).collect();
+                    for i in (1..n).rev() {
+                        order.swap(i, rng.below(i as u64 + 1) as usize);
+                    }
+                    for c in columns.iter_mut() {
+                        *c = order.iter().map(|&i| c[i]).collect();
+                    }
+                }
                 let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
                 let lanes: Vec<Vec<i32>> =
                     columns.iter().map(|c| c.iter().map(|&v| backend_native::to_lane(v)).collect()).collect();
