@@ -1618,7 +1618,8 @@ pub(crate) fn build(
     // its values out of the parts of the program a condition chooses between (a noise's
     // steps along U, out of both branches of a test on U), so where the program as written
     // has jumps that pass over more than those left, it is kept as written, without
-    // stretches.
+    // stretches; so too where no stretch is worth its test (gathered, the values would
+    // only live longer).
     let spacing = program.insts.len() / 16;
     let crosses = |j: &skips::Skip, s: &repeats::Stretch| {
         let (a, b) = (j.cond.index(), j.resume);
@@ -1644,7 +1645,7 @@ pub(crate) fn build(
     if !arranged.stretches.is_empty() {
         let as_written = skips::Analysis::new(program).choose(MIN_SKIP, spacing);
         let skipped = |js: &[skips::Skip]| js.iter().map(|j| j.skipped).sum::<usize>();
-        if skipped(&all_jumps) < skipped(&as_written) {
+        if reused.is_empty() || skipped(&all_jumps) < skipped(&as_written) {
             arranged = repeats::Arranged { program: program.clone(), stretches: Vec::new() };
             reused = Vec::new();
             all_jumps = as_written;
@@ -1678,12 +1679,12 @@ pub(crate) fn build(
     let ranges = ranges::ranges(program);
     let low_zeros = ranges::low_zeros(program, &ranges);
     let analysis = skips::Analysis::new(program);
-    // Jumps over the parts of the program that a condition, where it holds alike on every
-    // pixel of the iteration, makes compute nothing new (an escaped Julia orbit's remaining
-    // iterations): after the condition, a test of all lanes of all groups and a branch to
-    // the jump's landing block, whose parameters receive the values still read there: the
-    // ones the jump passes over as the analysis found them (an earlier value, a constant),
-    // the others as computed before the condition.
+    // The jumps (chosen above) pass over the parts of the program that a condition, where
+    // it holds alike on every pixel of the iteration, makes compute nothing new (an escaped
+    // Julia orbit's remaining iterations): after the condition, a test of all lanes of all
+    // groups and a branch to the jump's landing block, whose parameters receive the values
+    // still read there: the ones the jump passes over as the analysis found them (an
+    // earlier value, a constant), the others as computed before the condition.
     let resumes: Vec<usize> =
         all_jumps.iter().map(|j| j.resume).chain(reused.iter().flat_map(|s| [s.start, s.end])).collect();
     let (clamped_divs, clamps_done) = clamped_divisions(program, &ranges, &resumes);
