@@ -73,9 +73,9 @@ pub(crate) fn compile(
     // how many fit: over budget, compile again with as many as are predicted to fit (and
     // again, if need be); within it, with as many more as are predicted to fit, kept if
     // they do (else the counts between are tried).
-    let budget = crate::CODE_BUDGET;
+    let budget = crate::tuning::Tuning::host().code_budget;
     // The fewest groups known to be over budget.
-    let mut over = crate::MAX_GROUPS + 1;
+    let mut over = crate::tuning::Tuning::host().max_groups + 1;
     loop {
         if size > budget && groups > 1 {
             over = groups;
@@ -135,30 +135,24 @@ fn compile_groups(
     // Cranelift's IR verifier costs a sixth of a compilation; debug builds (the test suite)
     // keep it, to catch a malformed lowering at its source.
     flags.set("enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" }).map_err(err)?;
+    let tuning = crate::tuning::Tuning::host();
     let mut isa = cranelift_native::builder().map_err(|e| CompileError::Cranelift(e.to_string()))?;
     // With AVX-512DQ, Cranelift would also lower every i64x2 multiply to vpmullq (3 µops,
     // 15 cycles on Intel) in preference to the sign-extended pmuldq it otherwise picks for
     // a widened 32 × 32 product (1 µop): measured, the fractal noise textures ran 25–30%
-    // faster without it.
-    // The kernels use the legacy SSE encodings, not VEX: a VEX variable blend
-    // (`vpblendvb`, `vblendvps`) is three µops on Intel's recent cores and the SSE form
-    // one, and kernels blend at every select, saturation and zero divisor. Measured on the
-    // stdlib, kernels ran 1.05–1.25× faster without AVX, despite the copies that
-    // two-operand forms add (Cranelift 0.135 emits no 256-bit code, so AVX offers them
-    // nothing else).
+    // faster without it. Whether the kernels use AVX's VEX encodings at all is the
+    // processor's tuning (`Tuning::vex`).
     if cfg!(target_arch = "x86_64") {
-        for feature in [
+        let avx512 = [
             "has_avx512dq",
             "has_avx512vl",
             "has_avx512f",
             "has_avx512bitalg",
             "has_avx512vbmi",
             "has_avx512vnni",
-            "has_avx_vnni",
-            "has_fma",
-            "has_avx2",
-            "has_avx",
-        ] {
+        ];
+        let avx: &[&str] = if tuning.vex { &[] } else { &["has_avx_vnni", "has_fma", "has_avx2", "has_avx"] };
+        for feature in avx512.iter().chain(avx) {
             isa.set(feature, "false").map_err(err)?;
         }
     }
@@ -240,16 +234,16 @@ mod tests {
     fn predicted_sizes_grow_faster_than_the_groups() {
         assert_eq!(predicted_size(30_000, 3, 3), 30_000);
         assert_eq!(predicted_size(20_000, 1, 2), 41_600);
-        // Loop sizes measured on the stdlib: brick's three groups took 46,682 bytes, four
+        // Loop sizes measured on the stdlib (on Intel): brick's three groups took 46,682 bytes, four
         // 65,720; fire's six 50,797, seven 61,777; wood's three 42,321, four 58,442. Only
         // wood's fourth group fits, and only it is worth compiling.
-        assert!(predicted_size(46_682, 3, 4) > crate::CODE_BUDGET);
-        assert!(predicted_size(50_797, 6, 7) > crate::CODE_BUDGET);
-        assert!(predicted_size(42_321, 3, 4) <= crate::CODE_BUDGET);
+        assert!(predicted_size(46_682, 3, 4) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
+        assert!(predicted_size(50_797, 6, 7) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
+        assert!(predicted_size(42_321, 3, 4) <= crate::tuning::Tuning::WIDE_FETCH.code_budget);
         assert!(predicted_size(42_321, 3, 4) >= 58_442 * 99 / 100);
         // Julia's five groups took 105,893 bytes, three 54,977: from five, three are the most
         // predicted to fit, and they do.
-        assert!(predicted_size(105_893, 5, 4) > crate::CODE_BUDGET);
-        assert!(predicted_size(105_893, 5, 3) <= crate::CODE_BUDGET);
+        assert!(predicted_size(105_893, 5, 4) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
+        assert!(predicted_size(105_893, 5, 3) <= crate::tuning::Tuning::WIDE_FETCH.code_budget);
     }
 }

@@ -20,6 +20,7 @@ mod helpers;
 mod jit;
 mod lower;
 mod tiered;
+mod tuning;
 
 pub use tiered::TieredKernel;
 
@@ -110,8 +111,9 @@ impl Default for Options {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
     /// The fastest kernel: as many groups of four pixels interleaved in each iteration of
-    /// the loop as fit the machine-code budget (up to eight), and Cranelift's backtracking
-    /// register allocator. [`TieredKernel`] hides its compile time behind the quick tier.
+    /// the loop as fit the processor's machine-code budget (up to four or eight, by
+    /// processor; see docs/perf.md), and Cranelift's backtracking register allocator.
+    /// [`TieredKernel`] hides its compile time behind the quick tier.
     Optimized,
     /// The quickest compile, for a texture while it is being edited: one group of four
     /// pixels, and the single-pass register allocator (more spills, and a fraction of
@@ -126,28 +128,12 @@ impl Tier {
         match self {
             Tier::Quick => 1,
             Tier::Optimized => {
-                (CODE_BUDGET / (BYTES_PER_INST * program.insts.len().max(1))).clamp(1, MAX_GROUPS)
+                let t = tuning::Tuning::host();
+                (t.code_budget / (BYTES_PER_INST * program.insts.len().max(1))).clamp(1, t.max_groups)
             }
         }
     }
 }
-
-/// Interleaved groups hide the latency of long dependency chains (a sine's polynomial, a
-/// product's widening), and more of them cost more spills. Measured on the stdlib, the
-/// short textures ran fastest with six to eight (water 14% faster with eight than with
-/// four), the others with as many as the budget allows (fire, 6% slower with six than
-/// with four, the exception).
-pub(crate) const MAX_GROUPS: usize = 8;
-
-/// Bytes of machine code an optimized kernel's loop may take (the entry block, which runs
-/// once per call, is not counted: 1–9 KiB on the stdlib, most of it parameters, uniform
-/// values and saturation thresholds). Measured on the stdlib, kernels of more than about
-/// 64 KiB in all ran 12–53% slower than the same texture with fewer groups (as if
-/// instruction fetch no longer kept up with the loop); below it, more groups were mostly
-/// faster, and loops of 58–59 KiB (wood's four groups, marble's and road's three) as fast
-/// as or faster than one group fewer. An optimized kernel over budget is compiled again
-/// with fewer groups, one well within it with as many more as its size predicts will fit.
-pub(crate) const CODE_BUDGET: usize = 60 * 1024;
 
 /// Bytes of loop code an IR instruction takes in one group, typically (18–37 on the
 /// stdlib, most 21–26): the first guess at the groups, which the code's size then

@@ -67,12 +67,22 @@ fn ir_optimized_with_ranges_and_asm() {
     assert!(asm.status.success(), "{}", text(&asm.stderr));
     let listing = text(&asm.stdout);
     assert!(listing.contains("block"), "{listing}");
-    assert!(listing.starts_with("; 32 pixels per iteration (8 groups of four); 0 jumps"), "{listing}");
+    // The default groups depend on the processor's tuning; the header says how many.
+    let header = listing.lines().next().unwrap_or_default();
+    let groups: usize = header
+        .split_once('(')
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("a header with the groups: {header}"));
+    assert!((1..=8).contains(&groups), "{header}");
+    assert!(header.starts_with(&format!("; {} pixels per iteration", 4 * groups)), "{header}");
+    let eight = text(&tcasm(&["asm", "--groups", "8", "stdlib/checker.tc"]).stdout);
+    assert!(eight.starts_with("; 32 pixels per iteration (8 groups of four); 0 jumps"), "{eight}");
     let one = text(&tcasm(&["asm", "--groups", "1", "stdlib/checker.tc"]).stdout);
     assert!(one.starts_with("; 4 pixels per iteration (1 group of four); 0 jumps"), "{one}");
-    assert!(one.len() < listing.len() / 4, "one group's loop is shorter:\n{one}");
+    assert!(one.len() < eight.len() / 4, "one group's loop is shorter:\n{one}");
     let julia = text(&tcasm(&["asm", "stdlib/julia.tc"]).stdout);
-    assert!(julia.starts_with("; 12 pixels per iteration (3 groups of four); 11 jumps"), "{julia}");
+    assert!(julia.lines().next().is_some_and(|h| h.contains("; 11 jumps over regions")), "{julia}");
     if cfg!(target_arch = "x86_64") {
         // swave's division runs in f64 vectors.
         assert!(listing.contains("divpd"), "{listing}");

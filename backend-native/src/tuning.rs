@@ -1,0 +1,64 @@
+//! How the kernels are shaped for the processor they run on. Only speed depends on it: a
+//! kernel computes the same bits with any tuning (the differential tests compile with one
+//! to eight groups, in the encodings of the machine they run on).
+
+use std::sync::OnceLock;
+
+/// The limits on an optimized kernel's loop, and the instruction encodings of both tiers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Tuning {
+    /// The most groups of four pixels interleaved in one iteration of the loop.
+    pub max_groups: usize,
+    /// Bytes of machine code the loop may take (the entry block, which runs once per call,
+    /// is not counted: 1–9 KiB on the stdlib, most of it parameters, uniform values and
+    /// saturation thresholds). An optimized kernel over budget is compiled again with
+    /// fewer groups, one well within it with as many more as its size predicts will fit.
+    pub code_budget: usize,
+    /// Whether to use AVX's VEX encodings (three-operand forms, no copies before each
+    /// destructive instruction) instead of the legacy SSE ones. Cranelift 0.135 emits no
+    /// 256-bit code, so AVX offers the kernels nothing else.
+    pub vex: bool,
+}
+
+impl Tuning {
+    /// For Intel's cores, and any processor not known otherwise. Measured on a Sapphire
+    /// Rapids Xeon: interleaved groups hide the latency of long dependency chains (a sine's
+    /// polynomial, a product's widening); the short textures ran fastest with six to eight
+    /// groups (water 14% faster with eight than with four), the others with as many as the
+    /// budget allows. Kernels of more than about 64 KiB in all ran 12–53% slower than the
+    /// same texture with fewer groups, as if instruction fetch no longer kept up with the
+    /// loop; loops of 58–59 KiB were as fast as or faster than one group fewer. A VEX
+    /// variable blend (`vpblendvb`, `vblendvps`) is three µops there and the SSE form one,
+    /// and kernels blend at every select, saturation and zero divisor: the stdlib ran
+    /// 1.05–1.25× faster without AVX, despite the copies that two-operand forms add.
+    pub const WIDE_FETCH: Tuning = Tuning { max_groups: 8, code_budget: 60 * 1024, vex: false };
+
+    /// For AMD's Zen cores. Measured on a Zen 2 EPYC: loops past about 18 KiB ran up to
+    /// twice as slow as the same texture with fewer groups (noise's loop of 17 KiB at one
+    /// group 1.4× as fast as its 22 KiB at two, brick's 22 KiB at one 1.4–2× as fast as at
+    /// two, water's 17 KiB at three 1.25× as fast as its 23 KiB at four), as if a loop
+    /// past the op cache (4,096 ops) ran at the four-wide decoders' pace; short textures
+    /// gained nothing past four groups (checker 0.92×, stripes 0.98× with six). VEX blends
+    /// are one op there, and with AVX the stdlib ran 1.0–1.3× faster (grass 1.28×, clouds
+    /// 1.22×, fire 1.14×).
+    pub const OP_CACHE: Tuning = Tuning { max_groups: 4, code_budget: 18 * 1024, vex: true };
+
+    /// The tuning for the processor this process runs on, found once.
+    pub fn host() -> Tuning {
+        static HOST: OnceLock<Tuning> = OnceLock::new();
+        *HOST.get_or_init(|| if vendor() == *b"AuthenticAMD" { Tuning::OP_CACHE } else { Tuning::WIDE_FETCH })
+    }
+}
+
+/// The processor's vendor string, as CPUID gives it (zeros off x86-64).
+fn vendor() -> [u8; 12] {
+    let mut v = [0u8; 12];
+    #[cfg(target_arch = "x86_64")]
+    {
+        let r = std::arch::x86_64::__cpuid(0);
+        for (i, w) in [r.ebx, r.edx, r.ecx].into_iter().enumerate() {
+            v[4 * i..4 * i + 4].copy_from_slice(&w.to_le_bytes());
+        }
+    }
+    v
+}
