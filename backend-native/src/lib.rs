@@ -23,6 +23,7 @@ mod tiered;
 mod tuning;
 
 pub use tiered::TieredKernel;
+pub use tuning::Tuning;
 
 use rayon::prelude::*;
 use std::time::{Duration, Instant};

@@ -4,20 +4,24 @@
 
 use std::sync::OnceLock;
 
-/// The limits on an optimized kernel's loop, and the instruction encodings of both tiers.
+/// The limits on an optimized kernel's loop, and the instruction encodings of both tiers,
+/// for a family of processors ([`Tuning::host`]: the one this process runs on). Displayed,
+/// it says what it chose, so that a measurement can say what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Tuning {
+pub struct Tuning {
+    /// The processors it is for.
+    pub(crate) name: &'static str,
     /// The most groups of four pixels interleaved in one iteration of the loop.
-    pub max_groups: usize,
+    pub(crate) max_groups: usize,
     /// Bytes of machine code the loop may take (the entry block, which runs once per call,
     /// is not counted: 1–9 KiB on the stdlib, most of it parameters, uniform values and
     /// saturation thresholds). An optimized kernel over budget is compiled again with
     /// fewer groups, one well within it with as many more as its size predicts will fit.
-    pub code_budget: usize,
+    pub(crate) code_budget: usize,
     /// Whether to use AVX's VEX encodings (three-operand forms, no copies before each
     /// destructive instruction) instead of the legacy SSE ones. Cranelift 0.135 emits no
     /// 256-bit code, so AVX offers the kernels nothing else.
-    pub vex: bool,
+    pub(crate) vex: bool,
 }
 
 impl Tuning {
@@ -31,7 +35,8 @@ impl Tuning {
     /// variable blend (`vpblendvb`, `vblendvps`) is three µops there and the SSE form one,
     /// and kernels blend at every select, saturation and zero divisor: the stdlib ran
     /// 1.05–1.25× faster without AVX, despite the copies that two-operand forms add.
-    pub const WIDE_FETCH: Tuning = Tuning { max_groups: 8, code_budget: 60 * 1024, vex: false };
+    pub(crate) const WIDE_FETCH: Tuning =
+        Tuning { name: "Intel", max_groups: 8, code_budget: 60 * 1024, vex: false };
 
     /// For AMD's Zen cores. Measured on a Zen 2 EPYC: loops past about 18 KiB ran up to
     /// twice as slow as the same texture with fewer groups (noise's loop of 17 KiB at one
@@ -41,12 +46,26 @@ impl Tuning {
     /// gained nothing past four groups (checker 0.92×, stripes 0.98× with six). VEX blends
     /// are one op there, and with AVX the stdlib ran 1.0–1.3× faster (grass 1.28×, clouds
     /// 1.22×, fire 1.14×).
-    pub const OP_CACHE: Tuning = Tuning { max_groups: 4, code_budget: 18 * 1024, vex: true };
+    pub(crate) const OP_CACHE: Tuning =
+        Tuning { name: "AMD Zen", max_groups: 4, code_budget: 18 * 1024, vex: true };
 
     /// The tuning for the processor this process runs on, found once.
     pub fn host() -> Tuning {
         static HOST: OnceLock<Tuning> = OnceLock::new();
         *HOST.get_or_init(|| if vendor() == *b"AuthenticAMD" { Tuning::OP_CACHE } else { Tuning::WIDE_FETCH })
+    }
+}
+
+impl std::fmt::Display for Tuning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "tuned for {}: up to {} groups of four pixels in {} KiB of loop, {} encodings",
+            self.name,
+            self.max_groups,
+            self.code_budget / 1024,
+            if self.vex { "VEX" } else { "SSE" }
+        )
     }
 }
 
