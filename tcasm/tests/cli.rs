@@ -231,3 +231,27 @@ fn native_and_interpreter_renders_are_identical() {
         assert_eq!(read_png(&a).1, read_png(&b).1, "{texture}");
     }
 }
+
+/// Output into a closed pipe (`tcasm ops | head -1`, the reader gone before the first
+/// line) ends a command quietly, without a panic.
+#[test]
+fn a_closed_output_pipe_is_not_a_panic() {
+    for args in [
+        &["ops"][..],
+        &["ir", "stdlib/checker.tc"],
+        &["asm", "--groups", "1", "stdlib/checker.tc"],
+        &["bench", "--runs", "1", "--size", "16", "stdlib/checker.tc"],
+    ] {
+        let (reader, writer) = std::io::pipe().expect("a pipe");
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_tcasm"))
+            .args(args)
+            .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+            .stdout(writer)
+            .output()
+            .expect("tcasm runs");
+        let stderr = text(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {stderr}");
+    }
+}

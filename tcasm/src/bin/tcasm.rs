@@ -189,7 +189,6 @@ fn stdlib_textures() -> Vec<PathBuf> {
     files
 }
 
-/// The median wall time of `runs` calls of `f`, after one call to warm up.
 /// Writes a listing to standard output; a closed pipe (`tcasm ir … | head`) ends it quietly.
 fn print_listing(text: &str) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
@@ -222,6 +221,24 @@ fn with_ranges(p: &tcir::Program, text: &str) -> String {
     out
 }
 
+/// Writes a line of a table to standard output, with `say_line`; a closed pipe (`tcasm
+/// bench | head`) ends the command quietly.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        say_line(format_args!($($arg)*))?
+    };
+}
+
+fn say_line(line: std::fmt::Arguments) -> Result<(), String> {
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{line}").and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(String::new()),
+        Err(e) => Err(format!("cannot write to standard output: {e}")),
+    }
+}
+
+/// The median wall time of `runs` calls of `f`, after one call to warm up.
 fn median_secs<T>(runs: usize, mut f: impl FnMut() -> T) -> f64 {
     f();
     let mut times: Vec<f64> = (0..runs.max(1))
@@ -416,7 +433,8 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Bench { files, size, runs, groups, quick, scattered } => {
             let files = if files.is_empty() { stdlib_textures() } else { files };
-            println!(
+            say!("native kernels {}", backend_native::Tuning::host());
+            say!(
                 "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
                 "texture",
                 "insts",
@@ -430,9 +448,17 @@ fn run(cli: Cli) -> Result<(), String> {
                 "nat1/intp",
                 "nat1/rust"
             );
-            println!(
+            say!(
                 "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
-                "", "", "", "", "", "Mpx/s", "Mpx/s", "Mpx/s", "Mpx/s"
+                "",
+                "",
+                "",
+                "",
+                "",
+                "Mpx/s",
+                "Mpx/s",
+                "Mpx/s",
+                "Mpx/s"
             );
             for f in files {
                 let program =
@@ -527,7 +553,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     Some(r) => (format!("{:.2}", rate(r)), format!("{:.2}x", r / native1)),
                     None => ("-".into(), "-".into()),
                 };
-                println!(
+                say!(
                     "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
                     name,
                     program.insts.len(),
@@ -566,7 +592,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Ops => {
             for t in tcasm::tcodes::TCODES {
                 let forms: Vec<&str> = t.forms.iter().map(|f| f.syntax).collect();
-                println!("{:<44} {}", forms.join("  |  "), t.doc);
+                say!("{:<44} {}", forms.join("  |  "), t.doc);
             }
             Ok(())
         }
