@@ -73,9 +73,10 @@ pub(crate) fn compile(
     // how many fit: over budget, compile again with as many as are predicted to fit (and
     // again, if need be); within it, with as many more as are predicted to fit, kept if
     // they do (else the counts between are tried).
-    let budget = crate::tuning::Tuning::host().code_budget;
+    let tuning = crate::tuning::Tuning::host();
+    let budget = tuning.code_budget;
     // The fewest groups known to be over budget.
-    let mut over = crate::tuning::Tuning::host().max_groups + 1;
+    let mut over = tuning.max_groups + 1;
     loop {
         if size > budget && groups > 1 {
             over = groups;
@@ -229,21 +230,24 @@ pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], p
 #[cfg(test)]
 mod tests {
     use super::predicted_size;
+    use crate::tuning::Tuning;
+
+    const WIDE_FETCH: Tuning = Tuning::WIDE_FETCH;
 
     #[test]
     fn predicted_sizes_grow_faster_than_the_groups() {
         assert_eq!(predicted_size(30_000, 3, 3), 30_000);
         assert_eq!(predicted_size(20_000, 1, 2), 41_600);
-        // Loop sizes measured on the stdlib (on Intel): brick's three groups took 46,682 bytes, four
-        // 65,720; fire's six 50,797, seven 61,777; wood's three 42,321, four 58,442. Only
-        // wood's fourth group fits, and only it is worth compiling.
-        assert!(predicted_size(46_682, 3, 4) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
-        assert!(predicted_size(50_797, 6, 7) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
-        assert!(predicted_size(42_321, 3, 4) <= crate::tuning::Tuning::WIDE_FETCH.code_budget);
+        // Loop sizes measured on the stdlib, on Intel: brick's three groups took 46,682
+        // bytes, four 65,720; fire's six 50,797, seven 61,777; wood's three 42,321, four
+        // 58,442. Only wood's fourth group fits, and only it is worth compiling.
+        assert!(predicted_size(46_682, 3, 4) > WIDE_FETCH.code_budget);
+        assert!(predicted_size(50_797, 6, 7) > WIDE_FETCH.code_budget);
+        assert!(predicted_size(42_321, 3, 4) <= WIDE_FETCH.code_budget);
         assert!(predicted_size(42_321, 3, 4) >= 58_442 * 99 / 100);
         // Julia's five groups took 105,893 bytes, three 54,977: from five, three are the most
         // predicted to fit, and they do.
-        assert!(predicted_size(105_893, 5, 4) > crate::tuning::Tuning::WIDE_FETCH.code_budget);
-        assert!(predicted_size(105_893, 5, 3) <= crate::tuning::Tuning::WIDE_FETCH.code_budget);
+        assert!(predicted_size(105_893, 5, 4) > WIDE_FETCH.code_budget);
+        assert!(predicted_size(105_893, 5, 3) <= WIDE_FETCH.code_budget);
     }
 }

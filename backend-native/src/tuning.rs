@@ -38,7 +38,7 @@ impl Tuning {
     pub(crate) const WIDE_FETCH: Tuning =
         Tuning { name: "Intel", max_groups: 8, code_budget: 60 * 1024, vex: false };
 
-    /// For AMD's Zen cores. Measured on a Zen 2 EPYC: loops past about 18 KiB ran up to
+    /// For AMD's Zen cores (family 17h on). Measured on a Zen 2 EPYC: loops past about 18 KiB ran up to
     /// twice as slow as the same texture with fewer groups (noise's loop of 17 KiB at one
     /// group 1.4× as fast as its 22 KiB at two, brick's 22 KiB at one 1.4–2× as fast as at
     /// two, water's 17 KiB at three 1.25× as fast as its 23 KiB at four), as if a loop
@@ -52,7 +52,14 @@ impl Tuning {
     /// The tuning for the processor this process runs on, found once.
     pub fn host() -> Tuning {
         static HOST: OnceLock<Tuning> = OnceLock::new();
-        *HOST.get_or_init(|| if vendor() == *b"AuthenticAMD" { Tuning::OP_CACHE } else { Tuning::WIDE_FETCH })
+        *HOST.get_or_init(|| {
+            let (vendor, family) = processor();
+            if vendor == *b"AuthenticAMD" && family >= 0x17 {
+                Tuning::OP_CACHE
+            } else {
+                Tuning::WIDE_FETCH
+            }
+        })
     }
 }
 
@@ -69,15 +76,45 @@ impl std::fmt::Display for Tuning {
     }
 }
 
-/// The processor's vendor string, as CPUID gives it (zeros off x86-64).
-fn vendor() -> [u8; 12] {
-    let mut v = [0u8; 12];
-    #[cfg(target_arch = "x86_64")]
-    {
-        let r = std::arch::x86_64::__cpuid(0);
-        for (i, w) in [r.ebx, r.edx, r.ecx].into_iter().enumerate() {
-            v[4 * i..4 * i + 4].copy_from_slice(&w.to_le_bytes());
-        }
+/// The processor's vendor string and family, as CPUID gives them.
+#[cfg(target_arch = "x86_64")]
+fn processor() -> ([u8; 12], u32) {
+    use std::arch::x86_64::__cpuid;
+    let r = __cpuid(0);
+    let mut vendor = [0u8; 12];
+    for (i, w) in [r.ebx, r.edx, r.ecx].into_iter().enumerate() {
+        vendor[4 * i..4 * i + 4].copy_from_slice(&w.to_le_bytes());
     }
-    v
+    // The base family, plus the extended family where the base is 0xf.
+    let eax = __cpuid(1).eax;
+    let base = (eax >> 8) & 0xf;
+    let family = if base == 0xf { base + ((eax >> 20) & 0xff) } else { base };
+    (vendor, family)
+}
+
+/// No vendor and no family off x86-64: the default tuning.
+#[cfg(not(target_arch = "x86_64"))]
+fn processor() -> ([u8; 12], u32) {
+    ([0; 12], 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{processor, Tuning};
+
+    #[test]
+    fn the_vendor_is_read_as_cpuid_spells_it() {
+        let (vendor, family) = processor();
+        if cfg!(target_arch = "x86_64") {
+            // "GenuineIntel", "AuthenticAMD", "HygonGenuine", …: twelve letters, in order.
+            assert!(vendor.iter().all(u8::is_ascii_alphanumeric), "{vendor:?}");
+            assert!(family >= 6, "family {family:#x}");
+        }
+        let host = Tuning::host();
+        assert!(host == Tuning::WIDE_FETCH || host == Tuning::OP_CACHE);
+        assert_eq!(
+            Tuning::OP_CACHE.to_string(),
+            "tuned for AMD Zen: up to 4 groups of four pixels in 18 KiB of loop, VEX encodings"
+        );
+    }
 }
