@@ -230,24 +230,22 @@ pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], p
 #[cfg(test)]
 mod tests {
     use super::predicted_size;
-    use crate::tuning::Tuning;
-
-    const WIDE_FETCH: Tuning = Tuning::WIDE_FETCH;
 
     #[test]
     fn predicted_sizes_grow_faster_than_the_groups() {
         assert_eq!(predicted_size(30_000, 3, 3), 30_000);
         assert_eq!(predicted_size(20_000, 1, 2), 41_600);
+        let budget = crate::tuning::Tuning::WIDE_FETCH.code_budget;
         // Loop sizes measured on the stdlib, on Intel: brick's three groups took 46,682
         // bytes, four 65,720; fire's six 50,797, seven 61,777; wood's three 42,321, four
         // 58,442. Only wood's fourth group fits, and only it is worth compiling.
-        assert!(predicted_size(46_682, 3, 4) > WIDE_FETCH.code_budget);
-        assert!(predicted_size(50_797, 6, 7) > WIDE_FETCH.code_budget);
-        assert!(predicted_size(42_321, 3, 4) <= WIDE_FETCH.code_budget);
+        assert!(predicted_size(46_682, 3, 4) > budget);
+        assert!(predicted_size(50_797, 6, 7) > budget);
+        assert!(predicted_size(42_321, 3, 4) <= budget);
         assert!(predicted_size(42_321, 3, 4) >= 58_442 * 99 / 100);
         // Julia's five groups took 105,893 bytes, three 54,977: from five, three are the most
         // predicted to fit, and they do.
-        assert!(predicted_size(105_893, 5, 4) > WIDE_FETCH.code_budget);
-        assert!(predicted_size(105_893, 5, 3) <= WIDE_FETCH.code_budget);
+        assert!(predicted_size(105_893, 5, 4) > budget);
+        assert!(predicted_size(105_893, 5, 3) <= budget);
     }
 }

@@ -36,16 +36,17 @@ impl Tuning {
     /// and kernels blend at every select, saturation and zero divisor: the stdlib ran
     /// 1.05–1.25× faster without AVX, despite the copies that two-operand forms add.
     pub(crate) const WIDE_FETCH: Tuning =
-        Tuning { name: "Intel", max_groups: 8, code_budget: 60 * 1024, vex: false };
+        Tuning { name: "Intel (the default)", max_groups: 8, code_budget: 60 * 1024, vex: false };
 
-    /// For AMD's Zen cores (family 17h on). Measured on a Zen 2 EPYC: loops past about 18 KiB ran up to
-    /// twice as slow as the same texture with fewer groups (noise's loop of 17 KiB at one
-    /// group 1.4× as fast as its 22 KiB at two, brick's 22 KiB at one 1.4–2× as fast as at
-    /// two, water's 17 KiB at three 1.25× as fast as its 23 KiB at four), as if a loop
-    /// past the op cache (4,096 ops) ran at the four-wide decoders' pace; short textures
-    /// gained nothing past four groups (checker 0.91×, stripes 0.98× with six). VEX blends
-    /// are one op there, and with AVX the stdlib ran up to 1.28× faster (grass; clouds
-    /// 1.22×, fire 1.14×), the other textures within 4% (tile 0.96×).
+    /// For AMD's Zen cores (family 17h on). Measured on a Zen 2 EPYC: loops past about
+    /// 18 KiB ran up to twice as slow as the same texture with fewer groups (noise's loop
+    /// of 17 KiB at one group 1.4× as fast as its 22 KiB at two, brick's 22 KiB at one
+    /// 1.4–2× as fast as at two, water's 17 KiB at three 1.25× as fast as its 23 KiB at
+    /// four), as if a loop past the op cache (4,096 ops) ran at the four-wide decoders'
+    /// pace; short textures gained nothing past four groups (checker 0.91×, stripes 0.98×
+    /// with six). VEX blends are one op there, and with AVX the stdlib ran up to 1.28×
+    /// faster (grass; clouds 1.22×, fire 1.14×), the other textures within 4% (tile
+    /// 0.96×).
     pub(crate) const OP_CACHE: Tuning =
         Tuning { name: "AMD Zen", max_groups: 4, code_budget: 18 * 1024, vex: true };
 

@@ -189,15 +189,20 @@ fn stdlib_textures() -> Vec<PathBuf> {
     files
 }
 
-/// Writes a listing to standard output; a closed pipe (`tcasm ir … | head`) ends it quietly.
-fn print_listing(text: &str) -> Result<(), String> {
+/// Writes to standard output; `Ok(false)` where the reader has closed the pipe (`tcasm ir …
+/// | head`), which is no error.
+fn to_stdout(text: std::fmt::Arguments) -> Result<bool, String> {
     let mut out = std::io::stdout().lock();
-    match write!(out, "{text}").and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(format!("cannot write to standard output: {e}"))
-        }
-        _ => Ok(()),
+    match out.write_fmt(text).and_then(|()| out.flush()) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(false),
+        Err(e) => Err(format!("cannot write to standard output: {e}")),
     }
+}
+
+/// Writes a listing to standard output; a closed pipe ends it quietly.
+fn print_listing(text: &str) -> Result<(), String> {
+    to_stdout(format_args!("{text}")).map(|_| ())
 }
 
 /// The program's text with each instruction followed by `; in [lo, hi]`, its range in the
@@ -230,11 +235,10 @@ macro_rules! say {
 }
 
 fn say_line(line: std::fmt::Arguments) -> Result<(), String> {
-    let mut out = std::io::stdout().lock();
-    match writeln!(out, "{line}").and_then(|()| out.flush()) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(String::new()),
-        Err(e) => Err(format!("cannot write to standard output: {e}")),
+    if to_stdout(format_args!("{line}\n"))? {
+        Ok(())
+    } else {
+        Err(String::new())
     }
 }
 
