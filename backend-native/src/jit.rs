@@ -9,7 +9,8 @@ use cranelift_codegen::ir::{AbiParam, Signature};
 use cranelift_codegen::settings::{self, Configurable};
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{Linkage, Module};
-use tcir::Program;
+use tcir::passes::Shaped;
+use tcir::Analyzed;
 
 /// A compiled kernel: `(inputs, outputs, params, count)`.
 pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i32, *const i32, i64);
@@ -56,15 +57,16 @@ fn err(e: impl std::fmt::Display) -> CompileError {
 /// where asked for: with `groups` groups of four pixels per iteration where given, else as
 /// many as the tier chooses (for the optimized tier, as many as fit the code budget).
 pub(crate) fn compile(
-    program: &Program,
+    analyzed: &Analyzed,
     tier: crate::Tier,
     groups: Option<usize>,
     disassemble: bool,
 ) -> Result<(Code, Option<String>), CompileError> {
+    let program = &tcir::passes::shape(&analyzed.program, &analyzed.facts, lower::COSTS);
     if let Some(groups) = groups {
         return compile_groups(program, tier, groups, disassemble).map(|(code, listing, _)| (code, listing));
     }
-    let mut groups = tier.groups(program);
+    let mut groups = tier.groups(&program.program);
     let (mut code, mut listing, mut size) = compile_groups(program, tier, groups, disassemble)?;
     if tier == crate::Tier::Quick {
         return Ok((code, listing));
@@ -110,7 +112,7 @@ fn predicted_size(size: usize, from: usize, to: usize) -> usize {
 /// (the loop, which the code budget bounds; the whole code at the quick tier, which does
 /// not weigh it).
 fn compile_groups(
-    program: &Program,
+    program: &Shaped,
     tier: crate::Tier,
     groups: usize,
     disassemble: bool,

@@ -25,15 +25,15 @@ mod tuning;
 pub use tiered::TieredKernel;
 pub use tuning::Tuning;
 
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
-use tcir::{Program, Type};
+use tcir::interp::Outputs;
+use tcir::{Analyzed, Program, Type, Verified};
 
 /// Why a program cannot be compiled.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum CompileError {
-    #[error("the program does not verify: {0}")]
-    Invalid(String),
     #[error("code generation failed: {0}")]
     Cranelift(String),
 }
@@ -64,22 +64,22 @@ pub struct Kernel {
     /// program was compiled with: from 0 to twice the value), run by the calls whose
     /// parameters all do (see [`Options::bound_params`]).
     bounded: Option<(jit::Code, Vec<(i64, i64)>)>,
-    program: Program,
+    program: Verified,
     disassembly: Option<String>,
     /// How long compilation took (the optimizer's passes included).
     pub compile_time: Duration,
 }
 
-/// Pixels a tile of [`Kernel::run_parallel`] covers: large enough to amortize the split,
-/// small enough to balance the cores.
-const TILE: usize = 16 * 1024;
+/// Pixels a tile of [`Kernel::run_parallel`] covers: small, so that the calling thread
+/// starts at once and the pool's threads take what is left when they wake (a wake costs
+/// tens of microseconds, a whole 256×256 frame a few hundred), and a multiple of every
+/// iteration's step (up to 8 groups of 4 pixels), so that only a frame's last tile has a
+/// padded tail.
+const TILE: usize = 2048;
 
 /// How a program is compiled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Options {
-    /// Run `tcir::passes::optimize` first (the default). Off, the kernel computes the
-    /// program exactly as written, which isolates the backend in differential tests.
-    pub optimize: bool,
     /// Keep a listing of the generated machine code ([`Kernel::disassembly`]).
     pub disassemble: bool,
     /// How much compile time to spend on the kernel's speed.
@@ -98,13 +98,7 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Options {
-        Options {
-            optimize: true,
-            disassemble: false,
-            tier: Tier::Optimized,
-            groups: None,
-            bound_params: true,
-        }
+        Options { disassemble: false, tier: Tier::Optimized, groups: None, bound_params: true }
     }
 }
 
@@ -144,40 +138,33 @@ impl Tier {
 const BYTES_PER_INST: usize = 26;
 
 /// Compiles a program with the default [`Options`].
-pub fn compile(program: &Program) -> Result<Kernel, CompileError> {
+pub fn compile(program: &Analyzed) -> Result<Kernel, CompileError> {
     compile_with(program, Options::default())
 }
 
-/// Compiles a program.
-pub fn compile_with(program: &Program, options: Options) -> Result<Kernel, CompileError> {
-    tcir::verify::verify(program).map_err(|errors| {
-        CompileError::Invalid(errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))
-    })?;
+/// Compiles a verified program as it is given (optimized, or as written to isolate the
+/// backend in differential tests), reading its facts.
+pub fn compile_with(program: &Analyzed, options: Options) -> Result<Kernel, CompileError> {
     let start = Instant::now();
-    let optimized;
-    let body = if options.optimize {
-        optimized = tcir::passes::optimize(program);
-        &optimized
-    } else {
-        program
-    };
     let groups = options.groups.map(|g| g.clamp(1, 8));
-    let bounded = if options.bound_params && options.tier == Tier::Optimized && !program.params.is_empty() {
-        let bounds = tcir::passes::param_bounds(program, &program.default_params());
-        let within = tcir::passes::bound_params(program, &bounds);
-        let within = if options.optimize { tcir::passes::optimize(&within) } else { within };
+    let p = &program.program;
+    let bounded = if options.bound_params && options.tier == Tier::Optimized && !p.params.is_empty() {
+        // A program of its own: the parameters clamped where read, prepared as the
+        // program was and analysed with the bounds known.
+        let bounds = tcir::passes::param_bounds(p, &p.default_params());
+        let within = program.derived(tcir::passes::bound_params(p, &bounds));
         Some((jit::compile(&within, options.tier, groups, options.disassemble)?, bounds))
     } else {
         None
     };
     let (code, disassembly) =
-        jit::compile(body, options.tier, groups, options.disassemble && bounded.is_none())?;
+        jit::compile(program, options.tier, groups, options.disassemble && bounded.is_none())?;
     // The listing shows the code the program's own values run.
     let (bounded, disassembly) = match bounded {
         Some(((code, listing), bounds)) => (Some((code, bounds)), listing),
         None => (None, disassembly),
     };
-    Ok(Kernel { code, bounded, program: program.clone(), disassembly, compile_time: start.elapsed() })
+    Ok(Kernel { code, bounded, program: p.clone(), disassembly, compile_time: start.elapsed() })
 }
 
 /// A raw value as a buffer holds it.
@@ -194,7 +181,7 @@ pub fn from_lane(v: i32, ty: Type) -> i64 {
 }
 
 impl Kernel {
-    pub fn program(&self) -> &Program {
+    pub fn program(&self) -> &Verified {
         &self.program
     }
 
@@ -332,18 +319,30 @@ impl Kernel {
     ) -> Result<(), RunError> {
         let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
-        // Split every output column into tiles, then run tile t of all columns together.
+        // Split every output column into tiles; tile t of all columns runs together. The
+        // calling thread and the pool's threads each take the next tile not yet taken.
         let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
         for column in outputs.iter_mut() {
             for (t, chunk) in column.chunks_mut(TILE).enumerate() {
                 tiles[t].push(chunk);
             }
         }
-        tiles.par_iter_mut().enumerate().for_each(|(t, outputs)| {
-            let start = t * TILE;
-            let end = (start + TILE).min(len);
+        let helpers = rayon::current_num_threads().min(tiles.len()).saturating_sub(1);
+        let tiles: Vec<Mutex<Vec<&mut [i32]>>> = tiles.into_iter().map(Mutex::new).collect();
+        let next = AtomicUsize::new(0);
+        let work = || loop {
+            let t = next.fetch_add(1, Ordering::Relaxed);
+            let Some(tile) = tiles.get(t) else { break };
+            let mut outputs = tile.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            let (start, end) = (t * TILE, ((t + 1) * TILE).min(len));
             let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
-            run_span(entry, &ins, outputs, &params, end - start);
+            run_span(entry, &ins, &mut outputs, &params, end - start);
+        };
+        rayon::in_place_scope(|scope| {
+            for _ in 0..helpers {
+                scope.spawn(|_| work());
+            }
+            work();
         });
         Ok(())
     }
@@ -415,5 +414,44 @@ fn run_span(entry: jit::Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], pa
         for (o, t) in outputs.iter_mut().zip(&tail) {
             o[body..len].copy_from_slice(&t[..len - body]);
         }
+    }
+}
+
+impl From<RunError> for tcir::engine::RunError {
+    fn from(e: RunError) -> tcir::engine::RunError {
+        match e {
+            RunError::Params(e) => tcir::engine::RunError::Columns(e),
+            other => tcir::engine::RunError::Engine { engine: "native", message: other.to_string() },
+        }
+    }
+}
+
+/// A kernel as an engine: tiles over all cores where the frame is large enough to gain.
+impl tcir::engine::Engine for Kernel {
+    fn name(&self) -> &'static str {
+        "native"
+    }
+
+    fn program(&self) -> &Verified {
+        &self.program
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
+        Ok(self.run_canonical_parallel(params, inputs, len)?)
+    }
+}
+
+/// A tiered kernel as an engine: each run on the fastest tier compiled by then.
+impl tcir::engine::Engine for TieredKernel {
+    fn name(&self) -> &'static str {
+        "native"
+    }
+
+    fn program(&self) -> &Verified {
+        self.quick().program()
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
+        tcir::engine::Engine::run(self.current(), params, inputs, len)
     }
 }

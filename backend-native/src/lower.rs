@@ -20,8 +20,10 @@ use cranelift_codegen::ir::{
 use cranelift_codegen::isa::{CallConv, TargetFrontendConfig};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use std::collections::{BTreeMap, HashMap};
-use tcir::passes::ranges::{self, Range};
-use tcir::passes::{repeats, skips};
+use tcir::passes::ranges::{self, Range, Ranges};
+use tcir::passes::skips;
+use tcir::passes::Shaped;
+use tcir::Facts;
 use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
 
 const V: ClType = types::I32X4;
@@ -81,10 +83,10 @@ pub(crate) fn signature(ptr: ClType, call_conv: CallConv) -> Signature {
 struct Lowering<'a, 'b> {
     b: FunctionBuilder<'b>,
     program: &'a Program,
-    /// Every value's range: where it shows a bound cannot be passed, no code checks it.
-    ranges: Vec<Range>,
-    /// How many low bits of each value are known to be zero.
-    low_zeros: Vec<u32>,
+    /// Every value's range (where it shows a bound cannot be passed, no code checks it),
+    /// known-zero low bits, and whether it varies per pixel (the others are uniform,
+    /// computed before the loop).
+    facts: &'a Facts,
     helpers: Helpers,
     /// Splatted constants, made once.
     splats: HashMap<i32, ClValue>,
@@ -94,8 +96,6 @@ struct Lowering<'a, 'b> {
     /// product's high halves (a sine's `x²` takes part in four products), hash bits moved
     /// to the top for the selects that test them.
     raised: HashMap<(ClValue, i64), ClValue>,
-    /// Which values depend on an input; the others are uniform, computed before the loop.
-    varying: Vec<bool>,
     /// The clamp bounds a uniform operand sets in a saturating sum or difference, by operand
     /// and case, made once (the hoisting pass moves them before the loop): every group and
     /// every use shares them, instead of each holding copies in registers.
@@ -537,9 +537,13 @@ impl Lowering<'_, '_> {
         let Op::Binary(op, ..) = self.program.insts[v.index()].op else { unreachable!("a product") };
         let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
         let mut k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
-        let (mut ra, mut rb) = (self.ranges[a.index()], self.ranges[b.index()]);
-        let fits =
-            ranges::fits(self.program, &self.ranges, &self.program.insts[v.index()].op, Type::Fixed(tr));
+        let (mut ra, mut rb) = (self.facts.ranges[a], self.facts.ranges[b]);
+        let fits = ranges::fits(
+            self.program,
+            &self.facts.ranges,
+            &self.program.insts[v.index()].op,
+            Type::Fixed(tr),
+        );
         let wrap = op == BinaryOp::MulWrap;
         // A factor that is a constant power of two, 2^m: the product, rounded, is the other
         // factor shifted by m − k (a scale by 2 or 4, a halving).
@@ -579,8 +583,8 @@ impl Lowering<'_, '_> {
         let (mut shift_a, mut shift_b) = (0i64, 0i64);
         if k > 0 {
             for (operand, v, t, r, z, shift) in [
-                (a, &mut x, ta, &mut ra, self.low_zeros[a.index()], &mut shift_a),
-                (b, &mut y, tb, &mut rb, self.low_zeros[b.index()], &mut shift_b),
+                (a, &mut x, ta, &mut ra, self.facts.low_zeros[a], &mut shift_a),
+                (b, &mut y, tb, &mut rb, self.facts.low_zeros[b], &mut shift_b),
             ] {
                 let n = (z as i64).min(k).min(31);
                 *shift = n;
@@ -772,7 +776,7 @@ impl Lowering<'_, '_> {
         if !Range::new(tmin, tmax).within(i32s) {
             return None;
         }
-        let uniform = |v: Value| !self.varying[v.index()];
+        let uniform = |v: Value| !self.facts.varying[v];
         let (c, x) = match (uniform(factors[0].0), uniform(factors[1].0)) {
             (true, false) => (factors[0], factors[1]),
             (false, true) => (factors[1], factors[0]),
@@ -917,7 +921,7 @@ impl Lowering<'_, '_> {
             return None;
         };
         let d = r.frac_bits as i64 - f.frac_bits as i64;
-        let fits = ranges::fits(self.program, &self.ranges, op, Type::Fixed(r));
+        let fits = ranges::fits(self.program, &self.facts.ranges, op, Type::Fixed(r));
         (d > 0 && fits).then_some(())?;
         vals[src.index()].map(|s| (s, d))
     }
@@ -970,7 +974,7 @@ impl Lowering<'_, '_> {
     /// trunc((n + sgn(d) − d) / d).
     fn div_inline(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
         let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
-        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let (ra, rb) = (self.facts.ranges[a], self.facts.ranges[b]);
         let maybe_zero = rb.contains(0);
         let (zero, one) = (self.splat64(0), self.splat64(1));
         let halves: Vec<ClValue> = [false, true]
@@ -1093,7 +1097,7 @@ impl Lowering<'_, '_> {
     /// definition's result for it once saturated; other divisors are integers, unchanged
     /// (one `maxpd`).
     fn divisor_f64(&mut self, b: Value, y: ClValue) -> [ClValue; 2] {
-        let rb = self.ranges[b.index()];
+        let rb = self.facts.ranges[b];
         let d = self.lanes_as_f64(y);
         if rb.contains(0) && rb.lo >= 0 {
             let t = self.f64_splat(f64::powi(2.0, -64));
@@ -1105,7 +1109,7 @@ impl Lowering<'_, '_> {
 
     fn div_f64(&mut self, v: Value, a: Value, b: Value, x: ClValue, y: ClValue, e: i64) -> ClValue {
         let (ta, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(v)));
-        let (ra, rb) = (self.ranges[a.index()], self.ranges[b.index()]);
+        let (ra, rb) = (self.facts.ranges[a], self.facts.ranges[b]);
         let scale = self.f64_splat((1u64 << e) as f64);
         let n = self.lanes_as_f64(x);
         let d = match self.prepared_divisor.take() {
@@ -1334,7 +1338,7 @@ impl Lowering<'_, '_> {
                     }
                     (UnaryOp::Neg | UnaryOp::Abs, Type::Fixed(f)) => {
                         let neg = op == UnaryOp::Neg;
-                        if ranges::fits(self.program, &self.ranges, &inst.op, ty) {
+                        if ranges::fits(self.program, &self.facts.ranges, &inst.op, ty) {
                             if neg {
                                 self.b.ins().ineg(x)
                             } else {
@@ -1363,7 +1367,7 @@ impl Lowering<'_, '_> {
                         let (ta, tr) = (fixed(tyof(a)), fixed(ty));
                         let e = 2 * tr.frac_bits as i64 - ta.frac_bits as i64;
                         // Inline where the scaled radicand stays below 2^52; else the definition.
-                        let ra = self.ranges[a.index()];
+                        let ra = self.facts.ranges[a];
                         let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
                         let vector = ra.within(i32s) && Range::of_type(ty).within(i32s);
                         if (0..=31).contains(&e) && ra.hi.max(0) << e < 1i128 << 52 && vector {
@@ -1381,9 +1385,9 @@ impl Lowering<'_, '_> {
                 let (x, y) = (arg(a), arg(b));
                 match op {
                     BinaryOp::Add | BinaryOp::Sub | BinaryOp::AddWrap | BinaryOp::SubWrap => {
-                        let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
-                        let operands = [self.ranges[a.index()], self.ranges[b.index()]];
-                        let uniform = [!self.varying[a.index()], !self.varying[b.index()]];
+                        let fits = ranges::fits(self.program, &self.facts.ranges, &inst.op, ty);
+                        let operands = [self.facts.ranges[a], self.facts.ranges[b]];
+                        let uniform = [!self.facts.varying[a], !self.facts.varying[b]];
                         self.add_sub(op, [x, y], fixed(ty), operands, uniform, fits)
                     }
                     BinaryOp::Mul | BinaryOp::MulWrap => {
@@ -1404,7 +1408,7 @@ impl Lowering<'_, '_> {
                         let (ta, tb, tr) = (fixed(tyof(a)), fixed(tyof(b)), fixed(ty));
                         let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
                         // Inline where the scaled dividend fits 63 bits; else the definition.
-                        if divides_in_f64(self.program, &self.ranges, v) {
+                        if divides_in_f64(self.program, &self.facts.ranges, v) {
                             self.div_f64(v, a, b, x, y, e)
                         } else if (0..=31).contains(&e) && ta.width() as i64 + e <= 62 {
                             self.div_inline(v, a, b, x, y, e)
@@ -1492,8 +1496,8 @@ impl Lowering<'_, '_> {
                 }
             }
             Op::Convert(a) => {
-                let fits = ranges::fits(self.program, &self.ranges, &inst.op, ty);
-                self.convert(arg(a), tyof(a), ty, self.ranges[a.index()], fits)
+                let fits = ranges::fits(self.program, &self.facts.ranges, &inst.op, ty);
+                self.convert(arg(a), tyof(a), ty, self.facts.ranges[a], fits)
             }
         }
     }
@@ -1501,11 +1505,11 @@ impl Lowering<'_, '_> {
 
 /// Whether `div` `v` runs in vector `f64` arithmetic: where its operands and the scaled
 /// dividend (below 2^53) make that exact (see `Lowering::div_f64`).
-fn divides_in_f64(program: &Program, ranges: &[Range], v: Value) -> bool {
+fn divides_in_f64(program: &Program, ranges: &Ranges, v: Value) -> bool {
     let Op::Binary(BinaryOp::Div, a, b) = program.insts[v.index()].op else { return false };
     let (ta, tb, tr) = (fixed(program.ty(a)), fixed(program.ty(b)), fixed(program.ty(v)));
     let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
-    let (ra, rb) = (ranges[a.index()], ranges[b.index()]);
+    let (ra, rb) = (ranges[a], ranges[b]);
     let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
     let magnitude = ra.lo.abs().max(ra.hi.abs());
     (0..=31).contains(&e)
@@ -1524,7 +1528,7 @@ fn divides_in_f64(program: &Program, ranges: &[Range], v: Value) -> bool {
 /// division and its clamp (the values arriving there are the unclamped ones).
 fn clamped_divisions(
     program: &Program,
-    ranges: &[Range],
+    ranges: &Ranges,
     landings: &[usize],
 ) -> (HashMap<Value, ClampedDiv>, Vec<bool>) {
     let n = program.insts.len();
@@ -1559,7 +1563,7 @@ fn clamped_divisions(
         if !divides_in_f64(program, ranges, Value(v as u32)) {
             continue;
         }
-        let rb = ranges[b.index()];
+        let rb = ranges[b];
         if rb.contains(0) && rb.lo < 0 {
             continue;
         }
@@ -1594,64 +1598,31 @@ pub(crate) struct Shortcuts {
     pub reuses: usize,
 }
 
-/// Builds the kernel function of `program`; each iteration of its loop computes `groups`
-/// groups of four pixels (`count` is a multiple of `4 * groups`). Returns what its loop
-/// tests to go past parts of the program.
+/// What a kernel's loop pays for an instruction, for [`tcir::passes::shape`]: a rough
+/// count of machine instructions for four pixels. Products, quotients and roots take
+/// several (widening, narrowing, saturation checks), selects and compares two, the rest one.
+pub(crate) const COSTS: tcir::passes::Costs<'static> =
+    tcir::passes::Costs { op: &weight, min_skip: MIN_SKIP, min_reuse: MIN_REUSE, per_kept: 3 };
+
+/// Builds the kernel function of a shaped program; each iteration of its loop computes
+/// `groups` groups of four pixels (`count` is a multiple of `4 * groups`). Returns what its
+/// loop tests to go past parts of the program.
 pub(crate) fn build(
     func: &mut Function,
-    program: &Program,
+    shaped: &Shaped,
     groups: usize,
     helpers: Helpers,
     config: TargetFrontendConfig,
 ) -> Shortcuts {
-    // The values of some of the inputs first, a stretch for each set of inputs
-    // (`tcir::passes::repeats`): where a stretch is worth it, each iteration tests whether
-    // its inputs are what they were in the last one (pixels arrive in raster order: along a
-    // row V repeats, across a frame Time), and where they are on every pixel of the
-    // iteration, goes past the stretch and reloads the values kept from that iteration. A
-    // stretch keeps its values in a stack slot of its own, which every iteration that
-    // computes them writes.
-    //
-    // A jump stays within one reused stretch or outside them all: a stretch's values are
-    // defined where it ends, on both its paths; where a jump would leave or pass over a
-    // stretch, the stretch is kept and the jump left out. Gathering a stretch also moves
-    // its values out of the parts of the program a condition chooses between (a noise's
-    // steps along U, out of both branches of a test on U), so where the program as written
-    // has jumps that pass over more than those left, it is kept as written, without
-    // stretches; so too where no stretch is worth its test (gathered, the values would
-    // only live longer).
-    let spacing = program.insts.len() / 16;
-    let crosses = |j: &skips::Skip, s: &repeats::Stretch| {
-        let (a, b) = (j.cond.index(), j.resume);
-        (a < s.start && s.start < b) || (a < s.end && s.end < b)
-    };
-    let worth = |a: &repeats::Arranged| -> Vec<repeats::Stretch> {
-        a.stretches
-            .iter()
-            .filter(|s| {
-                let w: usize = a.program.insts[s.start..s.end].iter().map(|i| weight(&i.op)).sum();
-                w >= MIN_REUSE + 3 * s.carried.len()
-            })
-            .cloned()
-            .collect()
-    };
-    let mut arranged = repeats::arrange(program);
-    let mut reused = worth(&arranged);
-    let mut all_jumps: Vec<skips::Skip> = skips::Analysis::new(&arranged.program)
-        .choose(MIN_SKIP, spacing)
-        .into_iter()
-        .filter(|j| !reused.iter().any(|s| crosses(j, s)))
-        .collect();
-    if !arranged.stretches.is_empty() {
-        let as_written = skips::Analysis::new(program).choose(MIN_SKIP, spacing);
-        let skipped = |js: &[skips::Skip]| js.iter().map(|j| j.skipped).sum::<usize>();
-        if reused.is_empty() || skipped(&all_jumps) < skipped(&as_written) {
-            arranged = repeats::Arranged { program: program.clone(), stretches: Vec::new() };
-            reused = Vec::new();
-            all_jumps = as_written;
-        }
-    }
-    let program = &arranged.program;
+    // The values of some of the inputs first, a stretch for each set of inputs, where
+    // `shape` found one worth it: each iteration tests whether its inputs are what they
+    // were in the last one (pixels arrive in raster order: along a row V repeats, across a
+    // frame Time), and where they are on every pixel of the iteration, goes past the
+    // stretch and reloads the values kept from that iteration. A stretch keeps its values
+    // in a stack slot of its own, which every iteration that computes them writes. Jumps
+    // stay within one reused stretch or outside them all.
+    let (reused, all_jumps) = (&shaped.reused, &shaped.jumps);
+    let program: &Program = &shaped.program;
     let ptr = config.pointer_type();
     let mut fbc = FunctionBuilderContext::new();
     let mut b = FunctionBuilder::new(func, &mut fbc);
@@ -1676,8 +1647,7 @@ pub(crate) fn build(
             b.ins().splat(V, raw)
         })
         .collect();
-    let ranges = ranges::ranges(program);
-    let low_zeros = ranges::low_zeros(program, &ranges);
+    let facts = &shaped.facts;
     let analysis = skips::Analysis::new(program);
     // The jumps (chosen above) pass over the parts of the program that a condition, where
     // it holds alike on every pixel of the iteration, makes compute nothing new (an escaped
@@ -1687,18 +1657,16 @@ pub(crate) fn build(
     // earlier value, a constant), the others as computed before the condition.
     let resumes: Vec<usize> =
         all_jumps.iter().map(|j| j.resume).chain(reused.iter().flat_map(|s| [s.start, s.end])).collect();
-    let (clamped_divs, clamps_done) = clamped_divisions(program, &ranges, &resumes);
+    let (clamped_divs, clamps_done) = clamped_divisions(program, &facts.ranges, &resumes);
     let mut l = Lowering {
         b,
         program,
-        ranges,
-        low_zeros,
+        facts,
         helpers,
         splats: HashMap::new(),
         splats64: HashMap::new(),
         splats_f64: HashMap::new(),
         raised: HashMap::new(),
-        varying: Vec::new(),
         bounds: HashMap::new(),
         clamped_divs,
         clamps_done,
@@ -1708,8 +1676,7 @@ pub(crate) fn build(
     };
     // Values that depend on no input are the same for every pixel: computed once per call,
     // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
-    let varying = analysis.varying();
-    l.varying = varying.to_vec();
+    let varying = facts.varying.as_slice();
     let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
     for k in 0..program.insts.len() {
         if !varying[k] {
@@ -1742,7 +1709,7 @@ pub(crate) fn build(
     // first iteration, this one's own: there the stretch is computed whatever they hold).
     let later = l.b.ins().icmp_imm_s(IntCC::NotEqual, i, 0);
     let mut last_addrs: HashMap<usize, ClValue> = HashMap::new();
-    for s in &reused {
+    for s in reused {
         for &x in &s.inputs {
             if let std::collections::hash_map::Entry::Vacant(e) = last_addrs.entry(x) {
                 let back = l.b.ins().iadd_imm_s(input_addrs[x], -16 * groups as i64);
@@ -1763,7 +1730,7 @@ pub(crate) fn build(
                 .filter(|&d| {
                     (s.end..program.insts.len()).any(|k| {
                         matches!(program.insts[k].op, Op::Binary(BinaryOp::Div, _, b) if b == d)
-                            && divides_in_f64(program, &l.ranges, Value(k as u32))
+                            && divides_in_f64(program, &l.facts.ranges, Value(k as u32))
                     })
                 })
                 .collect()
@@ -1984,7 +1951,7 @@ pub(crate) fn build(
                 }
                 if let Op::Binary(BinaryOp::Div, _, d) = program.insts[k].op {
                     if let Some(&(slot, j, n)) = kept_f64.get(&d.index()) {
-                        if divides_in_f64(program, &l.ranges, Value(k as u32)) {
+                        if divides_in_f64(program, &l.facts.ranges, Value(k as u32)) {
                             let halves = [0, 1]
                                 .map(|h| l.b.ins().stack_load(ptr, types::F64X2, slot, kept_at(g, j + h, n)));
                             l.prepared_divisor = Some(halves);

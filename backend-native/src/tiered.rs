@@ -3,7 +3,7 @@
 use crate::{compile_with, CompileError, Kernel, Options, Tier};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::JoinHandle;
-use tcir::Program;
+use tcir::Analyzed;
 
 /// A program compiled twice: the quick tier before [`TieredKernel::compile`] returns (a few
 /// milliseconds), the optimized tier on a background thread. [`TieredKernel::current`] is
@@ -23,8 +23,8 @@ pub struct TieredKernel {
 
 impl TieredKernel {
     /// Compiles the quick tier, and starts compiling the optimized one in the background.
-    /// Errors are the quick tier's (a program that does not verify fails here).
-    pub fn compile(program: &Program) -> Result<TieredKernel, CompileError> {
+    /// Errors are the quick tier's.
+    pub fn compile(program: &Analyzed) -> Result<TieredKernel, CompileError> {
         let quick = compile_with(program, Options { tier: Tier::Quick, ..Options::default() })?;
         let optimized = Arc::new(OnceLock::new());
         let slot = Arc::clone(&optimized);

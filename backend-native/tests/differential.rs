@@ -1,7 +1,9 @@
 //! Bit-exactness: kernels against the interpreter on random programs (every primitive,
 //! random formats from 1 to 32 bits, edge-heavy values, odd lengths).
 
+use backend_native::Kernel;
 use tcir::random::{self, Rng, Shape};
+use tcir::{Analyzed, Program, Verified};
 
 /// The options a seed compiles with: every third seed at the quick tier (the single-pass
 /// register allocator); with and without the optimizer (the first isolates the backend, the
@@ -9,11 +11,35 @@ use tcir::random::{self, Rng, Shape};
 /// three, five or eight groups of four pixels per iteration, or as many as the tier
 /// chooses. The seed's digits in a mixed radix pick each, so every combination occurs
 /// within 36 consecutive seeds.
-fn options(seed: u64) -> backend_native::Options {
+fn options(seed: u64) -> Options {
     let tier = if seed % 3 == 0 { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
     let optimize = seed / 3 % 2 == 0;
     let groups = [None, Some(1), Some(2), Some(3), Some(5), Some(8)][(seed / 6 % 6) as usize];
-    backend_native::Options { optimize, tier, groups, ..Default::default() }
+    Options { optimize, native: backend_native::Options { tier, groups, ..Default::default() } }
+}
+
+/// How a test compiles a program: optimized first, as the toolchain does, or as written
+/// (which isolates the backend), then with the backend's options.
+#[derive(Clone, Copy, Debug, Default)]
+struct Options {
+    optimize: bool,
+    native: backend_native::Options,
+}
+
+fn compile_with(p: &Program, options: Options) -> Result<Kernel, backend_native::CompileError> {
+    let p = verified(p);
+    let analyzed = if options.optimize { Analyzed::optimized(&p) } else { Analyzed::new(p) };
+    backend_native::compile_with(&analyzed, options.native)
+}
+
+/// A test's program, verified.
+fn verified(p: &Program) -> Verified {
+    Verified::new(p.clone()).unwrap_or_else(|e| panic!("{e:?}\n{p}"))
+}
+
+/// Compiles as the toolchain does by default: optimized, default options.
+fn compile(p: &Program) -> Result<Kernel, backend_native::CompileError> {
+    compile_with(p, Options { optimize: true, native: Default::default() })
 }
 
 /// `len` random raw values (edge-heavy) for each of `prog`'s inputs.
@@ -27,8 +53,7 @@ fn agree(seed: u64, shape: Shape, len: usize) {
     let mut rng = Rng::new(seed);
     let p = random::program(&mut rng, shape);
     let options = options(seed);
-    let kernel =
-        backend_native::compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
+    let kernel = compile_with(&p, options).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
     let cols = random::inputs(&mut rng, &p, len);
     let params = random::params(&mut rng, &p);
     for params in &param_sets(&kernel, &p, params) {
@@ -67,7 +92,7 @@ fn agree_on(
                 let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
                 panic!(
                     "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}\noptimized:\n{}",
-                    want.names[k], g[px], w[px], tcir::passes::optimize(p)
+                    want.names[k], g[px], w[px], tcir::passes::optimize(&verified(p))
                 );
             }
         }
@@ -104,8 +129,7 @@ fn programs_taking_their_jumps_agree_with_the_interpreter() {
         // landings.
         let shape = Shape { inputs: 2, params: 2, insts: 60 + (seed as usize % 9) * 30, outputs: 3 };
         let p = random::program(&mut rng, shape);
-        let kernel =
-            backend_native::compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let kernel = compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         compiled += 1;
         if kernel.jumps() == 0 {
             continue;
@@ -156,8 +180,7 @@ fn programs_reusing_values_of_repeating_inputs_agree_with_the_interpreter() {
             outputs: 3,
         };
         let p = random::program(&mut rng, shape);
-        let kernel =
-            backend_native::compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let kernel = compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         compiled += 1;
         if kernel.reuses() == 0 {
             continue;
@@ -233,7 +256,7 @@ fn kernels_over_the_code_budget_interleave_fewer_groups() {
     let s = b.sines(u, v, 24, freq, gain);
     b.output("s", s);
     let p = b.finish();
-    let kernel = backend_native::compile(&p).expect("compiles");
+    let kernel = compile(&p).expect("compiles");
     let groups = kernel.pixels_per_iteration() / 4;
     assert!((1..4).contains(&groups), "{} instructions, {groups} groups", p.insts.len());
     let mut rng = Rng::new(4242);
@@ -261,7 +284,7 @@ fn sqrt_and_div_agree_across_formats() {
         b.output("s", s);
         b.output("q", q);
         let p = b.finish();
-        let kernel = backend_native::compile(&p).expect("compiles");
+        let kernel = compile(&p).expect("compiles");
         let mut xs: Vec<i64> = (0..40).map(|_| random::raw(&mut rng, Type::Fixed(ta))).collect();
         for k in [1i64, 2, 3, 1 << 10, 46340, 65535, 3037000499] {
             for v in [k * k - 1, k * k, k * k + 1] {
@@ -310,7 +333,7 @@ fn products_at_the_edges_of_a_32_bit_result_saturate_exactly() {
         b.output("square", square);
         b.output("nonpositive", nonpositive);
         let p = b.finish();
-        let kernel = backend_native::compile(&p).expect("compiles");
+        let kernel = compile(&p).expect("compiles");
         let (mut xs, mut ys) = (Vec::new(), Vec::new());
         // The bounds of the exact product: ±2^(31+k).
         let edge = 1i128 << (31 + k);
@@ -356,7 +379,7 @@ fn division_near_integer_quotients_is_exact() {
         let q = b.binary_to(BinaryOp::Div, x, d, Type::Fixed(tr));
         b.output("q", q);
         let p = b.finish();
-        let kernel = backend_native::compile(&p).expect("compiles");
+        let kernel = compile(&p).expect("compiles");
         let (mut xs, mut ds) = (Vec::new(), Vec::new());
         for _ in 0..4000 {
             let d = match rng.below(3) {
@@ -395,7 +418,7 @@ fn square_roots_next_to_perfect_squares_are_exact() {
             let r = b.sqrt(x, Type::Fixed(tr));
             b.output("r", r);
             let p = b.finish();
-            let kernel = backend_native::compile(&p).expect("compiles");
+            let kernel = compile(&p).expect("compiles");
             let mut xs = vec![i32::MAX as i64, i32::MIN as i64, 0, 1, 2, 3, 4];
             for _ in 0..3000 {
                 let j = rng.range(1, 46340);
@@ -425,7 +448,7 @@ end
 ",
     )
     .expect("parses");
-    let kernel = backend_native::compile(&p).expect("compiles");
+    let kernel = compile(&p).expect("compiles");
     let xs: Vec<i64> = vec![i32::MAX as i64, i32::MIN as i64, 1, -1, 0, 3, 1 << 20, -(1 << 20)];
     let cols: [&[i64]; 1] = [&xs];
     let want = tcir::interp::run(&p, &[], &cols, xs.len()).expect("runs");
@@ -471,7 +494,7 @@ fn products_of_widened_conversions_agree() {
         b.output("p", p);
         b.output("sq", sq);
         let prog = b.finish();
-        let kernel = backend_native::compile(&prog).unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
+        let kernel = compile(&prog).unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
         compiled += 1;
         let len = 64;
         let cols = raw_columns(&mut rng, &prog, len);
@@ -522,9 +545,11 @@ fn products_read_from_their_high_halves_agree() {
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
-            let kernel =
-                backend_native::compile_with(&prog, backend_native::Options { tier, ..Default::default() })
-                    .unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
+            let kernel = compile_with(
+                &prog,
+                Options { optimize: true, native: backend_native::Options { tier, ..Default::default() } },
+            )
+            .unwrap_or_else(|e| panic!("case {case}: {e}\n{prog}"));
             let got = kernel.run_canonical(&[], &refs, len).expect("runs");
             assert_eq!(got, want, "case {case}, {tier:?}\n{prog}");
         }
@@ -566,9 +591,12 @@ fn saturating_sums_with_a_bounding_operand_agree() {
     let kernels: Vec<_> = [backend_native::Tier::Optimized, backend_native::Tier::Quick]
         .into_iter()
         .flat_map(|tier| {
-            [true, false].map(|optimize| backend_native::Options { tier, optimize, ..Default::default() })
+            [true, false].map(|optimize| Options {
+                optimize,
+                native: backend_native::Options { tier, ..Default::default() },
+            })
         })
-        .map(|options| (options, backend_native::compile_with(&prog, options).expect("compiles")))
+        .map(|options| (options, compile_with(&prog, options).expect("compiles")))
         .collect();
     for round in 0..200 {
         let mut cols = random::inputs(&mut rng, &prog, len);
@@ -629,9 +657,8 @@ fn selects_on_one_bit_agree() {
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         for optimize in [true, false] {
-            let options = backend_native::Options { optimize, ..Default::default() };
-            let kernel =
-                backend_native::compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
+            let options = Options { optimize, native: Default::default() };
+            let kernel = compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
             let got = kernel.run_canonical(&[], &refs, len).expect("runs");
             assert_eq!(got, want, "case {case}, optimized {optimize}\n{prog}");
         }
@@ -688,9 +715,11 @@ fn divisions_clamped_to_constants_agree() {
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&prog, &[], &refs, len).expect("runs");
         for optimize in [true, false] {
-            let options = backend_native::Options { optimize, disassemble: true, ..Default::default() };
-            let kernel =
-                backend_native::compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
+            let options = Options {
+                optimize,
+                native: backend_native::Options { disassemble: true, ..Default::default() },
+            };
+            let kernel = compile_with(&prog, options).unwrap_or_else(|e| panic!("case {case}: {e}"));
             let got = kernel.run_canonical(&[], &refs, len).expect("runs");
             assert_eq!(got, want, "case {case}, optimized {optimize}: clamp to [{lo}, {hi}]\n{prog}");
             let listing = kernel.disassembly().unwrap_or_default();
@@ -748,9 +777,16 @@ fn products_by_a_uniform_saturate_at_their_thresholds() {
         let prog = b.finish();
         // The code for any value of `c` (the listing would show the code for c near its
         // value, 0, which has no thresholds to compute).
-        let kernel = backend_native::compile_with(
+        let kernel = compile_with(
             &prog,
-            backend_native::Options { disassemble: true, bound_params: false, ..Default::default() },
+            Options {
+                optimize: true,
+                native: backend_native::Options {
+                    disassemble: true,
+                    bound_params: false,
+                    ..Default::default()
+                },
+            },
         )
         .unwrap_or_else(|e| panic!("case {case}: {e}"));
         if kernel.disassembly().unwrap_or_default().contains("div") {

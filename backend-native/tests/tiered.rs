@@ -3,6 +3,7 @@
 
 use backend_native::{Kernel, TieredKernel};
 use tcir::random::{self, Rng, Shape};
+use tcir::Analyzed;
 
 fn shape(insts: usize) -> Shape {
     Shape { inputs: 3, params: 2, insts, outputs: 3 }
@@ -26,7 +27,8 @@ fn both_tiers_give_the_interpreters_bits_before_and_after_tiering_up() {
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
 
-        let tiered = TieredKernel::compile(&p).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let tiered =
+            TieredKernel::compile(&Analyzed::optimized(&p)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         // Whatever tier is current now (usually the quick one).
         let early = tiered.current().run_canonical(&params, &refs, len).expect("runs");
         assert_eq!(early, want, "seed {seed}: before tiering up");
@@ -44,12 +46,14 @@ fn both_tiers_give_the_interpreters_bits_before_and_after_tiering_up() {
 
 #[test]
 fn a_program_that_does_not_verify_fails_at_once() {
+    // A kernel compiles only a `Verified` program, and such a program is rejected where it
+    // would become one, before any backend sees it.
     let mut rng = Rng::new(5);
-    let mut p = random::program(&mut rng, shape(10));
+    let mut p = random::program(&mut rng, shape(10)).into_program();
     // An output naming a value past the program's end.
     p.outputs[0].value = tcir::Value(p.insts.len() as u32 + 7);
-    let err = TieredKernel::compile(&p).expect_err("rejected");
-    assert!(matches!(err, backend_native::CompileError::Invalid(_)), "{err}");
+    let errors = tcir::Verified::new(p).expect_err("rejected");
+    assert!(errors.iter().any(|e| matches!(e.location, tcir::verify::Location::Output(0))), "{errors:?}");
 }
 
 #[test]
@@ -60,7 +64,7 @@ fn a_kernel_dropped_while_it_tiers_up_leaves_the_compiler_to_finish() {
     let programs: Vec<_> =
         (0..8u64).map(|seed| random::program(&mut Rng::new(seed ^ 0xd509), shape(200))).collect();
     for p in &programs {
-        drop(TieredKernel::compile(p).expect("compiles"));
+        drop(TieredKernel::compile(&Analyzed::optimized(p)).expect("compiles"));
     }
     for (seed, p) in programs.iter().enumerate() {
         let mut rng = Rng::new(seed as u64);
@@ -68,7 +72,7 @@ fn a_kernel_dropped_while_it_tiers_up_leaves_the_compiler_to_finish() {
         let params = random::params(&mut rng, p);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let want = tcir::interp::run(p, &params, &refs, 33).expect("interpreter runs");
-        let tiered = TieredKernel::compile(p).expect("compiles");
+        let tiered = TieredKernel::compile(&Analyzed::optimized(p)).expect("compiles");
         assert_eq!(tiered.wait().run_canonical(&params, &refs, 33).expect("runs"), want);
     }
 }

@@ -24,13 +24,16 @@ fn level() -> Level {
             if std::env::var_os("PP5SIM_NO_SIMD").is_some() {
                 return Level::Baseline;
             }
+            // Both variants are compiled with bmi2 as well: it is detected, not assumed.
+            let bmi2 = is_x86_feature_detected!("bmi2");
             if is_x86_feature_detected!("avx512f")
                 && is_x86_feature_detected!("avx512bw")
                 && is_x86_feature_detected!("avx512vl")
+                && bmi2
             {
                 return Level::Avx512;
             }
-            if is_x86_feature_detected!("avx2") {
+            if is_x86_feature_detected!("avx2") && bmi2 {
                 return Level::Avx2;
             }
         }
@@ -62,12 +65,11 @@ fn exec_avx2(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: usize) {
 pub(crate) fn exec(st: &mut Strip<'_>, ops: &[Op], origin: (i64, i64), strip: usize) {
     match level() {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `level` chose Avx512 only after the processor reported avx512f, avx512bw
-        // and avx512vl (and so avx2 and bmi2, which every AVX-512 processor has).
+        // SAFETY: `level` chose Avx512 only after the processor reported avx512f, avx512bw,
+        // avx512vl and bmi2 (and so avx2, which every AVX-512 processor has).
         Level::Avx512 => unsafe { exec_avx512(st, ops, origin, strip) },
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `level` chose Avx2 only after the processor reported avx2; bmi2 comes with
-        // every processor that has avx2 and that this variant can meet (Haswell and later).
+        // SAFETY: `level` chose Avx2 only after the processor reported avx2 and bmi2.
         Level::Avx2 => unsafe { exec_avx2(st, ops, origin, strip) },
         _ => exec_impl(st, ops, origin, strip),
     }

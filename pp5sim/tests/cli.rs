@@ -75,3 +75,31 @@ fn errors_are_messages() {
     let out = pp5sim(&[]);
     assert!(text(&out.stderr).contains("usage:"));
 }
+
+#[test]
+fn help_is_help_everywhere() {
+    for args in [&["--help"][..], &["run", "--help"], &["show", "--help"], &["costs", "--help"]] {
+        let out = pp5sim(args);
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        assert!(text(&out.stdout).contains("Usage:"), "{args:?}: {}", text(&out.stdout));
+    }
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    use std::process::Stdio;
+    for args in [&["show", "mul", "8"][..], &["costs"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pp5sim"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("pp5sim runs");
+        // The reader goes away before reading anything.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("pp5sim ends");
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        assert!(!text(&out.stderr).contains("panicked"), "{args:?}: {}", text(&out.stderr));
+    }
+}

@@ -2,18 +2,20 @@
 //!
 //! Source text flows through [`lexer`] (logos) and the lalrpop grammar into an [`ast`], then
 //! [`expand`] resolves includes, macros and named literals, and [`lower`] turns registers
-//! into SSA values and conditionals into predication, giving a verified [`tcir::Program`].
+//! into SSA values and conditionals into predication, giving a [`tcir::Verified`] program
+//! whose instructions and parameters keep their source spans. The front end imports no
+//! backend: [`driver`], the command line's work, chooses engines by name, each behind a
+//! cargo feature.
 //! Every problem on the way is a diagnostic with a source span; all of them are reported
 //! together, and no input makes the assembler panic.
 
 pub mod ast;
-pub mod competitors;
 pub mod diag;
+pub mod driver;
 pub mod expand;
 pub mod lexer;
 pub mod lower;
 pub mod registers;
-pub mod render;
 pub mod tcodes;
 
 #[allow(clippy::all, unused_parens, missing_debug_implementations)]
@@ -32,7 +34,7 @@ use std::path::Path;
 pub struct Compilation {
     pub files: Files,
     pub diagnostics: Vec<Diagnostic<FileId>>,
-    pub program: Option<tcir::Program>,
+    pub program: Option<tcir::Verified>,
 }
 
 impl Compilation {
@@ -66,7 +68,9 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         Some(_) => {
             let items = std::mem::take(&mut ex.items);
             let had_errors = ex.diags.has_errors();
-            let program = lower::lower(&items, &name, &mut ex.diags);
+            let names: Vec<String> =
+                (0..).map_while(|id| codespan_reporting::files::Files::name(&ex.files, id).ok()).collect();
+            let program = lower::lower(&items, &name, &names, &mut ex.diags);
             if had_errors {
                 None
             } else {

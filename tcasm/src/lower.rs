@@ -8,7 +8,8 @@ use crate::expand::{file_start, Expansion, Item, Lit, LitValue, Operand};
 use crate::registers::{self, Default};
 use crate::tcodes;
 use std::collections::{HashMap, HashSet};
-use tcir::{BinaryOp, Builder, CmpOp, Program, Type, UnaryOp, Value};
+use tcir::debug::{Origin, SourceSpan};
+use tcir::{BinaryOp, Builder, CmpOp, Type, UnaryOp, Value, Verified};
 
 /// One open conditional.
 struct Cond {
@@ -36,6 +37,10 @@ struct Lowerer<'d> {
 }
 
 const TY: Type = Type::DEFAULT;
+
+fn source_span(loc: &Loc) -> SourceSpan {
+    SourceSpan { file: loc.file as u32, start: loc.span.start as u32, end: loc.span.end as u32 }
+}
 
 fn note_expansion(d: &mut codespan_reporting::diagnostic::Diagnostic<usize>, item: &Item) {
     for (name, loc) in item.expansion.iter().rev() {
@@ -163,9 +168,13 @@ impl Lowerer<'_> {
             LitValue::Const(raw) => self.b.constant(TY, *raw),
             LitValue::Param { name, raw, .. } => {
                 if let Some(&v) = self.params.get(name) {
+                    if let Some(id) = self.b.program.param_id(name) {
+                        self.b.program.debug.params[id].push(source_span(&lit.loc));
+                    }
                     return v;
                 }
                 let id = self.b.declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
+                self.b.program.debug.params[id].push(source_span(&lit.loc));
                 let v = self.b.param(id);
                 self.params.insert(name.clone(), v);
                 v
@@ -480,7 +489,7 @@ impl Lowerer<'_> {
 
 /// Lowers expanded items to a verified program named `name`. Returns `None` where any
 /// diagnostic was reported.
-pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
+pub fn lower(items: &[Item], name: &str, files: &[String], diags: &mut Diags) -> Option<Verified> {
     let mut l = Lowerer {
         b: Builder::new(name),
         diags,
@@ -493,7 +502,15 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
         scratch: Vec::new(),
     };
     for item in items {
+        let before = l.b.program.insts.len();
         l.item(item);
+        let origin = Origin {
+            tcode: item.op.clone(),
+            span: source_span(&item.loc),
+            expansion: item.expansion.iter().map(|(name, at)| (name.clone(), source_span(at))).collect(),
+        };
+        let id = l.b.program.debug.add_origin(origin);
+        l.b.program.debug.inherit(Some(id), before..l.b.program.insts.len());
     }
     for c in std::mem::take(&mut l.conds) {
         l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");
@@ -529,15 +546,18 @@ pub fn lower(items: &[Item], name: &str, diags: &mut Diags) -> Option<Program> {
     if l.diags.has_errors() {
         return None;
     }
-    let program = l.b.finish();
-    if let Err(errors) = tcir::verify::verify(&program) {
-        let list: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
-        l.diags.list.push(
-            codespan_reporting::diagnostic::Diagnostic::bug()
-                .with_message("the front end produced an invalid program")
-                .with_notes(list),
-        );
-        return None;
+    let mut program = l.b.finish();
+    program.debug.files = files.to_vec();
+    match Verified::new(program) {
+        Ok(p) => Some(p),
+        Err(errors) => {
+            let list: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+            l.diags.list.push(
+                codespan_reporting::diagnostic::Diagnostic::bug()
+                    .with_message("the front end produced an invalid program")
+                    .with_notes(list),
+            );
+            None
+        }
     }
-    Some(program)
 }

@@ -1,5 +1,6 @@
 //! The program representation: one straight-line block of SSA values.
 
+use crate::debug::DebugInfo;
 use crate::types::{Fixed, Type};
 use std::fmt;
 
@@ -171,6 +172,9 @@ pub struct Program {
     pub params: Vec<Param>,
     pub insts: Vec<Inst>,
     pub outputs: Vec<Output>,
+    /// Where each instruction and parameter came from in the source (empty where there was
+    /// no source). Passes carry it; nothing in the program's meaning depends on it.
+    pub debug: DebugInfo,
 }
 
 impl Program {

@@ -18,6 +18,10 @@
 //! definition to buffers of pixels and is the golden model every backend is compared with.
 //! No operation's meaning needs floating point or integers wider than 32 bits.
 
+pub mod debug;
+pub mod engine;
+pub mod entity;
+pub mod facts;
 pub mod interp;
 pub mod ir;
 pub mod library;
@@ -28,5 +32,8 @@ pub mod text;
 pub mod types;
 pub mod verify;
 
+pub use entity::{EntityRef, SecondaryMap};
+pub use facts::{Analyzed, Facts};
 pub use ir::{BinaryOp, Builder, CmpOp, Inst, Op, Program, ShiftOp, UnaryOp, Value};
 pub use types::{Fixed, Type};
+pub use verify::Verified;

@@ -4,6 +4,7 @@
 
 use crate::ir::{BinaryOp, Builder, CmpOp, Program, ShiftOp, UnaryOp, Value};
 use crate::types::{Fixed, Type};
+use crate::verify::Verified;
 
 /// SplitMix64: a small, fast, well-distributed generator. Tests need reproducible streams
 /// from a seed, nothing more.
@@ -241,8 +242,8 @@ impl Gen<'_> {
     }
 }
 
-/// A random well-typed program: it passes [`crate::verify`].
-pub fn program(rng: &mut Rng, shape: Shape) -> Program {
+/// A random well-typed program, verified.
+pub fn program(rng: &mut Rng, shape: Shape) -> Verified {
     let name = format!("random{}", rng.below(1_000_000));
     let mut g = Gen { rng, b: Builder::new(name) };
     for i in 0..shape.inputs {
@@ -265,5 +266,6 @@ pub fn program(rng: &mut Rng, shape: Shape) -> Program {
         let v = n - 1 - g.rng.below(n.min(8));
         g.b.output(&format!("out{i}"), Value(v as u32));
     }
-    g.b.finish()
+    let p = g.b.finish();
+    Verified::new(p).unwrap_or_else(|e| panic!("the generator built an invalid program: {e:?}"))
 }

@@ -38,6 +38,48 @@ impl fmt::Display for VerifyError {
 
 impl std::error::Error for VerifyError {}
 
+/// A program that has passed [`verify`]. Only the verifier makes one from a plain
+/// [`Program`], and the passes make one from another, so a function that takes a
+/// `Verified` knows every invariant holds and checks none of them again. It reads as the
+/// program it holds.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Verified(Program);
+
+impl Verified {
+    /// Verifies `program` and wraps it; returns every error found otherwise.
+    pub fn new(program: Program) -> Result<Verified, Vec<VerifyError>> {
+        verify(&program)?;
+        Ok(Verified(program))
+    }
+
+    /// A program a pass built from a verified one. Passes keep every invariant (the tests
+    /// verify what each returns); this is their way back into the type.
+    pub(crate) fn by_pass(program: Program) -> Verified {
+        Verified(program)
+    }
+
+    pub fn program(&self) -> &Program {
+        &self.0
+    }
+
+    pub fn into_program(self) -> Program {
+        self.0
+    }
+}
+
+impl fmt::Display for Verified {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::ops::Deref for Verified {
+    type Target = Program;
+    fn deref(&self) -> &Program {
+        &self.0
+    }
+}
+
 /// Checks `program`, returning every error found.
 pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
     let mut errors = Vec::new();

@@ -7,7 +7,7 @@ use tcir::interp;
 use tcir::ir::Output;
 use tcir::passes::{optimize, ranges};
 use tcir::random::{self, Rng, Shape};
-use tcir::{text, verify, Program, Value};
+use tcir::{text, verify, Program, Value, Verified};
 
 fn run(p: &Program, params: &[i64], cols: &[Vec<i64>], len: usize) -> interp::Outputs {
     let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
@@ -46,9 +46,9 @@ fn optimized_programs_compute_the_same_bits() {
 
 /// A program given as text, and its optimized form.
 fn parse_and_optimize(source: &str) -> (Program, Program) {
-    let p = text::parse(source).expect("a valid program");
+    let p = Verified::new(text::parse(source).expect("a valid program")).expect("verifies");
     let o = optimize(&p);
-    (p, o)
+    (p.into_program(), o.into_program())
 }
 
 /// Every value of `p` made an output, so the interpreter shows all of them.
@@ -67,6 +67,7 @@ fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
         // The optimized form has tighter operations (wrapping forms, folded constants), so
         // check the analysis on both.
         for q in [p.clone(), optimize(&p)] {
+            let q = q.into_program();
             let rs = ranges::ranges(&q);
             let zs = ranges::low_zeros(&q, &rs);
             let all = expose_all(&q);
@@ -76,13 +77,13 @@ fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
                 let params = random::params(&mut rng, &q);
                 let out = run(&all, &params, &cols, len);
                 for (i, col) in out.columns.iter().enumerate() {
-                    let r = rs[i];
+                    let r = rs[Value(i as u32)];
                     if let Some(x) = col.iter().find(|&&x| !r.contains(x as i128)) {
                         panic!("seed {seed}: v{i} = {x} is outside {r:?}\n{q}");
                     }
-                    let low = (1i128 << zs[i]) - 1;
+                    let low = (1i128 << zs[Value(i as u32)]) - 1;
                     if let Some(x) = col.iter().find(|&&x| x as i128 & low != 0) {
-                        panic!("seed {seed}: v{i} = {x} is not a multiple of 2^{}\n{q}", zs[i]);
+                        panic!("seed {seed}: v{i} = {x} is not a multiple of 2^{}\n{q}", zs[Value(i as u32)]);
                     }
                 }
             }
@@ -184,8 +185,8 @@ fn ranges_hold(case: usize, p: &tcir::Program, cols: &[Vec<i64>], len: usize) {
     let rs = ranges::ranges(p);
     let out = run(&expose_all(p), &[], cols, len);
     for (i, col) in out.columns.iter().enumerate() {
-        if let Some(v) = col.iter().find(|&&v| !rs[i].contains(v as i128)) {
-            panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[i]);
+        if let Some(v) = col.iter().find(|&&v| !rs[Value(i as u32)].contains(v as i128)) {
+            panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[Value(i as u32)]);
         }
     }
 }
@@ -286,7 +287,7 @@ fn ranges_split_on_selects_of_the_other_operand_hold() {
         .find(|(_, inst)| matches!(inst.op, tcir::ir::Op::Binary(BinaryOp::Sub, ..)))
         .map(|(i, _)| i)
         .expect("the position minus the segment's index");
-    assert_eq!(rs[t], ranges::Range::new(0, 1 << 16), "{p}");
+    assert_eq!(rs[Value(t as u32)], ranges::Range::new(0, 1 << 16), "{p}");
 }
 
 /// A linear interpolation `a + t·(b − a)` with a weight `t` in [0, 1] lies between `a` and
@@ -320,7 +321,7 @@ fn interpolations_between_two_values_stay_between_them() {
         let add = if case % 5 == 0 { BinaryOp::AddWrap } else { BinaryOp::Add };
         let s = if case % 7 < 4 { b.binary(add, a, p) } else { b.binary(add, p, a) };
         b.output("s", s);
-        let prog = b.finish();
+        let prog = Verified::new(b.finish()).expect("verifies");
         let o = optimize(&prog);
         if o.to_string().contains("add.wrap") && add == BinaryOp::Add {
             wrapped += 1;

@@ -57,7 +57,7 @@ fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
             random::program(&mut rng, Shape { insts: [20, 50, 90][seed as usize % 3], ..Shape::default() });
         let p = if seed % 2 == 0 { tcir::passes::optimize(&p) } else { p };
         let analysis = Analysis::new(&p);
-        let varying = analysis.varying().to_vec();
+        let varying = analysis.varying().as_slice().to_vec();
         let len = 24;
         let cols = random::inputs(&mut rng, &p, len);
         let params = random::params(&mut rng, &p);

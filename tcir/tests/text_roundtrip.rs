@@ -13,7 +13,7 @@ fn generated_programs_round_trip() {
         verify::verify(&p).unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{p}"));
         let t = text::print(&p);
         let q = text::parse(&t).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{t}"));
-        assert_eq!(p, q, "seed {seed}");
+        assert_eq!(*p, q, "seed {seed}");
         assert_eq!(text::print(&q), t);
     }
 }

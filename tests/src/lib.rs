@@ -1,7 +1,7 @@
 //! Helpers shared by the cross-crate tests.
 
 use std::path::{Path, PathBuf};
-use tcir::Program;
+use tcir::{Analyzed, Verified};
 
 /// The repository's root folder.
 pub fn root() -> PathBuf {
@@ -21,7 +21,7 @@ pub fn stdlib_textures() -> Vec<PathBuf> {
 }
 
 /// Compiles a stdlib file, panicking with the rendered diagnostics on error.
-pub fn compile_stdlib(name: &str) -> Program {
+pub fn compile_stdlib(name: &str) -> Verified {
     let mut loader = tcasm::expand::FsLoader::default();
     let path = root().join("stdlib").join(name);
     let c = tcasm::compile(&mut loader, &path.to_string_lossy());
@@ -29,4 +29,18 @@ pub fn compile_stdlib(name: &str) -> Program {
         Some(p) => p,
         None => panic!("{name} does not compile:\n{}", c.rendered()),
     }
+}
+
+/// Compiles a program for the native backend as the toolchain does: optimized, with its
+/// facts, then with `options`.
+pub fn native(p: &Verified, options: backend_native::Options) -> backend_native::Kernel {
+    backend_native::compile_with(&Analyzed::optimized(p), options)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.name))
+}
+
+/// Compiles a program for the native backend as written, without the optimizer: the
+/// backend alone.
+pub fn native_as_written(p: &Verified, options: backend_native::Options) -> backend_native::Kernel {
+    backend_native::compile_with(&Analyzed::new(p.clone()), options)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.name))
 }

@@ -1,6 +1,6 @@
 //! The hand-written Rust competitors compute exactly their T-code programs' bits.
 
-use tcasm::competitors::{self, CheckerParams, StripesParams};
+use tcasm::driver::competitors::{self, CheckerParams, StripesParams};
 use tcir::random::Rng;
 
 fn columns(p: &tcir::Program, len: usize, seed: u64) -> Vec<Vec<i64>> {
@@ -59,11 +59,11 @@ fn stripes_matches_the_interpreter() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");
     let cols = columns(&p, 20_000, 2);
     let params = StripesParams {
-        phase: param(&p, "L8C16"),
+        phase: param(&p, "phase"),
         freq: param(&p, "freq"),
         duty: param(&p, "duty"),
-        dark: [param(&p, "L9C9"), param(&p, "L9C15"), param(&p, "L9C21")],
-        light: [param(&p, "L9C27"), param(&p, "L9C33"), param(&p, "L9C39")],
+        dark: [param(&p, "dark.0"), param(&p, "dark.1"), param(&p, "dark.2")],
+        light: [param(&p, "light.0"), param(&p, "light.1"), param(&p, "light.2")],
     };
     let (u, d) = (lanes(input(&p, &cols, "U")), lanes(input(&p, &cols, "D")));
     let (mut r, mut g, mut b) = (vec![0; u.len()], vec![0; u.len()], vec![0; u.len()]);

@@ -9,17 +9,12 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
     for path in tcasm_tests::stdlib_textures() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
-        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let quick = backend_native::compile_with(
+        let kernel = tcasm_tests::native(&p, backend_native::Options::default());
+        let quick = tcasm_tests::native(
             &p,
             backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() },
-        )
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let plain = backend_native::compile_with(
-            &p,
-            backend_native::Options { optimize: false, ..Default::default() },
-        )
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        );
+        let plain = tcasm_tests::native_as_written(&p, backend_native::Options::default());
         for (seed, len) in [(1u64, 1usize), (2, 3), (3, 1000), (4, 16 * 1024 + 5), (5, 77)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
             // Texture-like inputs most of the time, any s15.16 value some of the time.
@@ -70,16 +65,15 @@ fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
     for path in tcasm_tests::stdlib_textures() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
-        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let quick = backend_native::compile_with(
+        let kernel = tcasm_tests::native(&p, backend_native::Options::default());
+        let quick = tcasm_tests::native(
             &p,
             backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() },
-        )
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        );
         assert!(kernel.reuses() > 0 && quick.reuses() > 0, "{name} reuses nothing");
         for (width, height, time) in [(100, 37, 0), (256, 9, 3 << 15), (61, 1, -(5 << 16))] {
-            let surface = tcasm::render::Surface { width, height, scale: 4 << 16, time };
-            let cols = tcasm::render::surface_inputs(&p, &surface);
+            let surface = tcasm::driver::render::Surface { width, height, scale: 4 << 16, time };
+            let cols = tcasm::driver::render::surface_inputs(&p, &surface);
             let len = (width * height) as usize;
             let params = p.default_params();
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
@@ -108,11 +102,11 @@ fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
     for path in tcasm_tests::stdlib_textures() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
-        let kernel = backend_native::compile(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let kernel = tcasm_tests::native(&p, backend_native::Options::default());
         let bounds =
             kernel.param_bounds().unwrap_or_else(|| panic!("{name}: no code for its values")).to_vec();
-        let surface = tcasm::render::Surface { width: 67, height: 13, scale: 4 << 16, time: 1 << 15 };
-        let cols = tcasm::render::surface_inputs(&p, &surface);
+        let surface = tcasm::driver::render::Surface { width: 67, height: 13, scale: 4 << 16, time: 1 << 15 };
+        let cols = tcasm::driver::render::surface_inputs(&p, &surface);
         let len = cols[0].len();
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let types: Vec<tcir::Type> = p.params.iter().map(|q| tcir::Type::Fixed(q.ty)).collect();
@@ -133,7 +127,7 @@ fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
 #[test]
 fn uniforms_change_without_recompiling() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");
-    let kernel = backend_native::compile(&p).expect("compiles");
+    let kernel = tcasm_tests::native(&p, backend_native::Options::default());
     let duty = p.param_id("duty").expect("a duty parameter").0 as usize;
     let u: Vec<i64> = (0..64).map(|i| i * 4096).collect();
     let d = vec![0i64; 64];
@@ -164,15 +158,14 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
     let macros = std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("macros");
     let c = tcasm::compile_str("branches.tc", source, &[("macros.tc", &macros)]);
     let p = c.program.clone().unwrap_or_else(|| panic!("{}", c.rendered()));
-    let surface = tcasm::render::Surface { width: 96, height: 40, scale: 4 << 16, time: 0 };
-    let frame = tcasm::render::surface_inputs(&p, &surface);
+    let surface = tcasm::driver::render::Surface { width: 96, height: 40, scale: 4 << 16, time: 0 };
+    let frame = tcasm::driver::render::surface_inputs(&p, &surface);
     let mut rng = Rng::new(5);
     let len = frame[0].len();
     let random: Vec<Vec<i64>> =
         p.inputs.iter().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
     for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
-        let kernel = backend_native::compile_with(&p, backend_native::Options { tier, ..Default::default() })
-            .expect("compiles");
+        let kernel = tcasm_tests::native(&p, backend_native::Options { tier, ..Default::default() });
         // One jump over each branch.
         assert_eq!(kernel.jumps(), 2, "{tier:?}");
         for cols in [&frame, &random] {
@@ -193,8 +186,8 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
 fn antialiased_tables_jump_over_their_plain_lookups() {
     for name in ["marble.tc", "wood.tc"] {
         let p = tcasm_tests::compile_stdlib(name);
-        let surface = tcasm::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
-        let frame = tcasm::render::surface_inputs(&p, &surface);
+        let surface = tcasm::driver::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
+        let frame = tcasm::driver::render::surface_inputs(&p, &surface);
         let len = frame[0].len();
         let d = p.input_id("D").expect("a D input").0 as usize;
         let mut rng = Rng::new(11);
@@ -215,9 +208,7 @@ fn antialiased_tables_jump_over_their_plain_lookups() {
             with_d(&|i| (i / 40 % 2 == 0).then_some(0)),
         ];
         for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
-            let kernel =
-                backend_native::compile_with(&p, backend_native::Options { tier, ..Default::default() })
-                    .expect("compiles");
+            let kernel = tcasm_tests::native(&p, backend_native::Options { tier, ..Default::default() });
             assert_eq!(kernel.jumps(), 1, "{name}, {tier:?}");
             for cols in &cases {
                 let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();

@@ -1,6 +1,6 @@
 //! The stdlib textures: their IR (reviewed snapshots), and what they render.
 
-use tcasm::render::{self, Sampling, Surface};
+use tcasm::driver::render::{self, Sampling, Surface};
 
 const ONE: i64 = 1 << 16;
 
@@ -40,7 +40,10 @@ fn checker_is_the_papers_program() {
     let c = tcasm::compile_str("checker.tc", &alone, &[]);
     assert!(c.diagnostics.is_empty(), "{}", c.rendered());
     let p = c.program.expect("no diagnostics, so a program");
-    assert_eq!(p, tcasm_tests::compile_stdlib("checker.tc"));
+    // The same instructions; only the source spans they carry differ.
+    let without_spans =
+        |p: &tcir::Verified| tcir::Program { debug: Default::default(), ..p.program().clone() };
+    assert_eq!(without_spans(&p), without_spans(&tcasm_tests::compile_stdlib("checker.tc")));
 }
 
 #[test]

@@ -4,8 +4,10 @@
 mod optimize;
 pub mod ranges;
 pub mod repeats;
+pub mod shape;
 pub mod skips;
 mod specialize;
 
 pub use optimize::optimize;
+pub use shape::{shape, Costs, Shaped};
 pub use specialize::{bound_params, param_bounds, specialize};

@@ -18,14 +18,16 @@
 //!
 //! Inputs and parameters are kept as declared, so a program's interface does not change.
 
-use super::ranges::{self, Range};
+use super::ranges::{self, Range, Ranges};
 use crate::ir::{BinaryOp, CmpOp, Inst, Op, Output, Program, UnaryOp, Value};
 use crate::semantics;
 use crate::types::Type;
+use crate::verify::Verified;
 use std::collections::HashMap;
 
-/// The optimized form of `program` (verified), with the same outputs bit for bit.
-pub fn optimize(program: &Program) -> Program {
+/// The optimized form of `program`, with the same outputs bit for bit. Each instruction
+/// keeps the origin of the first source instruction it computes.
+pub fn optimize(program: &Verified) -> Verified {
     let mut o = Optimizer {
         out: Program {
             name: program.name.clone(),
@@ -33,18 +35,23 @@ pub fn optimize(program: &Program) -> Program {
             params: program.params.clone(),
             insts: Vec::with_capacity(program.insts.len()),
             outputs: Vec::new(),
+            debug: Default::default(),
         },
-        ranges: Vec::with_capacity(program.insts.len()),
+        ranges: Ranges::with_default(Range::point(0)),
         seen: HashMap::new(),
     };
+    let mut debug = program.debug.carried([]);
     let mut map: Vec<Value> = Vec::with_capacity(program.insts.len());
-    for inst in &program.insts {
+    for (k, inst) in program.insts.iter().enumerate() {
         let mut op = inst.op.clone();
         op.map_args(|v| map[v.index()]);
+        let before = o.out.insts.len();
         let v = match o.simplify(op, inst.ty) {
             Ok(v) => v,
             Err(op) => o.intern(op, inst.ty),
         };
+        // What this instruction made (its value, and any it needed on the way) is its own.
+        debug.inherit(program.debug.insts[Value(k as u32)], before..o.out.insts.len());
         map.push(v);
     }
     o.out.outputs = program
@@ -52,12 +59,13 @@ pub fn optimize(program: &Program) -> Program {
         .iter()
         .map(|out| Output { name: out.name.clone(), value: map[out.value.index()] })
         .collect();
-    dead_code(o.out)
+    o.out.debug = debug;
+    Verified::by_pass(dead_code(o.out))
 }
 
 struct Optimizer {
     out: Program,
-    ranges: Vec<Range>,
+    ranges: Ranges,
     seen: HashMap<Inst, Value>,
 }
 
@@ -89,7 +97,7 @@ impl Optimizer {
     }
 
     fn range(&self, v: Value) -> Range {
-        self.ranges[v.index()]
+        self.ranges[v]
     }
 
     fn const_of(&self, v: Value) -> Option<i64> {
@@ -116,7 +124,7 @@ impl Optimizer {
                 return Ok(self.constant(ty, r.lo as i64));
             }
         }
-        let r = |v: Value| self.ranges[v.index()];
+        let r = |v: Value| self.ranges[v];
         match op {
             Op::Select(c, a, b) => {
                 if a == b {
@@ -280,13 +288,16 @@ fn dead_code(mut p: Program) -> Program {
     }
     let mut new_index = vec![Value(u32::MAX); p.insts.len()];
     let mut insts = Vec::with_capacity(p.insts.len());
+    let mut kept = Vec::with_capacity(p.insts.len());
     for (i, mut inst) in std::mem::take(&mut p.insts).into_iter().enumerate() {
         if live[i] {
             inst.op.map_args(|v| new_index[v.index()]);
             new_index[i] = Value(insts.len() as u32);
+            kept.push((Value(i as u32), new_index[i]));
             insts.push(inst);
         }
     }
+    p.debug = p.debug.carried(kept);
     p.insts = insts;
     for o in &mut p.outputs {
         o.value = new_index[o.value.index()];

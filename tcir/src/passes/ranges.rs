@@ -8,6 +8,7 @@
 //! saturating operations that cannot saturate by their cheaper wrapping forms and to drop
 //! clamps that cannot bind; backends use them to pick narrower machine arithmetic.
 
+use crate::entity::SecondaryMap;
 use crate::ir::{BinaryOp, CmpOp, Op, Program, ShiftOp, UnaryOp, Value};
 use crate::semantics::{isqrt, rescale};
 use crate::types::{Fixed, Type};
@@ -86,9 +87,12 @@ impl Range {
     }
 }
 
-/// The interval of every value of `program`, indexed by value.
-pub fn ranges(program: &Program) -> Vec<Range> {
-    let mut out: Vec<Range> = Vec::with_capacity(program.insts.len());
+/// One range per value.
+pub type Ranges = SecondaryMap<Value, Range>;
+
+/// The interval of every value of `program`.
+pub fn ranges(program: &Program) -> Ranges {
+    let mut out = Ranges::with_default(Range::point(0));
     for inst in &program.insts {
         let r = range_of(program, &out, &inst.op, inst.ty);
         out.push(r);
@@ -100,8 +104,8 @@ pub fn ranges(program: &Program) -> Vec<Range> {
 /// the operations that round down and then saturate or wrap (`add`, `sub`, `mul` and their
 /// wrapping forms, `shl`, `neg`, `abs`, `convert`); `None` for the others. Where it lies
 /// within `ty`, saturating and wrapping both leave the exact result unchanged.
-pub fn exact(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<Range> {
-    exact_with(program, &|v| ranges[v.index()], op, ty)
+pub fn exact(program: &Program, ranges: &Ranges, op: &Op, ty: Type) -> Option<Range> {
+    exact_with(program, &|v| ranges[v], op, ty)
 }
 
 /// [`exact`], with the operands' ranges from `r`.
@@ -157,7 +161,7 @@ fn lerp_end(program: &Program, r: &dyn Fn(Value) -> Range, a: Value, p: Value) -
 
 /// Whether the exact result of `op` always lies in `ty` (see [`exact`]): then saturation
 /// and wrapping are both no-ops.
-pub fn fits(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> bool {
+pub fn fits(program: &Program, ranges: &Ranges, op: &Op, ty: Type) -> bool {
     exact(program, ranges, op, ty).is_some_and(|e| e.within(Range::of_type(ty)))
 }
 
@@ -194,11 +198,11 @@ fn ones_above(v: i128) -> i128 {
 /// The range of the result of `op` of type `ty`, given the ranges of earlier values. A
 /// select's arms are analysed again under what its condition says where each is taken
 /// (by `select_range`).
-pub fn range_of(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Range {
+pub fn range_of(program: &Program, ranges: &Ranges, op: &Op, ty: Type) -> Range {
     if let Op::Select(c, a, b) = *op {
         return select_range(program, ranges, c, a, b, &[], ARM_DEPTH);
     }
-    let r = range_with(program, &|v| ranges[v.index()], op, ty);
+    let r = range_with(program, &|v| ranges[v], op, ty);
     match split_range(program, ranges, op, ty) {
         Some(cases) => r.meet(cases).unwrap_or(r),
         None => r,
@@ -215,7 +219,7 @@ const SPLITS: u32 = 16;
 /// range where each case holds. Operand by operand, intervals lose that the select follows
 /// `x` (that difference would lie in [−3, 4], not [0, 1]). `None` where no operand is such
 /// a select.
-fn split_range(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option<Range> {
+fn split_range(program: &Program, ranges: &Ranges, op: &Op, ty: Type) -> Option<Range> {
     let Op::Binary(_, a, b) = *op else { return None };
     let on = |c: Value, x: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == x || q == x);
     let (sel, other) = [(b, a), (a, b)]
@@ -231,7 +235,7 @@ fn split_range(program: &Program, ranges: &[Range], op: &Op, ty: Type) -> Option
 #[allow(clippy::too_many_arguments)]
 fn split_cases(
     program: &Program,
-    ranges: &[Range],
+    ranges: &Ranges,
     op: &Op,
     ty: Type,
     pair: (Value, Value),
@@ -270,7 +274,7 @@ fn split_cases(
                     } else if v == other {
                         ro
                     } else {
-                        ranges[v.index()]
+                        ranges[v]
                     }
                 },
                 op,
@@ -282,9 +286,9 @@ fn split_cases(
 
 /// Whether the facts can all hold: each meets its value's range and the other facts about
 /// that value.
-fn feasible(ranges: &[Range], facts: &[(Value, Range)]) -> bool {
+fn feasible(ranges: &Ranges, facts: &[(Value, Range)]) -> bool {
     facts.iter().enumerate().all(|(i, &(v, r))| {
-        r.meet(ranges[v.index()]).is_some() && facts[..i].iter().all(|&(w, q)| w != v || r.meet(q).is_some())
+        r.meet(ranges[v]).is_some() && facts[..i].iter().all(|&(w, q)| w != v || r.meet(q).is_some())
     })
 }
 
@@ -296,7 +300,7 @@ const ARM_DEPTH: u32 = 2;
 /// 1/4, p, …)` is below a quarter, not the whole fraction.
 fn select_range(
     program: &Program,
-    ranges: &[Range],
+    ranges: &Ranges,
     c: Value,
     a: Value,
     b: Value,
@@ -314,8 +318,8 @@ fn select_range(
 /// The range of `v` on the pixels where every fact (a value lying in a range) holds: its
 /// own range met with the facts about it, and, `depth` operands deep, recomputed from its
 /// operands' ranges there.
-fn under(program: &Program, ranges: &[Range], v: Value, facts: &[(Value, Range)], depth: u32) -> Range {
-    let mut r = ranges[v.index()];
+fn under(program: &Program, ranges: &Ranges, v: Value, facts: &[(Value, Range)], depth: u32) -> Range {
+    let mut r = ranges[v];
     for &(x, f) in facts {
         // Facts that contradict the range leave it as it is (the arm is never taken; any
         // range is sound for it).
@@ -340,7 +344,7 @@ fn under(program: &Program, ranges: &[Range], v: Value, facts: &[(Value, Range)]
 /// to `depth` such combinations (a Julia orbit's `alive` is a chain of 32 `and`s).
 fn facts_of(
     program: &Program,
-    ranges: &[Range],
+    ranges: &Ranges,
     c: Value,
     holds: bool,
     depth: u32,
@@ -350,7 +354,7 @@ fn facts_of(
     if depth == 0 {
         return;
     }
-    let r = |v: Value| ranges[v.index()];
+    let r = |v: Value| ranges[v];
     match program.insts[c.index()].op {
         Op::Cmp(op, x, y) => {
             let op = if holds {
@@ -480,11 +484,11 @@ fn and(x: Range, y: Range) -> Option<Range> {
 /// For every value, how many of its low bits are known to be zero (up to its width): a
 /// multiple of `2^n` whatever the inputs. A product of such a value needs fewer bits, and
 /// dividing it by `2^n` is exact.
-pub fn low_zeros(program: &Program, ranges: &[Range]) -> Vec<u32> {
-    let mut out: Vec<u32> = Vec::with_capacity(program.insts.len());
+pub fn low_zeros(program: &Program, ranges: &Ranges) -> SecondaryMap<Value, u32> {
+    let mut out: SecondaryMap<Value, u32> = SecondaryMap::default();
     for inst in &program.insts {
         let width = inst.ty.width();
-        let z = |v: Value| out[v.index()];
+        let z = |v: Value| out[v];
         let n = match inst.op {
             Op::Const(raw) => {
                 if raw == 0 {

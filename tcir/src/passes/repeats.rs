@@ -10,7 +10,8 @@
 //! stretch's results from one iteration of its loop to the next can test whether the
 //! stretch's inputs repeat and, where they do, go past it.
 
-use crate::ir::{Op, Program, Value};
+use crate::ir::{Op, Value};
+use crate::verify::Verified;
 
 /// A stretch of an arranged program: the values that depend on exactly `inputs`.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -29,8 +30,11 @@ pub struct Stretch {
 /// A program in the order [`arrange`] gives it, and its stretches in that order.
 #[derive(Clone, Debug)]
 pub struct Arranged {
-    pub program: Program,
+    pub program: Verified,
     pub stretches: Vec<Stretch>,
+    /// Where each instruction of `program` was in the program arranged: `from[new]` is its
+    /// old value.
+    pub from: Vec<Value>,
 }
 
 /// `program` (verified), reordered: first the values computed once for all pixels and the
@@ -41,9 +45,9 @@ pub struct Arranged {
 /// its own). The outputs are the same values, renumbered.
 ///
 /// A program that reads one input, or more than 64, has no stretches and keeps its order.
-pub fn arrange(program: &Program) -> Arranged {
+pub fn arrange(program: &Verified) -> Arranged {
     let n = program.insts.len();
-    let unchanged = || Arranged { program: program.clone(), stretches: Vec::new() };
+    let unchanged = || Arranged::as_written(program);
     if program.inputs.len() > 64 {
         return unchanged();
     }
@@ -78,7 +82,8 @@ pub fn arrange(program: &Program) -> Arranged {
     for (new, &old) in order.iter().enumerate() {
         renumbered[old] = Value(new as u32);
     }
-    let mut arranged = program.clone();
+    let mut arranged = program.program().clone();
+    arranged.debug = program.debug.carried(order.iter().map(|&old| (Value(old as u32), renumbered[old])));
     arranged.insts = order
         .iter()
         .map(|&old| {
@@ -116,7 +121,16 @@ pub fn arrange(program: &Program) -> Arranged {
         }
         k = end;
     }
-    Arranged { program: arranged, stretches }
+    let from = order.iter().map(|&old| Value(old as u32)).collect();
+    Arranged { program: Verified::by_pass(arranged), stretches, from }
+}
+
+impl Arranged {
+    /// `program` in its own order, with no stretches.
+    pub fn as_written(program: &Verified) -> Arranged {
+        let from = (0..program.insts.len() as u32).map(Value).collect();
+        Arranged { program: program.clone(), stretches: Vec::new(), from }
+    }
 }
 
 #[cfg(test)]
@@ -137,8 +151,7 @@ mod tests {
         let r = b.binary(BinaryOp::Add, uv, vd2);
         b.output("r", r);
         b.output("vd", vd);
-        let p = b.finish();
-        crate::verify::verify(&p).expect("valid");
+        let p = Verified::new(b.finish()).expect("valid");
         let a = arrange(&p);
         crate::verify::verify(&a.program).expect("the arranged program is valid");
         assert_eq!(a.program.insts.len(), p.insts.len());

@@ -24,6 +24,7 @@
 //! computed once, before any pixel, and inputs are read wherever they are needed, so
 //! neither is ever skipped: both count as known before any condition.
 
+use crate::entity::SecondaryMap;
 use crate::ir::{BinaryOp, CmpOp, Op, Program, Value};
 use crate::semantics;
 use crate::types::Type;
@@ -56,10 +57,11 @@ pub struct Skip {
 }
 
 /// Which values depend on some input (are computed per pixel); the others are uniform.
-pub fn varying(program: &Program) -> Vec<bool> {
-    let mut v = vec![false; program.insts.len()];
-    for (k, inst) in program.insts.iter().enumerate() {
-        v[k] = matches!(inst.op, Op::Input(_)) || inst.op.args().iter().any(|a| v[a.index()]);
+pub fn varying(program: &Program) -> SecondaryMap<Value, bool> {
+    let mut v: SecondaryMap<Value, bool> = SecondaryMap::default();
+    for inst in &program.insts {
+        let per_pixel = matches!(inst.op, Op::Input(_)) || inst.op.args().iter().any(|&a| v[a]);
+        v.push(per_pixel);
     }
     v
 }
@@ -68,7 +70,7 @@ pub fn varying(program: &Program) -> Vec<bool> {
 #[derive(Debug)]
 pub struct Analysis<'a> {
     program: &'a Program,
-    varying: Vec<bool>,
+    varying: SecondaryMap<Value, bool>,
     /// The index of each value's last reader: the instruction count for an output, zero for
     /// a value nothing reads (no instruction at index 0 reads anything).
     last_use: Vec<usize>,
@@ -90,13 +92,13 @@ impl<'a> Analysis<'a> {
         Analysis { program, varying: varying(program), last_use }
     }
 
-    pub fn varying(&self) -> &[bool] {
+    pub fn varying(&self) -> &SecondaryMap<Value, bool> {
         &self.varying
     }
 
     /// Whether `v` is computed per pixel (neither uniform nor an input read).
     fn computed(&self, v: usize) -> bool {
-        self.varying[v] && !matches!(self.program.insts[v].op, Op::Input(_))
+        self.varying[Value(v as u32)] && !matches!(self.program.insts[v].op, Op::Input(_))
     }
 
     /// The longest jump from just after `cond` (a `bool`) where it is `when` on every pixel.
@@ -280,7 +282,7 @@ impl Analysis<'_> {
             .insts
             .iter()
             .filter_map(|inst| match inst.op {
-                Op::Select(c, a, b) if self.varying[c.index()] => Some([(c, a), (c, b)]),
+                Op::Select(c, a, b) if self.varying[c] => Some([(c, a), (c, b)]),
                 _ => None,
             })
             .flat_map(|[(c, a), (_, b)]| [(before(b, c), (c, false)), (before(a, c), (c, true))])

@@ -6,20 +6,22 @@
 
 use crate::ir::{BinaryOp, Inst, Op, Program, Value};
 use crate::types::Type;
+use crate::verify::Verified;
 
 /// Replaces every parameter with the constant `values[i]` (the defaults when `None`), and
 /// drops the parameter list.
-pub fn specialize(program: &Program, values: Option<&[i64]>) -> Program {
+pub fn specialize(program: &Verified, values: Option<&[i64]>) -> Verified {
     let defaults = program.default_params();
     let values = values.unwrap_or(&defaults);
-    let mut out = program.clone();
+    let mut out = program.program().clone();
     for inst in &mut out.insts {
         if let Op::Param(id) = inst.op {
             inst.op = Op::Const(values[id.0 as usize]);
         }
     }
     out.params.clear();
-    out
+    out.debug.params = Default::default();
+    Verified::by_pass(out)
 }
 
 /// The interval around each parameter's value `v` that [`bound_params`] assumes: from 0 to
@@ -43,11 +45,13 @@ pub fn param_bounds(program: &Program, values: &[i64]) -> Vec<(i64, i64)> {
 /// the range analysis and the optimizer know the bounds (a product by a factor of at most
 /// 6 needs no saturation check). For a backend that checks the parameters at call time and
 /// runs this program's code only where they lie within the bounds.
-pub fn bound_params(program: &Program, bounds: &[(i64, i64)]) -> Program {
-    let mut out = program.clone();
+pub fn bound_params(program: &Verified, bounds: &[(i64, i64)]) -> Verified {
+    let mut out: Program = program.program().clone();
     out.insts.clear();
+    out.debug = program.debug.carried([]);
     let mut renumbered: Vec<Value> = Vec::with_capacity(program.insts.len());
-    for inst in &program.insts {
+    for (k, inst) in program.insts.iter().enumerate() {
+        let before = out.insts.len();
         let mut inst = inst.clone();
         inst.op.map_args(|a| renumbered[a.index()]);
         let ty = inst.ty;
@@ -65,12 +69,13 @@ pub fn bound_params(program: &Program, bounds: &[(i64, i64)]) -> Program {
             }
             _ => v,
         };
+        out.debug.inherit(program.debug.insts[Value(k as u32)], before..out.insts.len());
         renumbered.push(v);
     }
     for o in &mut out.outputs {
         o.value = renumbered[o.value.index()];
     }
-    out
+    Verified::by_pass(out)
 }
 
 #[cfg(test)]
@@ -113,6 +118,7 @@ mod tests {
              v1: s15.16 = param k\n    v2: s15.16 = mul v0, v1\n    output y = v2\nend\n",
         )
         .unwrap();
+        let p = Verified::new(p).unwrap();
         let s = specialize(&p, Some(&[3 << 16]));
         verify::verify(&s).unwrap();
         assert!(s.params.is_empty());

@@ -2,10 +2,11 @@
 //! position, D is one pixel's footprint in texture units, and the shading outputs become
 //! an RGB (or, where the program writes opacity, RGBA) image.
 
+use super::Error;
 use crate::registers::{self, Default};
 use std::path::Path;
-use tcir::interp;
-use tcir::Program;
+use tcir::engine::{Engine, Interp, RunError};
+use tcir::{Program, Verified};
 
 const ONE: i64 = 1 << 16;
 
@@ -82,30 +83,21 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
         .collect()
 }
 
-/// What runs a program over the pixels.
-#[derive(Clone, Copy, Debug)]
-pub enum Engine<'a> {
-    /// The reference interpreter.
-    Interp,
-    /// Kernels compiled by the native backend (bit-exact with the interpreter), all cores:
-    /// each pass runs on the fastest tier compiled by then.
-    Native(&'a backend_native::TieredKernel),
-}
-
 /// Runs `program` over the surface with the interpreter and returns the shaded image.
-pub fn shade(program: &Program, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, String> {
-    shade_with_progress(program, Engine::Interp, params, s, sampling, &mut |_, _| {})
+pub fn shade(program: &Verified, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, RunError> {
+    shade_with_progress(&Interp::new(program), params, s, sampling, &mut |_, _| {})
 }
 
-/// [`shade`], reporting `(samples done, samples in all)` after each pass over the image.
+/// Runs `engine`'s program over the surface, reporting `(samples done, samples in all)`
+/// after each pass over the image.
 pub fn shade_with_progress(
-    program: &Program,
-    engine: Engine<'_>,
+    engine: &dyn Engine,
     params: &[i64],
     s: &Surface,
     sampling: Sampling,
     progress: &mut dyn FnMut(u32, u32),
-) -> Result<Image, String> {
+) -> Result<Image, RunError> {
+    let program: &Program = engine.program();
     let len = (s.width * s.height) as usize;
     let (n, d) = match sampling {
         Sampling::Filtered => (1, footprint(s)),
@@ -117,19 +109,14 @@ pub fn shade_with_progress(
         for i in 0..n {
             let cols = inputs(program, s, n, (i, j), d);
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let out = match engine {
-                Engine::Interp => interp::run(program, params, &refs, len).map_err(|e| e.to_string())?,
-                Engine::Native(k) => {
-                    k.current().run_canonical_parallel(params, &refs, len).map_err(|e| e.to_string())?
-                }
-            };
+            let out = engine.run(params, &refs, len)?;
             let channel = |name: &str| -> Vec<i64> {
                 if let Some(c) = out.get(name) {
                     return c.to_vec();
                 }
                 match registers::output(name).map(|o| o.default) {
                     Some(Default::Input(input)) => match program.input_id(input) {
-                        Some(id) => cols[id.0 as usize].clone(),
+                        Some(id) => cols[tcir::EntityRef::index(id)].clone(),
                         None => vec![if input.starts_with("I_") || input == "N_Z" { ONE } else { 0 }; len],
                     },
                     Some(Default::Raw(raw)) => vec![raw; len],
@@ -186,17 +173,17 @@ impl Image {
     }
 
     /// Writes the image as a PNG: RGBA where the program writes opacity, else RGB.
-    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+    pub fn write_png(&self, path: &Path) -> Result<(), Error> {
         write_animation(path, std::slice::from_ref(self), 1)
     }
 }
 
 /// Writes frames as an animated PNG (a plain PNG for one frame), `fps` frames a second,
 /// looping forever.
-pub fn write_animation(path: &Path, frames: &[Image], fps: u16) -> Result<(), String> {
-    let first = frames.first().ok_or("no frames to write")?;
-    let fail = |e: &dyn std::fmt::Display| format!("cannot write `{}`: {e}", path.display());
-    let file = std::fs::File::create(path).map_err(|e| format!("cannot create `{}`: {e}", path.display()))?;
+pub fn write_animation(path: &Path, frames: &[Image], fps: u16) -> Result<(), Error> {
+    let fail = |e: &dyn std::fmt::Display| Error::Write { path: path.to_path_buf(), message: e.to_string() };
+    let first = frames.first().ok_or_else(|| fail(&"no frames to write"))?;
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), first.width, first.height);
     enc.set_color(if first.alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
     enc.set_depth(png::BitDepth::Eight);
@@ -233,4 +220,139 @@ impl View {
         }
         v
     }
+}
+
+/// `tcasm render`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub source: super::Source,
+    /// The PNG to write.
+    #[arg(short, long, value_name = "PNG")]
+    pub output: std::path::PathBuf,
+    /// Image size: `N` for N×N, or `WxH`.
+    #[arg(long, default_value = "256", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Texture units across the image's width (U runs from 0 to this; V likewise, with
+    /// square pixels). D is this divided by the width. Default: the file's `# view:` line,
+    /// else 4.
+    #[arg(long)]
+    pub uv_scale: Option<String>,
+    /// The value of the Time register, in seconds (of the first frame). Default: the file's
+    /// `# view:` line, else 0.
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Render this many frames, Time advancing 1/FPS each, into an animated PNG.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u32>,
+    /// Frames per second of an animation.
+    #[arg(long, default_value = "12", value_name = "F")]
+    pub fps: u16,
+    /// Set a uniform parameter: `NAME=VALUE` (see `tcasm ir` for the names).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Point-sample (D = 0) instead of using the texture's antialiasing.
+    #[arg(long)]
+    pub point: bool,
+    /// Average N×N point samples per pixel (a reference image for antialiasing).
+    #[arg(long, value_name = "N")]
+    pub supersample: Option<u32>,
+    /// What runs the program: `native` (the default where built: the native backend's
+    /// kernels on all cores, the quick tier until the optimized one is compiled) or
+    /// `interp` (the reference interpreter). Every engine gives the same bits.
+    #[arg(long, value_parser = parse_engine)]
+    pub backend: Option<super::engines::Kind>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let parse = |t: &str| t.parse::<u32>().ok().filter(|&n| (1..=8192).contains(&n));
+    let bad = || format!("`{s}` is not a size: write N or WxH, from 1 to 8192");
+    match s.split_once(['x', 'X']) {
+        Some((w, h)) => Ok((parse(w).ok_or_else(bad)?, parse(h).ok_or_else(bad)?)),
+        None => parse(s).map(|n| (n, n)).ok_or_else(bad),
+    }
+}
+
+/// An engine's name, as `--backend` takes it.
+pub fn parse_engine(s: &str) -> Result<super::engines::Kind, String> {
+    super::engines::Kind::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = super::engines::Kind::ALL.iter().map(|k| k.name()).collect();
+        format!("no engine `{s}` in this build; choose from {}", names.join(", "))
+    })
+}
+
+/// The parameters' values: the program's own, with `--set NAME=VALUE` applied.
+pub fn params_with(program: &Program, set: &[String]) -> Result<Vec<i64>, Error> {
+    let mut params = program.default_params();
+    for s in set {
+        let (name, value) =
+            s.split_once('=').ok_or_else(|| Error::Argument(format!("--set `{s}`: write NAME=VALUE")))?;
+        let id = program.param_id(name).ok_or_else(|| {
+            let names: Vec<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
+            Error::Argument(format!("--set: no parameter `{name}`; this program has: {}", names.join(", ")))
+        })?;
+        params[tcir::EntityRef::index(id)] = super::fixed(&format!("--set {name}"), value)?;
+    }
+    Ok(params)
+}
+
+impl Args {
+    /// The surface the arguments describe (the file's `# view:` line filling in).
+    fn surface(&self) -> Result<Surface, Error> {
+        let view = View::of_source(&std::fs::read_to_string(&self.source.file).unwrap_or_default());
+        let uv_scale = self.uv_scale.clone().or(view.uv_scale).unwrap_or_else(|| "4".into());
+        let time = self.time.clone().or(view.time).unwrap_or_else(|| "0".into());
+        Ok(Surface {
+            width: self.size.0,
+            height: self.size.1,
+            scale: super::fixed("--uv-scale", &uv_scale)?,
+            time: super::fixed("--time", &time)?,
+        })
+    }
+
+    fn sampling(&self) -> Result<Sampling, Error> {
+        Ok(match (self.supersample, self.point) {
+            (Some(n), _) if (1..=64).contains(&n) => Sampling::Super(n),
+            (Some(n), _) => return Err(Error::Argument(format!("--supersample {n}: choose from 1 to 64"))),
+            (None, true) => Sampling::Point,
+            (None, false) => Sampling::Filtered,
+        })
+    }
+}
+
+/// `tcasm render`: the texture on a flat surface, one PNG (animated for several frames).
+pub fn run(args: &Args) -> Result<(), Error> {
+    let program = super::compile_file(&args.source.file, &args.source.include)?;
+    let params = params_with(&program, &args.set)?;
+    let surface = args.surface()?;
+    let sampling = args.sampling()?;
+    let count = args.frames.unwrap_or(1);
+    let fps = args.fps;
+    if !(1..=10_000).contains(&count) || fps == 0 {
+        return Err(Error::Argument("--frames: from 1 to 10000, at an --fps of at least 1".into()));
+    }
+    let samples = match sampling {
+        Sampling::Super(n) => n * n,
+        _ => 1,
+    };
+    let bar = indicatif::ProgressBar::new(u64::from(count) * u64::from(samples));
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{elapsed} [{bar:40}] {pos}/{len} passes, {eta} left")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let engine = super::engines::build(args.backend.unwrap_or_else(super::engines::Kind::best), &program)?;
+    let mut images = Vec::new();
+    for k in 0..count {
+        // Frame k shows time + k / fps, rounded down to the register's 1/65536 s.
+        let frame = Surface { time: surface.time + ((k as i64) << 16) / fps as i64, ..surface };
+        let progress = &mut |done, _| bar.set_position(u64::from(k) * u64::from(samples) + u64::from(done));
+        images.push(shade_with_progress(engine.as_ref(), &params, &frame, sampling, progress)?);
+    }
+    bar.finish_and_clear();
+    write_animation(&args.output, &images, fps)?;
+    let kind = if images[0].alpha { "RGBA" } else { "RGB" };
+    let what = if count > 1 { format!("{count} frames at {fps} fps, ") } else { String::new() };
+    eprintln!("wrote {} ({}{}x{}, {kind})", args.output.display(), what, args.size.0, args.size.1);
+    Ok(())
 }

@@ -1,0 +1,268 @@
+//! `tcasm bench`: throughput of the engines side by side, each texture in its own view.
+
+use super::gallery::viewed_surface;
+use super::render::surface_inputs;
+use super::{compile_file, read, stdlib_textures, Result};
+use crate::say;
+use std::path::PathBuf;
+use std::time::Instant;
+use tcir::{Analyzed, Verified};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Texture files (default: every stdlib texture).
+    pub files: Vec<PathBuf>,
+    /// Pixels on a side of the benchmark frame (which shows each texture's own view, as
+    /// `tcasm render` does).
+    #[arg(long, default_value = "256")]
+    pub size: u32,
+    /// Timed runs per texture; the median is reported.
+    #[arg(long, default_value = "9")]
+    pub runs: usize,
+    /// Groups of four pixels per iteration of the native kernels' loop (1 to 8), instead of
+    /// as many as fit the code budget: to measure that choice.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+    pub groups: Option<u8>,
+    /// Run the quick tier's kernels (what a texture being edited runs first) in the native
+    /// columns, instead of the optimized tier's.
+    #[arg(long)]
+    pub quick: bool,
+    /// Shuffle the frame's pixels (one order for every input, so each pixel keeps its own
+    /// inputs), so that no input repeats from one pixel to the next: what the engines do
+    /// where pixels do not come in raster order.
+    #[arg(long)]
+    pub scattered: bool,
+}
+
+/// One texture's figures: seconds per frame are medians.
+struct Row {
+    name: String,
+    insts: usize,
+    optimized: usize,
+    jit: f64,
+    quick: f64,
+    interp: f64,
+    native1: f64,
+    native_n: f64,
+    rust: Option<f64>,
+    pixels: usize,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let files = if args.files.is_empty() { stdlib_textures() } else { args.files.clone() };
+    say!("native kernels {}", backend_native::Tuning::host());
+    say!(
+        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+        "texture",
+        "insts",
+        "opt",
+        "jit ms",
+        "quick ms",
+        "interp",
+        "native1",
+        "nativeN",
+        "rust1",
+        "nat1/intp",
+        "nat1/rust"
+    );
+    say!(
+        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "Mpx/s",
+        "Mpx/s",
+        "Mpx/s",
+        "Mpx/s"
+    );
+    for f in files {
+        let row = measure(&f, args)?;
+        print(&row)?;
+    }
+    Ok(())
+}
+
+fn print(r: &Row) -> Result<()> {
+    let rate = |secs: f64| r.pixels as f64 / secs / 1e6;
+    let (rust_text, vs_rust) = match r.rust {
+        Some(t) => (format!("{:.2}", rate(t)), format!("{:.2}x", t / r.native1)),
+        None => ("-".into(), "-".into()),
+    };
+    say!(
+        "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
+        r.name,
+        r.insts,
+        r.optimized,
+        r.jit * 1e3,
+        r.quick * 1e3,
+        rate(r.interp),
+        rate(r.native1),
+        rate(r.native_n),
+        rust_text,
+        r.interp / r.native1,
+        vs_rust
+    );
+    Ok(())
+}
+
+/// The median wall time of `runs` calls of `f`, after one call to warm up.
+fn median_secs<T>(runs: usize, mut f: impl FnMut() -> T) -> f64 {
+    f();
+    let mut times: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    median(&mut times)
+}
+
+fn median(times: &mut [f64]) -> f64 {
+    times.sort_by(f64::total_cmp);
+    times.get(times.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// The benchmark frame's input columns: the texture's own view, its pixels shuffled where
+/// asked (Fisher–Yates with a fixed seed, one order for every input).
+fn frame(program: &Verified, text: &str, args: &Args) -> Result<Vec<Vec<i64>>> {
+    let mut columns = surface_inputs(program, &viewed_surface(text, args.size)?);
+    if args.scattered {
+        let mut rng = tcir::random::Rng::new(0x5ca7_7e2ed);
+        let n = columns.first().map_or(0, |c| c.len());
+        let mut order: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            order.swap(i, rng.below(i as u64 + 1) as usize);
+        }
+        for c in columns.iter_mut() {
+            *c = order.iter().map(|&i| c[i]).collect();
+        }
+    }
+    Ok(columns)
+}
+
+fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
+    let program = compile_file(file, &[])?;
+    let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let analyzed = Analyzed::optimized(&program);
+    let tier = if args.quick { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
+    let options =
+        backend_native::Options { tier, groups: args.groups.map(usize::from), ..Default::default() };
+    let native =
+        |options| backend_native::compile_with(&analyzed, options).map_err(super::engines::EngineError::from);
+    let kernel = native(options)?;
+    // Compilation is timed like the rest: the median of several.
+    let jit = median_secs(args.runs, || native(options).map(|k| k.compile_time));
+    let quick_options = backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() };
+    let quick = median_secs(args.runs, || native(quick_options).map(|k| k.compile_time));
+    let columns = frame(&program, &read(file)?, args)?;
+    let len = (args.size * args.size) as usize;
+    let [interp, native1, native_n, rust] = time_engines(&program, &kernel, &name, &columns, len, args.runs)?;
+    Ok(Row {
+        name,
+        insts: program.insts.len(),
+        optimized: analyzed.program.insts.len(),
+        jit,
+        quick,
+        interp,
+        native1,
+        native_n,
+        rust: (!rust.is_nan()).then_some(rust),
+        pixels: len,
+    })
+}
+
+/// Median seconds per frame of the interpreter, the kernel on one core and on all, and the
+/// hand-written Rust (NaN where there is none).
+fn time_engines(
+    program: &Verified,
+    kernel: &backend_native::Kernel,
+    name: &str,
+    columns: &[Vec<i64>],
+    len: usize,
+    runs: usize,
+) -> Result<[f64; 4]> {
+    let params = program.default_params();
+    let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+    let lanes: Vec<Vec<i32>> =
+        columns.iter().map(|c| c.iter().map(|&v| backend_native::to_lane(v)).collect()).collect();
+    let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
+    // Into buffers allocated once, as a renderer (and the Rust below) does.
+    let mut outs: Vec<Vec<i32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
+    let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
+    // Each engine once, checked (and warming caches and code up), then one run of each
+    // single-threaded engine in turn, so that the machine's slow moments fall on all of
+    // them alike and the ratios stay fair. All cores come last: their idle threads spin for
+    // a while after a run and would slow the next one.
+    tcir::interp::run(program, &params, &inputs, len).map_err(tcir::engine::RunError::from)?;
+    kernel.run_into(&params, &lane_refs, &mut views).map_err(tcir::engine::RunError::from)?;
+    kernel.run_parallel_into(&params, &lane_refs, &mut views).map_err(tcir::engine::RunError::from)?;
+    let mut rust_run = competitor(name, program, &lanes);
+    if let Some(run) = rust_run.as_mut() {
+        run();
+    }
+    let mut times: [Vec<f64>; 4] = Default::default();
+    for _ in 0..runs.max(1) {
+        let mut time = |k: usize, f: &mut dyn FnMut()| {
+            let t = Instant::now();
+            f();
+            times[k].push(t.elapsed().as_secs_f64());
+        };
+        time(0, &mut || {
+            let _ = std::hint::black_box(tcir::interp::run(program, &params, &inputs, len));
+        });
+        time(1, &mut || {
+            let _ = std::hint::black_box(kernel.run_into(&params, &lane_refs, &mut views));
+        });
+        if let Some(run) = rust_run.as_mut() {
+            time(3, run);
+        }
+    }
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        let _ = std::hint::black_box(kernel.run_parallel_into(&params, &lane_refs, &mut views));
+        times[2].push(t.elapsed().as_secs_f64());
+    }
+    Ok(times.map(|mut t| median(&mut t)))
+}
+
+/// The hand-written Rust version of a texture, ready to run on its input columns, where
+/// one exists and the program declares the parameters it takes (by name).
+fn competitor<'a>(name: &str, p: &Verified, lanes: &'a [Vec<i32>]) -> Option<Box<dyn FnMut() + 'a>> {
+    use super::competitors::{self, CheckerParams, StripesParams};
+    let col = |n: &str| p.input_id(n).map(|id| lanes[tcir::EntityRef::index(id)].as_slice());
+    let param = |n: &str| p.param_id(n).map(|id| p.params[tcir::EntityRef::index(id)].default as i32);
+    let len = lanes.first().map(|c| c.len()).unwrap_or(0);
+    match name {
+        "checker" => {
+            let (u, v, d) = (col("U")?, col("V")?, col("D")?);
+            let params = CheckerParams {
+                phase: param("swave_params.0")?,
+                freq: param("swave_params.1")?,
+                duty: param("swave_params.2")?,
+            };
+            let mut out = vec![0; len];
+            Some(Box::new(move || competitors::checker(u, v, d, params, std::hint::black_box(&mut out))))
+        }
+        "stripes" => {
+            let (u, d) = (col("U")?, col("D")?);
+            let params = StripesParams {
+                phase: param("phase")?,
+                freq: param("freq")?,
+                duty: param("duty")?,
+                dark: [param("dark.0")?, param("dark.1")?, param("dark.2")?],
+                light: [param("light.0")?, param("light.1")?, param("light.2")?],
+            };
+            let (mut r, mut g, mut b) = (vec![0; len], vec![0; len], vec![0; len]);
+            Some(Box::new(move || competitors::stripes(u, d, params, [&mut r, &mut g, &mut b])))
+        }
+        "noise" => {
+            let (u, v, d) = (col("U")?, col("V")?, col("D")?);
+            let mut out = vec![0; len];
+            Some(Box::new(move || competitors::noise(u, v, d, std::hint::black_box(&mut out))))
+        }
+        _ => None,
+    }
+}

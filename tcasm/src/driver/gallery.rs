@@ -1,0 +1,69 @@
+//! `tcasm gallery`: every stdlib texture rendered into a folder, with a Markdown page.
+
+use super::render::{shade, Sampling, Surface, View};
+use super::{compile_file, fixed, read, stdlib_textures, Error, Result};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The folder to write into (the repository's `docs` for its gallery).
+    pub dir: PathBuf,
+    /// Pixels on a side of each picture.
+    #[arg(long, default_value = "128")]
+    pub size: u32,
+}
+
+/// A square frame of `size` pixels on a side showing a texture as its source's `# view:`
+/// line asks (4 texture units across and time 0 where it does not say).
+pub fn viewed_surface(text: &str, size: u32) -> Result<Surface> {
+    let view = View::of_source(text);
+    Ok(Surface {
+        width: size,
+        height: size,
+        scale: fixed("view", view.uv_scale.as_deref().unwrap_or("4"))?,
+        time: fixed("view", view.time.as_deref().unwrap_or("0"))?,
+    })
+}
+
+/// A texture's description: its opening comment, up to its first blank line.
+fn about(text: &str) -> String {
+    let lines: Vec<&str> = text
+        .lines()
+        .take_while(|l| l.starts_with('#') && !l.starts_with("# view:"))
+        .map(|l| l.trim_start_matches('#').trim())
+        .collect();
+    lines.join(" ").replace('|', "\\|")
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let pictures = args.dir.join("gallery");
+    std::fs::create_dir_all(&pictures)
+        .map_err(|e| Error::Write { path: pictures.clone(), message: e.to_string() })?;
+    let mut md = String::from(
+        "# Gallery\n\nEvery stdlib texture, rendered by the reference interpreter on a flat surface at the\n\
+         scale and time its `# view:` line asks for. Regenerate with\n\n\
+         ```\ncargo run --release -p tcasm -- gallery docs\n```\n\n| texture | | what it is |\n|---|---|---|\n",
+    );
+    for f in stdlib_textures() {
+        let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let text = read(&f)?;
+        let program = compile_file(&f, &[])?;
+        let image = shade(
+            &program,
+            &program.default_params(),
+            &viewed_surface(&text, args.size)?,
+            Sampling::Filtered,
+        )?;
+        image.write_png(&pictures.join(format!("{name}.png")))?;
+        md.push_str(&format!("| `{name}.tc` | ![{name}](gallery/{name}.png) | {} |\n", about(&text)));
+        eprintln!("rendered {name}");
+    }
+    let path = args.dir.join("gallery.md");
+    write(&path, &md)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::Write { path: path.to_path_buf(), message: e.to_string() })
+}

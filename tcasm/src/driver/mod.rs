@@ -1,0 +1,127 @@
+//! The driver: what the `tcasm` command line does with a compiled program. One module per
+//! subcommand; engines are chosen by name ([`engines`]), so a new backend joins render,
+//! bench and the tests without touching them. The front end above it knows nothing of
+//! any backend.
+
+pub mod competitors;
+pub mod engines;
+pub mod gallery;
+pub mod ir;
+pub mod render;
+
+#[cfg(feature = "native")]
+pub mod asm;
+#[cfg(feature = "native")]
+pub mod bench;
+
+use crate::expand::FsLoader;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tcir::types::{parse_decimal, Fixed, Rounding};
+use tcir::Verified;
+
+/// Why a command failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The source had errors; their diagnostics have been shown.
+    #[error("the source has errors")]
+    Diagnosed,
+    /// The reader of standard output went away (`tcasm ir … | head`): the command ends
+    /// quietly, as a success.
+    #[error("standard output was closed")]
+    ClosedPipe,
+    #[error("cannot write to standard output: {0}")]
+    Stdout(std::io::Error),
+    #[error("cannot read `{}`: {source}", path.display())]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("cannot write `{}`: {message}", path.display())]
+    Write { path: PathBuf, message: String },
+    /// An argument out of its range or naming nothing.
+    #[error("{0}")]
+    Argument(String),
+    #[error(transparent)]
+    Run(#[from] tcir::engine::RunError),
+    #[error(transparent)]
+    Engine(#[from] engines::EngineError),
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Assembles `file`, searching `include` for included files; shows every diagnostic on
+/// standard error.
+pub fn compile_file(file: &Path, include: &[PathBuf]) -> Result<Verified> {
+    let (program, _) = compile_file_with_sources(file, include)?;
+    Ok(program)
+}
+
+/// [`compile_file`], keeping the sources (for showing spans).
+pub fn compile_file_with_sources(file: &Path, include: &[PathBuf]) -> Result<(Verified, crate::diag::Files)> {
+    let mut loader = FsLoader { search: include.to_vec() };
+    let c = crate::compile(&mut loader, &file.to_string_lossy());
+    crate::diag::emit_stderr(&c.files, &c.diagnostics);
+    c.program.map(|p| (p, c.files)).ok_or(Error::Diagnosed)
+}
+
+/// A decimal written by the user (`--time 0.5`) as a raw s15.16 value.
+pub fn fixed(what: &str, text: &str) -> Result<i64> {
+    parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest)
+        .map_err(|e| Error::Argument(format!("{what}: {e}")))
+}
+
+/// Every stdlib texture file (not the macro libraries), in name order.
+pub fn stdlib_textures() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| p.extension().is_some_and(|e| e == "tc") && !p.to_string_lossy().ends_with("macros.tc"));
+    files.sort();
+    files
+}
+
+/// Reads a file the user named.
+pub fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })
+}
+
+/// Writes to standard output; [`Error::ClosedPipe`] where the reader has closed the pipe.
+pub fn to_stdout(text: std::fmt::Arguments) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_fmt(text).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Error::ClosedPipe),
+        Err(e) => Err(Error::Stdout(e)),
+    }
+}
+
+/// Writes one line to standard output (see [`to_stdout`]).
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::driver::to_stdout(format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// The source file a command reads.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Source {
+    /// The T-code source file.
+    pub file: PathBuf,
+    /// A folder to search for included files (after the including file's own folder).
+    #[arg(short = 'I', long = "include", value_name = "DIR")]
+    pub include: Vec<PathBuf>,
+}
+
+/// `tcasm check`: every diagnostic of a file.
+pub fn check(source: &Source) -> Result<()> {
+    compile_file(&source.file, &source.include).map(|_| ())
+}
+
+/// `tcasm ops`: the T-code table.
+pub fn ops() -> Result<()> {
+    for t in crate::tcodes::TCODES {
+        let forms: Vec<&str> = t.forms.iter().map(|f| f.syntax).collect();
+        say!("{:<44} {}", forms.join("  |  "), t.doc);
+    }
+    Ok(())
+}
