@@ -269,221 +269,232 @@ impl Lowerer<'_> {
 
     fn item(&mut self, item: &Item) {
         let Some(_form) = self.form(item) else { return };
-        let dest = item.operands.first().cloned();
-        let binop = |name: &str| match name {
-            "add" => Some(BinaryOp::Add),
-            "sub" => Some(BinaryOp::Sub),
-            "mul" => Some(BinaryOp::Mul),
-            "div" => Some(BinaryOp::Div),
-            "min" => Some(BinaryOp::Min),
-            "max" => Some(BinaryOp::Max),
-            _ => None,
-        };
-        let cmpop = |name: &str| match name.strip_prefix("if_").unwrap_or(name) {
-            "lt" => Some(CmpOp::Lt),
-            "le" => Some(CmpOp::Le),
-            "gt" => Some(CmpOp::Gt),
-            "ge" => Some(CmpOp::Ge),
-            "eq" => Some(CmpOp::Eq),
-            "ne" => Some(CmpOp::Ne),
-            _ => None,
-        };
         let op = item.op.as_str();
-        let value = if let Some(bop) = binop(op) {
-            let Some([a, b]) = self.srcs(item, 1) else {
-                return;
-            };
-            self.b.binary_to(bop, a, b, TY)
-        } else if op.starts_with("if_") {
-            let Some([a, b]) = self.srcs(item, 0) else {
-                return;
-            };
-            let test = self.b.cmp(cmpop(op).expect("a comparison"), a, b);
+        if op.starts_with("if_") || op == "else" || op == "endif" {
+            return self.conditional(item);
+        }
+        if op == "ctable" || op == "actable" {
+            return self.colour_table(item);
+        }
+        let value = if GENERATORS.contains(&op) { self.generator(item) } else { self.operator(item) };
+        if let (Some(value), Some(dest)) = (value, item.operands.first().cloned()) {
+            self.write(item, &dest, value);
+        }
+    }
+
+    /// `if_*`, `else`, `endif`: the enable mask.
+    fn conditional(&mut self, item: &Item) {
+        let op = item.op.as_str();
+        if let Some(c) = op.strip_prefix("if_").and_then(cmp_op) {
+            let Some([a, b]) = self.srcs(item, 0) else { return };
+            let test = self.b.cmp(c, a, b);
             let outer = self.mask;
             self.mask = Some(match outer {
                 Some(m) => self.b.binary(BinaryOp::And, m, test),
                 None => test,
             });
             self.conds.push(Cond { outer, test, in_else: false, loc: item.loc.clone() });
-            return;
-        } else if let Some(c) = cmpop(op) {
-            let Some([a, b]) = self.srcs(item, 1) else {
-                return;
-            };
-            let t = self.b.cmp(c, a, b);
-            self.b.convert(t, TY)
-        } else {
-            match op {
-                "else" => {
-                    match self.conds.last_mut() {
-                        None => self.error(item, &item.loc, "`else` without `if`", "no conditional is open"),
-                        Some(c) if c.in_else => {
-                            let first = c.loc.clone();
-                            let d = self.diags.error(
-                                &item.loc,
-                                "second `else` for one `if`",
-                                "a conditional has one else",
-                            );
-                            also(d, &first, "the conditional starts here");
-                            note_expansion(d, item);
-                        }
-                        Some(c) => {
-                            c.in_else = true;
-                            let (outer, test) = (c.outer, c.test);
-                            let not = self.b.unary(UnaryOp::Not, test);
-                            self.mask = Some(match outer {
-                                Some(m) => self.b.binary(BinaryOp::And, m, not),
-                                None => not,
-                            });
-                        }
-                    }
-                    return;
+        } else if op == "else" {
+            match self.conds.last_mut() {
+                None => self.error(item, &item.loc, "`else` without `if`", "no conditional is open"),
+                Some(c) if c.in_else => {
+                    let first = c.loc.clone();
+                    let d = self.diags.error(
+                        &item.loc,
+                        "second `else` for one `if`",
+                        "a conditional has one else",
+                    );
+                    also(d, &first, "the conditional starts here");
+                    note_expansion(d, item);
                 }
-                "endif" => {
-                    match self.conds.pop() {
-                        None => self.error(item, &item.loc, "`endif` without `if`", "no conditional is open"),
-                        Some(c) => self.mask = c.outer,
-                    }
-                    return;
+                Some(c) => {
+                    c.in_else = true;
+                    let (outer, test) = (c.outer, c.test);
+                    let not = self.b.unary(UnaryOp::Not, test);
+                    self.mask = Some(match outer {
+                        Some(m) => self.b.binary(BinaryOp::And, m, not),
+                        None => not,
+                    });
                 }
-                "copy" => {
-                    let Some([a]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    a
-                }
-                "set" => {
-                    let Some([a]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    a
-                }
-                "abs" | "neg" => {
-                    let Some([a]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    self.b.unary(if op == "abs" { UnaryOp::Abs } else { UnaryOp::Neg }, a)
-                }
-                "sqrt" => {
-                    let Some([a]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    self.b.sqrt(a, TY)
-                }
-                "scale" => {
-                    let Some([x, k]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    let offset = match self.src(item, 3) {
-                        Some(o) => o,
-                        None => self.b.constant(TY, 0),
-                    };
-                    self.b.scale(x, k, offset)
-                }
-                "clamp" => {
-                    let Some([x, lo, hi]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    self.b.clamp(x, lo, hi)
-                }
-                "lerp" => {
-                    let Some([t, a, b]) = self.srcs(item, 1) else {
-                        return;
-                    };
-                    self.b.lerp(a, b, t)
-                }
-                "swave" => {
-                    let Some([x, w, phase, freq, duty]) = self.srcs(item, 1) else { return };
-                    self.b.swave(x, w, phase, freq, duty)
-                }
-                "floor" | "frac" | "sin" | "cos" => {
-                    let Some([x]) = self.srcs(item, 1) else { return };
-                    match op {
-                        "floor" => self.b.floor(x),
-                        "frac" => self.b.frac(x),
-                        "sin" => self.b.sin_turns(x),
-                        _ => {
-                            let quarter = self.b.constant(TY, 1 << 14);
-                            let x = self.b.binary(BinaryOp::AddWrap, x, quarter);
-                            self.b.sin_turns(x)
-                        }
-                    }
-                }
-                "noise" => {
-                    let Some([x, y]) = self.srcs(item, 1) else { return };
-                    self.b.noise2(x, y)
-                }
-                "noise3" => {
-                    let Some([x, y, z]) = self.srcs(item, 1) else { return };
-                    self.b.noise3(x, y, z)
-                }
-                "fnoise" | "fnoise3" => {
-                    let regs = item.operands.len();
-                    let octaves = self.count(item, 0, 1..=8, "octaves");
-                    let srcs: Option<Vec<Value>> = (1..regs).map(|i| self.src(item, i)).collect();
-                    let (Some(octaves), Some(srcs)) = (octaves, srcs) else { return };
-                    let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
-                    let z = (op == "fnoise3").then(|| srcs[2]);
-                    let octaves = tcir::library::Octaves { count: octaves, freq, gain };
-                    self.b.fnoise(srcs[0], srcs[1], z, srcs[regs - 2], octaves)
-                }
-                "sines" => {
-                    let terms = self.count(item, 0, 1..=8, "terms");
-                    let (Some(terms), Some([x, y])) = (terms, self.srcs(item, 1)) else { return };
-                    let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
-                    self.b.sines(x, y, terms, freq, gain)
-                }
-                "julia" => {
-                    let iterations = self.count(item, 2, 1..=64, "iterations");
-                    let (Some(n), Some([x, y])) = (iterations, self.srcs(item, 1)) else { return };
-                    let (cr, ci) = (self.lit(&item.lits[0]), self.lit(&item.lits[1]));
-                    self.b.julia(x, y, cr, ci, n)
-                }
-                "cells" => {
-                    let Some([x, y]) = self.srcs(item, 1) else { return };
-                    self.b.cells(x, y)
-                }
-                "spline" => {
-                    let Some([x]) = self.srcs(item, 1) else { return };
-                    let knots: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
-                    self.b.spline(x, &knots)
-                }
-                "ctable" | "actable" => {
-                    if item.lits.len() % 3 != 0 {
-                        let n = item.lits.len();
-                        self.error(
-                            item,
-                            &item.loc,
-                            "a colour table needs whole RGB entries",
-                            format!("{n} literals are not a multiple of 3"),
-                        );
-                        return;
-                    }
-                    let x = self.src(item, 3);
-                    let w = if op == "actable" { self.src(item, 4).map(Some) } else { Some(None) };
-                    let (Some(x), Some(w)) = (x, w) else { return };
-                    let lits: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
-                    let channels: Vec<Vec<Value>> =
-                        (0..3).map(|c| lits.iter().skip(c).step_by(3).copied().collect()).collect();
-                    let values: Vec<Value> = match w {
-                        Some(w) => {
-                            let tables: Vec<&[Value]> = channels.iter().map(|c| c.as_slice()).collect();
-                            self.b.tables_filtered(x, w, &tables)
-                        }
-                        None => channels.iter().map(|entries| self.b.table(x, entries)).collect(),
-                    };
-                    for (c, v) in values.into_iter().enumerate() {
-                        let dest = item.operands[c].clone();
-                        self.write(item, &dest, v);
-                    }
-                    return;
-                }
-                other => unreachable!("T-code `{other}` is in the table but not lowered"),
             }
-        };
-        if let Some(dest) = dest {
-            self.write(item, &dest, value);
+        } else {
+            match self.conds.pop() {
+                None => self.error(item, &item.loc, "`endif` without `if`", "no conditional is open"),
+                Some(c) => self.mask = c.outer,
+            }
         }
+    }
+
+    /// An operator's value: arithmetic, comparisons as 0 or 1, waves and shaping functions.
+    fn operator(&mut self, item: &Item) -> Option<Value> {
+        let op = item.op.as_str();
+        if let Some(bop) = bin_op(op) {
+            let [a, b] = self.srcs(item, 1)?;
+            return Some(self.b.binary_to(bop, a, b, TY));
+        }
+        if let Some(c) = cmp_op(op) {
+            let [a, b] = self.srcs(item, 1)?;
+            let t = self.b.cmp(c, a, b);
+            return Some(self.b.convert(t, TY));
+        }
+        Some(match op {
+            "copy" => {
+                let [a] = self.srcs(item, 1)?;
+                a
+            }
+            "set" => {
+                let [a] = self.srcs(item, 1)?;
+                a
+            }
+            "abs" | "neg" => {
+                let [a] = self.srcs(item, 1)?;
+                self.b.unary(if op == "abs" { UnaryOp::Abs } else { UnaryOp::Neg }, a)
+            }
+            "sqrt" => {
+                let [a] = self.srcs(item, 1)?;
+                self.b.sqrt(a, TY)
+            }
+            "scale" => {
+                let [x, k] = self.srcs(item, 1)?;
+                let offset = match self.src(item, 3) {
+                    Some(o) => o,
+                    None => self.b.constant(TY, 0),
+                };
+                self.b.scale(x, k, offset)
+            }
+            "clamp" => {
+                let [x, lo, hi] = self.srcs(item, 1)?;
+                self.b.clamp(x, lo, hi)
+            }
+            "lerp" => {
+                let [t, a, b] = self.srcs(item, 1)?;
+                self.b.lerp(a, b, t)
+            }
+            "swave" => {
+                let [x, w, phase, freq, duty] = self.srcs(item, 1)?;
+                self.b.swave(x, w, phase, freq, duty)
+            }
+            "floor" | "frac" | "sin" | "cos" => {
+                let [x] = self.srcs(item, 1)?;
+                match op {
+                    "floor" => self.b.floor(x),
+                    "frac" => self.b.frac(x),
+                    "sin" => self.b.sin_turns(x),
+                    _ => {
+                        let quarter = self.b.constant(TY, 1 << 14);
+                        let x = self.b.binary(BinaryOp::AddWrap, x, quarter);
+                        self.b.sin_turns(x)
+                    }
+                }
+            }
+            other => unreachable!("T-code `{other}` is in the table but not lowered"),
+        })
+    }
+
+    /// A generator's value: noises, sums of sines, the Julia set, cells, splines.
+    fn generator(&mut self, item: &Item) -> Option<Value> {
+        let op = item.op.as_str();
+        Some(match op {
+            "noise" => {
+                let [x, y] = self.srcs(item, 1)?;
+                self.b.noise2(x, y)
+            }
+            "noise3" => {
+                let [x, y, z] = self.srcs(item, 1)?;
+                self.b.noise3(x, y, z)
+            }
+            "fnoise" | "fnoise3" => {
+                let regs = item.operands.len();
+                let octaves = self.count(item, 0, 1..=8, "octaves");
+                let srcs: Option<Vec<Value>> = (1..regs).map(|i| self.src(item, i)).collect();
+                let (Some(octaves), Some(srcs)) = (octaves, srcs) else { return None };
+                let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
+                let z = (op == "fnoise3").then(|| srcs[2]);
+                let octaves = tcir::library::Octaves { count: octaves, freq, gain };
+                self.b.fnoise(srcs[0], srcs[1], z, srcs[regs - 2], octaves)
+            }
+            "sines" => {
+                let terms = self.count(item, 0, 1..=8, "terms");
+                let (Some(terms), Some([x, y])) = (terms, self.srcs(item, 1)) else { return None };
+                let (freq, gain) = (self.lit(&item.lits[1]), self.lit(&item.lits[2]));
+                self.b.sines(x, y, terms, freq, gain)
+            }
+            "julia" => {
+                let iterations = self.count(item, 2, 1..=64, "iterations");
+                let (Some(n), Some([x, y])) = (iterations, self.srcs(item, 1)) else { return None };
+                let (cr, ci) = (self.lit(&item.lits[0]), self.lit(&item.lits[1]));
+                self.b.julia(x, y, cr, ci, n)
+            }
+            "cells" => {
+                let [x, y] = self.srcs(item, 1)?;
+                self.b.cells(x, y)
+            }
+            "spline" => {
+                let [x] = self.srcs(item, 1)?;
+                let knots: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
+                self.b.spline(x, &knots)
+            }
+            other => unreachable!("T-code `{other}` is in the table but not lowered"),
+        })
+    }
+
+    /// A colour table, plain or antialiased: three outputs.
+    fn colour_table(&mut self, item: &Item) {
+        let op = item.op.as_str();
+        if item.lits.len() % 3 != 0 {
+            let n = item.lits.len();
+            self.error(
+                item,
+                &item.loc,
+                "a colour table needs whole RGB entries",
+                format!("{n} literals are not a multiple of 3"),
+            );
+            return;
+        }
+        let x = self.src(item, 3);
+        let w = if op == "actable" { self.src(item, 4).map(Some) } else { Some(None) };
+        let (Some(x), Some(w)) = (x, w) else { return };
+        let lits: Vec<Value> = item.lits.clone().iter().map(|l| self.lit(l)).collect();
+        let channels: Vec<Vec<Value>> =
+            (0..3).map(|c| lits.iter().skip(c).step_by(3).copied().collect()).collect();
+        let values: Vec<Value> = match w {
+            Some(w) => {
+                let tables: Vec<&[Value]> = channels.iter().map(|c| c.as_slice()).collect();
+                self.b.tables_filtered(x, w, &tables)
+            }
+            None => channels.iter().map(|entries| self.b.table(x, entries)).collect(),
+        };
+        for (c, v) in values.into_iter().enumerate() {
+            let dest = item.operands[c].clone();
+            self.write(item, &dest, v);
+        }
+    }
+}
+
+/// The T-codes [`Lowerer::generator`] lowers.
+const GENERATORS: &[&str] = &["noise", "noise3", "fnoise", "fnoise3", "sines", "julia", "cells", "spline"];
+
+fn bin_op(name: &str) -> Option<BinaryOp> {
+    match name {
+        "add" => Some(BinaryOp::Add),
+        "sub" => Some(BinaryOp::Sub),
+        "mul" => Some(BinaryOp::Mul),
+        "div" => Some(BinaryOp::Div),
+        "min" => Some(BinaryOp::Min),
+        "max" => Some(BinaryOp::Max),
+        _ => None,
+    }
+}
+
+fn cmp_op(name: &str) -> Option<CmpOp> {
+    match name {
+        "lt" => Some(CmpOp::Lt),
+        "le" => Some(CmpOp::Le),
+        "gt" => Some(CmpOp::Gt),
+        "ge" => Some(CmpOp::Ge),
+        "eq" => Some(CmpOp::Eq),
+        "ne" => Some(CmpOp::Ne),
+        _ => None,
     }
 }
 
