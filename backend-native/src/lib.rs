@@ -130,11 +130,10 @@ impl Tier {
     }
 }
 
-/// Bytes of loop code an IR instruction takes in one group, typically (18–37 on the
-/// stdlib, most 21–26): the first guess at the groups, which the code's size then
-/// corrects. At the high end, so that a second compilation is usually of more groups,
-/// not after an oversized first one (with 23, clouds, fire and julia first compiled a
-/// group too many, and the stdlib's optimized tiers took 6% longer in all).
+/// Bytes of loop code an IR instruction takes in one group, at the high end of what the
+/// stdlib's kernels take: the first guess at the groups, which the code's size then
+/// corrects. Guessing high makes the second compilation, where one is needed, one of more
+/// groups rather than of fewer after an oversized first.
 const BYTES_PER_INST: usize = 26;
 
 /// Compiles a program with the default [`Options`].

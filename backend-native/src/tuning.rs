@@ -25,28 +25,16 @@ pub struct Tuning {
 }
 
 impl Tuning {
-    /// For Intel's cores, and any processor not known otherwise. Measured on a Sapphire
-    /// Rapids Xeon: interleaved groups hide the latency of long dependency chains (a sine's
-    /// polynomial, a product's widening); the short textures ran fastest with six to eight
-    /// groups (water 14% faster with eight than with four), the others with as many as the
-    /// budget allows. Kernels of more than about 64 KiB in all ran 12–53% slower than the
-    /// same texture with fewer groups, as if instruction fetch no longer kept up with the
-    /// loop; loops of 58–59 KiB were as fast as or faster than one group fewer. A VEX
-    /// variable blend (`vpblendvb`, `vblendvps`) is three µops there and the SSE form one,
-    /// and kernels blend at every select, saturation and zero divisor: the stdlib ran
-    /// 1.05–1.25× faster without AVX, despite the copies that two-operand forms add.
+    /// For Intel's cores, and any processor not known otherwise: many interleaved groups
+    /// hide the latency of long dependency chains, up to the size past which instruction
+    /// fetch no longer keeps up with the loop; legacy SSE encodings, since a VEX variable
+    /// blend is three µops there and the kernels blend at every select and saturation
+    /// (docs/perf.md has the figures).
     pub(crate) const WIDE_FETCH: Tuning =
         Tuning { name: "Intel (the default)", max_groups: 8, code_budget: 60 * 1024, vex: false };
 
-    /// For AMD's Zen cores (family 17h on). Measured on a Zen 2 EPYC: loops past about
-    /// 18 KiB ran up to twice as slow as the same texture with fewer groups (noise's loop
-    /// of 17 KiB at one group 1.4× as fast as its 22 KiB at two, brick's 22 KiB at one
-    /// 1.4–2× as fast as at two, water's 17 KiB at three 1.25× as fast as its 23 KiB at
-    /// four), as if a loop past the op cache (4,096 ops) ran at the four-wide decoders'
-    /// pace; short textures gained nothing past four groups (checker 0.91×, stripes 0.98×
-    /// with six). VEX blends are one op there, and with AVX the stdlib ran up to 1.28×
-    /// faster (grass; clouds 1.22×, fire 1.14×), the other textures within 4% (tile
-    /// 0.96×).
+    /// For AMD's Zen cores (family 17h on): loops that fit the op cache, so fewer groups;
+    /// VEX encodings, whose blends are one op there (docs/perf.md has the figures).
     pub(crate) const OP_CACHE: Tuning =
         Tuning { name: "AMD Zen", max_groups: 4, code_budget: 18 * 1024, vex: true };
 

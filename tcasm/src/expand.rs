@@ -87,7 +87,11 @@ pub enum LitValue {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Lit {
     pub value: LitValue,
+    /// Where it is used.
     pub loc: Loc,
+    /// Where its value is written: the number itself, or the number in the `param` or
+    /// `const` definition that names it (what an editor changes to change it).
+    pub written: Loc,
 }
 
 /// An operand before `;`, after macro substitution.
@@ -124,6 +128,8 @@ enum DefKind {
 struct Def {
     kind: DefKind,
     values: Vec<i64>,
+    /// Where each value is written.
+    written: Vec<Loc>,
     loc: Loc,
 }
 
@@ -497,18 +503,25 @@ impl<'l> Expander<'l> {
             return;
         }
         let mut out = Vec::new();
+        let mut written = Vec::new();
         for v in values {
             let loc = Loc::new(file, v.span.clone());
             match &v.node {
                 Arg::Number(text) => match parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest) {
-                    Ok(raw) => out.push(raw),
+                    Ok(raw) => {
+                        out.push(raw);
+                        written.push(loc);
+                    }
                     Err(e) => {
                         self.diags.error(&loc, "bad literal", e.to_string());
                         return;
                     }
                 },
                 Arg::Name(n) => match self.defs.get(n) {
-                    Some(d) if d.kind == DefKind::Const => out.extend(d.values.iter().copied()),
+                    Some(d) if d.kind == DefKind::Const => {
+                        out.extend(d.values.iter().copied());
+                        written.extend(d.written.iter().cloned());
+                    }
                     Some(_) => {
                         self.diags.error(
                             &loc,
@@ -532,7 +545,7 @@ impl<'l> Expander<'l> {
                 }
             }
         }
-        self.defs.insert(name.node.clone(), Def { kind, values: out, loc: name_loc });
+        self.defs.insert(name.node.clone(), Def { kind, values: out, written, loc: name_loc });
     }
 
     fn include(&mut self, file: FileId, stmt: &Stmt) {
@@ -606,7 +619,11 @@ impl<'l> Expander<'l> {
                 Arg::Number(text) => match parse_decimal(text, Fixed::DEFAULT, Rounding::Nearest) {
                     Ok(raw) => {
                         let name = self.anon_name(&loc);
-                        out.push(Lit { value: LitValue::Param { name, raw, named: false }, loc });
+                        out.push(Lit {
+                            value: LitValue::Param { name, raw, named: false },
+                            written: loc.clone(),
+                            loc,
+                        });
                     }
                     Err(e) => {
                         self.diags.error(&loc, "bad literal", e.to_string());
@@ -626,7 +643,7 @@ impl<'l> Expander<'l> {
                                 }
                                 DefKind::Param => LitValue::Param { name: n.clone(), raw, named: true },
                             };
-                            out.push(Lit { value, loc: loc.clone() });
+                            out.push(Lit { value, loc: loc.clone(), written: d.written[i].clone() });
                         }
                     } else if subst.regs.contains_key(n) {
                         self.diags.error(

@@ -169,12 +169,16 @@ impl Lowerer<'_> {
             LitValue::Param { name, raw, .. } => {
                 if let Some(&v) = self.params.get(name) {
                     if let Some(id) = self.b.program.param_id(name) {
-                        self.b.program.debug.params[id].push(source_span(&lit.loc));
+                        let spans = &mut self.b.program.debug.params[id];
+                        let span = source_span(&lit.written);
+                        if !spans.contains(&span) {
+                            spans.push(span);
+                        }
                     }
                     return v;
                 }
                 let id = self.b.declare_param(name, Type::DEFAULT.fixed().expect("fixed"), *raw);
-                self.b.program.debug.params[id].push(source_span(&lit.loc));
+                self.b.program.debug.params[id].push(source_span(&lit.written));
                 let v = self.b.param(id);
                 self.params.insert(name.clone(), v);
                 v

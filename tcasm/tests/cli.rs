@@ -52,6 +52,23 @@ fn ir_prints_the_program_text() {
 }
 
 #[test]
+fn ir_with_spans_names_each_instructions_line_through_macros() {
+    let out = tcasm(&["ir", "--spans", "-O", "stdlib/stripes.tc"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let ir = text(&out.stdout);
+    // The wave on line 12 of the texture, the ramp's interpolation on the macro's line,
+    // called from line 13.
+    assert!(ir.contains("; stdlib/stripes.tc:12: swave"), "{ir}");
+    let lerp = ir.lines().find(|l| l.contains(": lerp, in `ramp` called at stdlib/stripes.tc:13"));
+    assert!(lerp.is_some_and(|l| l.contains("macros.tc:")), "{ir}");
+    // Every instruction has a note, and the listing still parses (they are comments).
+    let insts = ir.lines().filter(|l| l.trim_start().starts_with('v')).count();
+    assert_eq!(ir.lines().filter(|l| l.contains("  ; ") && l.contains(".tc:")).count(), insts, "{ir}");
+    let parsed = tcir::text::parse(&ir).expect("the printed IR parses");
+    tcir::verify::verify(&parsed).expect("and verifies");
+}
+
+#[test]
 fn ir_optimized_with_ranges_and_asm() {
     let out = tcasm(&["ir", "-O", "--ranges", "stdlib/checker.tc"]);
     assert!(out.status.success(), "{}", text(&out.stderr));

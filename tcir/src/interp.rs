@@ -66,8 +66,8 @@ pub fn run(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> 
             let col = |v: crate::ir::Value| &done[v.index() * CHUNK..v.index() * CHUNK + m];
             let ty = inst.ty;
             match inst.op {
-                Op::Input(id) => out.copy_from_slice(&inputs[id.0 as usize][start..start + m]),
-                Op::Param(id) => out.fill(params[id.0 as usize]),
+                Op::Input(id) => out.copy_from_slice(&inputs[id.index()][start..start + m]),
+                Op::Param(id) => out.fill(params[id.index()]),
                 Op::Const(raw) => out.fill(raw),
                 Op::Unary(op, a) => {
                     let ta = program.ty(a);

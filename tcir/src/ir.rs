@@ -24,9 +24,21 @@ impl fmt::Display for Value {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct InputId(pub u32);
 
+impl InputId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
 /// An index into [`Program::params`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ParamId(pub u32);
+
+impl ParamId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
 
 /// A per-pixel input register.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -252,12 +264,12 @@ impl Builder {
     }
 
     pub fn input(&mut self, id: InputId) -> Value {
-        let ty = self.program.inputs[id.0 as usize].ty;
+        let ty = self.program.inputs[id.index()].ty;
         self.push(Op::Input(id), ty)
     }
 
     pub fn param(&mut self, id: ParamId) -> Value {
-        let ty = self.program.params[id.0 as usize].ty;
+        let ty = self.program.params[id.index()].ty;
         self.push(Op::Param(id), Type::Fixed(ty))
     }
 

@@ -64,8 +64,8 @@ pub fn eval(program: &Program, v: Value, arg: impl Fn(Value) -> i64, inputs: &[i
     let inst = &program.insts[v.index()];
     let t = |x: Value| program.ty(x);
     match inst.op {
-        Op::Input(id) => inputs[id.0 as usize],
-        Op::Param(id) => params[id.0 as usize],
+        Op::Input(id) => inputs[id.index()],
+        Op::Param(id) => params[id.index()],
         Op::Const(raw) => raw,
         Op::Unary(op, a) => unary(op, arg(a), t(a), inst.ty),
         Op::Binary(op, a, b) => binary(op, arg(a), arg(b), t(a), t(b), inst.ty),

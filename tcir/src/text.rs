@@ -115,8 +115,8 @@ impl fmt::Display for Program {
         for (i, inst) in self.insts.iter().enumerate() {
             write!(f, "    {}: {} = ", Value(i as u32), inst.ty)?;
             match inst.op {
-                Op::Input(id) => write!(f, "input {}", self.inputs[id.0 as usize].name)?,
-                Op::Param(id) => write!(f, "param {}", self.params[id.0 as usize].name)?,
+                Op::Input(id) => write!(f, "input {}", self.inputs[id.index()].name)?,
+                Op::Param(id) => write!(f, "param {}", self.params[id.index()].name)?,
                 Op::Const(raw) => write!(f, "const {}", raw_text(raw, inst.ty))?,
                 Op::Unary(op, a) => write!(f, "{} {a}", op.name())?,
                 Op::Binary(op, a, b) => write!(f, "{} {a}, {b}", op.name())?,

@@ -112,14 +112,14 @@ pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
         let ty = |v: Value| program.ty(v);
         let is_fixed = |t: Type| t.fixed().is_some();
         let problem: Option<String> = match inst.op {
-            Op::Input(id) => match program.inputs.get(id.0 as usize) {
+            Op::Input(id) => match program.inputs.get(id.index()) {
                 None => Some(format!("input #{} does not exist", id.0)),
                 Some(input) if input.ty != inst.ty => {
                     Some(format!("input `{}` has type {}, not {}", input.name, input.ty, inst.ty))
                 }
                 Some(_) => None,
             },
-            Op::Param(id) => match program.params.get(id.0 as usize) {
+            Op::Param(id) => match program.params.get(id.index()) {
                 None => Some(format!("param #{} does not exist", id.0)),
                 Some(p) if Type::Fixed(p.ty) != inst.ty => {
                     Some(format!("param `{}` has type {}, not {}", p.name, p.ty, inst.ty))

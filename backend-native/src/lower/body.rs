@@ -352,7 +352,7 @@ impl<'a, 'b> Loop<'a, 'b> {
         let c = jump.cond.index();
         let masks: Vec<ClValue> = (0..self.groups)
             .map(|g| match self.program.insts[c].op {
-                Op::Input(id) => self.l.read_input(self.input_addrs[id.0 as usize], g, Type::Bool),
+                Op::Input(id) => self.l.read_input(self.input_addrs[id.index()], g, Type::Bool),
                 _ => self.lanes[g].0[c].expect("computed"),
             })
             .collect();
@@ -387,7 +387,7 @@ impl<'a, 'b> Loop<'a, 'b> {
                     }
                     Some(skips::Known::Value(x)) => match self.program.insts[x.index()].op {
                         Op::Input(id) => {
-                            self.l.read_input(self.input_addrs[id.0 as usize], g, self.program.ty(x))
+                            self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(x))
                         }
                         _ => vals[x.index()].expect("computed before the condition"),
                     },
@@ -457,7 +457,7 @@ impl<'a, 'b> Loop<'a, 'b> {
                     vals[a.index()] = Some(self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n)));
                 } else if let Op::Input(id) = self.program.insts[a.index()].op {
                     vals[a.index()] =
-                        Some(self.l.read_input(self.input_addrs[id.0 as usize], g, self.program.ty(*a)));
+                        Some(self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(*a)));
                 }
             }
             if let Op::Binary(BinaryOp::Div, _, d) = self.program.insts[k].op {
@@ -495,7 +495,7 @@ impl<'a, 'b> Loop<'a, 'b> {
                         self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n))
                     }
                     (None, Op::Input(id)) => {
-                        self.l.read_input(self.input_addrs[id.0 as usize], g, self.program.ty(o.value))
+                        self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(o.value))
                     }
                     (None, _) => vals[o.value.index()].expect("every value lowered"),
                 };

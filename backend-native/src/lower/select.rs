@@ -65,8 +65,8 @@ impl Lowering<'_, '_> {
         let arg = |x: Value| vals[x.index()].expect("operands are lowered first");
         let tyof = |x: Value| self.program.ty(x);
         match inst.op {
-            Op::Input(id) => inputs[id.0 as usize],
-            Op::Param(id) => params[id.0 as usize],
+            Op::Input(id) => inputs[id.index()],
+            Op::Param(id) => params[id.index()],
             Op::Const(raw) => {
                 let raw = if ty == Type::Bool { -raw } else { raw };
                 self.splat(raw)

@@ -232,8 +232,8 @@ fn time_engines(
 /// one exists and the program declares the parameters it takes (by name).
 fn competitor<'a>(name: &str, p: &Verified, lanes: &'a [Vec<i32>]) -> Option<Box<dyn FnMut() + 'a>> {
     use super::competitors::{self, CheckerParams, StripesParams};
-    let col = |n: &str| p.input_id(n).map(|id| lanes[tcir::EntityRef::index(id)].as_slice());
-    let param = |n: &str| p.param_id(n).map(|id| p.params[tcir::EntityRef::index(id)].default as i32);
+    let col = |n: &str| p.input_id(n).map(|id| lanes[id.index()].as_slice());
+    let param = |n: &str| p.param_id(n).map(|id| p.params[id.index()].default as i32);
     let len = lanes.first().map(|c| c.len()).unwrap_or(0);
     match name {
         "checker" => {

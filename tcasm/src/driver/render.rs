@@ -116,7 +116,7 @@ pub fn shade_with_progress(
                 }
                 match registers::output(name).map(|o| o.default) {
                     Some(Default::Input(input)) => match program.input_id(input) {
-                        Some(id) => cols[tcir::EntityRef::index(id)].clone(),
+                        Some(id) => cols[id.index()].clone(),
                         None => vec![if input.starts_with("I_") || input == "N_Z" { ONE } else { 0 }; len],
                     },
                     Some(Default::Raw(raw)) => vec![raw; len],
@@ -291,7 +291,7 @@ pub fn params_with(program: &Program, set: &[String]) -> Result<Vec<i64>, Error>
             let names: Vec<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
             Error::Argument(format!("--set: no parameter `{name}`; this program has: {}", names.join(", ")))
         })?;
-        params[tcir::EntityRef::index(id)] = super::fixed(&format!("--set {name}"), value)?;
+        params[id.index()] = super::fixed(&format!("--set {name}"), value)?;
     }
     Ok(params)
 }

@@ -16,7 +16,7 @@ pub fn specialize(program: &Verified, values: Option<&[i64]>) -> Verified {
     let mut out = program.program().clone();
     for inst in &mut out.insts {
         if let Op::Param(id) = inst.op {
-            inst.op = Op::Const(values[id.0 as usize]);
+            inst.op = Op::Const(values[id.index()]);
         }
     }
     out.params.clear();
@@ -62,7 +62,7 @@ pub fn bound_params(program: &Verified, bounds: &[(i64, i64)]) -> Verified {
         let v = push(inst.op.clone());
         let v = match inst.op {
             Op::Param(id) => {
-                let (lo, hi) = bounds[id.0 as usize];
+                let (lo, hi) = bounds[id.index()];
                 let (lo, hi) = (push(Op::Const(lo)), push(Op::Const(hi)));
                 let above = push(Op::Binary(BinaryOp::Max, v, lo));
                 push(Op::Binary(BinaryOp::Min, above, hi))
