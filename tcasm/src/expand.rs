@@ -13,12 +13,29 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use tcir::types::{parse_decimal, Fixed, Rounding};
 
+/// A source file a [`Loader`] found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Loaded {
+    /// What identifies the file, for include-once and cycle detection (a canonical path).
+    pub key: String,
+    /// The name diagnostics show.
+    pub shown: String,
+    pub text: String,
+}
+
+/// Why a source file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("cannot read `{name}`: {kind}")]
+    Io { name: String, kind: std::io::ErrorKind },
+    #[error("cannot read `{name}`: not found")]
+    NotFound { name: String },
+}
+
 /// Finds and reads source files.
 pub trait Loader {
-    /// Reads `name`, included from the file keyed `from` (`None` for the root). Returns a
-    /// key that identifies the file (for include-once and cycle detection), the name to
-    /// show in diagnostics, and the text.
-    fn load(&mut self, from: Option<&str>, name: &str) -> Result<(String, String, String), String>;
+    /// Reads `name`, included from the file keyed `from` (`None` for the root).
+    fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError>;
 }
 
 /// Loads from the file system: relative to the including file, then from search folders.
@@ -28,7 +45,7 @@ pub struct FsLoader {
 }
 
 impl Loader for FsLoader {
-    fn load(&mut self, from: Option<&str>, name: &str) -> Result<(String, String, String), String> {
+    fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
         let mut candidates = Vec::new();
         match from.and_then(|f| Path::new(f).parent()) {
             Some(dir) => candidates.push(dir.join(name)),
@@ -41,11 +58,11 @@ impl Loader for FsLoader {
             match std::fs::read_to_string(&path) {
                 Ok(text) => {
                     let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-                    return Ok((
-                        key.to_string_lossy().into_owned(),
-                        path.to_string_lossy().into_owned(),
+                    return Ok(Loaded {
+                        key: key.to_string_lossy().into_owned(),
+                        shown: path.to_string_lossy().into_owned(),
                         text,
-                    ));
+                    });
                 }
                 Err(e) => {
                     first_error.get_or_insert(e);
@@ -53,8 +70,8 @@ impl Loader for FsLoader {
             }
         }
         Err(match first_error {
-            Some(e) => format!("cannot read `{name}`: {}", e.kind()),
-            None => format!("cannot read `{name}`"),
+            Some(e) => LoadError::Io { name: name.to_string(), kind: e.kind() },
+            None => LoadError::NotFound { name: name.to_string() },
         })
     }
 }
@@ -66,10 +83,10 @@ pub struct MemLoader {
 }
 
 impl Loader for MemLoader {
-    fn load(&mut self, _from: Option<&str>, name: &str) -> Result<(String, String, String), String> {
+    fn load(&mut self, _from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
         match self.files.get(name) {
-            Some(text) => Ok((name.to_string(), name.to_string(), text.clone())),
-            None => Err(format!("cannot read `{name}`: not found")),
+            Some(text) => Ok(Loaded { key: name.to_string(), shown: name.to_string(), text: text.clone() }),
+            None => Err(LoadError::NotFound { name: name.to_string() }),
         }
     }
 }
@@ -214,11 +231,11 @@ impl<'l> Expander<'l> {
     /// (reported as a diagnostic without a span).
     pub fn root(&mut self, name: &str) -> Option<FileId> {
         match self.loader.load(None, name) {
-            Ok((key, shown, text)) => Some(self.file(key, shown, text)),
-            Err(message) => {
+            Ok(f) => Some(self.file(f.key, f.shown, f.text)),
+            Err(e) => {
                 self.diags
                     .list
-                    .push(codespan_reporting::diagnostic::Diagnostic::error().with_message(message));
+                    .push(codespan_reporting::diagnostic::Diagnostic::error().with_message(e.to_string()));
                 None
             }
         }
@@ -263,6 +280,7 @@ impl<'l> Expander<'l> {
     }
 
     fn file(&mut self, key: String, shown: String, text: String) -> FileId {
+        let text = lone_carriage_returns_as_newlines(text);
         let id = self.files.add(shown, text.clone());
         self.keys.insert(id, key.clone());
         self.included.insert(key.clone());
@@ -565,19 +583,19 @@ impl<'l> Expander<'l> {
         let path_loc = Loc::new(file, path.span.clone());
         let from = self.keys.get(&file).cloned();
         match self.loader.load(from.as_deref(), &path.node) {
-            Err(message) => {
-                self.diags.error(&path_loc, message, "included here");
+            Err(e) => {
+                self.diags.error(&path_loc, e.to_string(), "included here");
             }
-            Ok((key, _, _)) if self.stack.contains(&key) => {
+            Ok(f) if self.stack.contains(&f.key) => {
                 self.diags.error(
                     &path_loc,
                     format!("`{}` includes itself", path.node),
                     "this include is a cycle",
                 );
             }
-            Ok((key, _, _)) if self.included.contains(&key) => {}
-            Ok((key, shown, text)) => {
-                self.file(key, shown, text);
+            Ok(f) if self.included.contains(&f.key) => {}
+            Ok(f) => {
+                self.file(f.key, f.shown, f.text);
             }
         }
     }
@@ -742,7 +760,10 @@ impl<'l> Expander<'l> {
 
     fn suggest(&self, name: &str) -> Option<String> {
         let known = tcodes::TCODES.iter().map(|t| t.name.to_string()).chain(self.macros.keys().cloned());
+        // Names more than two characters longer or shorter are never within two edits:
+        // skipping them keeps a line of one huge word as quick to diagnose as any.
         known
+            .filter(|k| k.len().abs_diff(name.len()) <= 2)
             .map(|k| (edit_distance(&k, name), k))
             .filter(|(d, k)| *d <= 2 && *d < k.len())
             .min()
@@ -863,6 +884,26 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// A text whose lines end in a carriage return alone (old Mac files) with newlines in
+/// their place: the same length, so every span still points at the same bytes. Windows'
+/// `\r\n` is left as it is (the lexer skips the `\r`).
+fn lone_carriage_returns_as_newlines(text: String) -> String {
+    if !text.contains('\r') {
+        return text;
+    }
+    let lone: Vec<usize> = text
+        .match_indices('\r')
+        .map(|(i, _)| i)
+        .filter(|&i| text.as_bytes().get(i + 1) != Some(&b'\n'))
+        .collect();
+    let mut bytes = text.into_bytes();
+    for i in lone {
+        bytes[i] = b'\n';
+    }
+    // Only ASCII bytes changed, for ASCII bytes.
+    String::from_utf8(bytes).unwrap_or_default()
 }
 
 /// The byte span of a whole file, for diagnostics about it.

@@ -101,3 +101,33 @@ fn mutated_stdlib_sources() {
         }
     }
 }
+
+/// Lines that end in a carriage return alone are lines: the file assembles as with `\n`,
+/// and diagnostics name the right line.
+#[test]
+fn carriage_returns_alone_end_lines() {
+    let unix = "param k = 0.5\n  mul R, U; k\n  add D_Red, R, V\n";
+    let mac = unix.replace('\n', "\r");
+    let windows = unix.replace('\n', "\r\n");
+    for text in [&mac, &windows] {
+        let c = tcasm::compile_str("t.tc", text, &[]);
+        assert!(c.diagnostics.is_empty(), "{:?}: {}", text, c.rendered());
+        let strip = |c: &tcasm::Compilation| {
+            let p = c.program.as_ref().expect("a program");
+            tcir::Program { debug: Default::default(), ..p.program().clone() }
+        };
+        assert_eq!(strip(&c), strip(&tcasm::compile_str("t.tc", unix, &[])));
+    }
+    let c = tcasm::compile_str("t.tc", "  copy D_Red, U\r  frob R\r", &[]);
+    let text = c.rendered();
+    assert!(text.contains("unknown T-code `frob`") && text.contains("t.tc:2:"), "{text}");
+}
+
+/// A line of one huge word is diagnosed like any other.
+#[test]
+fn one_huge_word_is_an_ordinary_error() {
+    let word = "x".repeat(1 << 20);
+    let c = tcasm::compile_str("t.tc", &format!("  {word} R, U\n"), &[]);
+    assert!(c.has_errors());
+    assert!(c.diagnostics.iter().any(|d| d.message.contains("unknown T-code")), "{:?}", c.diagnostics);
+}

@@ -44,6 +44,8 @@ struct Row {
     interp: f64,
     native1: f64,
     native_n: f64,
+    /// The median of the rounds' ratios of `native1`'s time to `nativeN`'s.
+    speedup: f64,
     rust: Option<f64>,
     pixels: usize,
 }
@@ -52,7 +54,7 @@ pub fn run(args: &Args) -> Result<()> {
     let files = if args.files.is_empty() { stdlib_textures() } else { args.files.clone() };
     say!("native kernels {}", backend_native::Tuning::host());
     say!(
-        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}",
         "texture",
         "insts",
         "opt",
@@ -63,7 +65,8 @@ pub fn run(args: &Args) -> Result<()> {
         "nativeN",
         "rust1",
         "nat1/intp",
-        "nat1/rust"
+        "nat1/rust",
+        "natN/1"
     );
     say!(
         "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
@@ -91,7 +94,7 @@ fn print(r: &Row) -> Result<()> {
         None => ("-".into(), "-".into()),
     };
     say!(
-        "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10}",
+        "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10} {:>7.2}x",
         r.name,
         r.insts,
         r.optimized,
@@ -102,7 +105,8 @@ fn print(r: &Row) -> Result<()> {
         rate(r.native_n),
         rust_text,
         r.interp / r.native1,
-        vs_rust
+        vs_rust,
+        r.speedup
     );
     Ok(())
 }
@@ -159,7 +163,8 @@ fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
     let quick = median_secs(args.runs, || native(quick_options).map(|k| k.compile_time));
     let columns = frame(&program, &read(file)?, args)?;
     let len = (args.size * args.size) as usize;
-    let [interp, native1, native_n, rust] = time_engines(&program, &kernel, &name, &columns, len, args.runs)?;
+    let [interp, native1, native_n, rust, speedup] =
+        time_engines(&program, &kernel, &name, &columns, len, args.runs)?;
     Ok(Row {
         name,
         insts: program.insts.len(),
@@ -169,13 +174,15 @@ fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
         interp,
         native1,
         native_n,
+        speedup,
         rust: (!rust.is_nan()).then_some(rust),
         pixels: len,
     })
 }
 
 /// Median seconds per frame of the interpreter, the kernel on one core and on all, and the
-/// hand-written Rust (NaN where there is none).
+/// hand-written Rust (NaN where there is none), then the median of the rounds' ratios of
+/// one core's time to all cores'.
 fn time_engines(
     program: &Verified,
     kernel: &backend_native::Kernel,
@@ -183,7 +190,7 @@ fn time_engines(
     columns: &[Vec<i64>],
     len: usize,
     runs: usize,
-) -> Result<[f64; 4]> {
+) -> Result<[f64; 5]> {
     let params = program.default_params();
     let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
     let lanes: Vec<Vec<i32>> =
@@ -193,9 +200,10 @@ fn time_engines(
     let mut outs: Vec<Vec<i32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
     let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
     // Each engine once, checked (and warming caches and code up), then one run of each
-    // single-threaded engine in turn, so that the machine's slow moments fall on all of
-    // them alike and the ratios stay fair. All cores come last: their idle threads spin for
-    // a while after a run and would slow the next one.
+    // engine in turn, so that the machine's slow moments fall on all of them alike and the
+    // ratios stay fair. All cores run first in each round, the interpreter next, so that
+    // the pool's threads, which spin a while after a run, are asleep by the time the
+    // kernel runs on one core.
     tcir::interp::run(program, &params, &inputs, len).map_err(tcir::engine::RunError::from)?;
     kernel.run_into(&params, &lane_refs, &mut views).map_err(tcir::engine::RunError::from)?;
     kernel.run_parallel_into(&params, &lane_refs, &mut views).map_err(tcir::engine::RunError::from)?;
@@ -210,6 +218,9 @@ fn time_engines(
             f();
             times[k].push(t.elapsed().as_secs_f64());
         };
+        time(2, &mut || {
+            let _ = std::hint::black_box(kernel.run_parallel_into(&params, &lane_refs, &mut views));
+        });
         time(0, &mut || {
             let _ = std::hint::black_box(tcir::interp::run(program, &params, &inputs, len));
         });
@@ -220,12 +231,12 @@ fn time_engines(
             time(3, run);
         }
     }
-    for _ in 0..runs.max(1) {
-        let t = Instant::now();
-        let _ = std::hint::black_box(kernel.run_parallel_into(&params, &lane_refs, &mut views));
-        times[2].push(t.elapsed().as_secs_f64());
-    }
-    Ok(times.map(|mut t| median(&mut t)))
+    // All cores against one: the median of each round's own ratio, which the machine's
+    // slow moments move least.
+    let mut speedups: Vec<f64> = times[1].iter().zip(&times[2]).map(|(one, all)| one / all).collect();
+    let speedup = median(&mut speedups);
+    let [interp, native1, native_n, rust] = times.map(|mut t| median(&mut t));
+    Ok([interp, native1, native_n, rust, speedup])
 }
 
 /// The hand-written Rust version of a texture, ready to run on its input columns, where
