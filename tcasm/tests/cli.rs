@@ -272,3 +272,16 @@ fn a_closed_output_pipe_is_not_a_panic() {
         assert_ne!(out.status.code(), Some(101), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn diverge_reports_agreement_and_wants_two_engines() {
+    let out = tcasm(&["diverge", "stdlib/checker.tc", "--size", "32"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("interp and native agree on every value"), "{}", text(&out.stdout));
+    let out = tcasm(&["diverge", "stdlib/checker.tc", "--engines", "interp"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("name two engines"), "{}", text(&out.stderr));
+    let out = tcasm(&["diverge", "stdlib/checker.tc", "--engines", "interp,frob"]);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("no engine `frob`"), "{}", text(&out.stderr));
+}

@@ -22,6 +22,7 @@ pub mod debug;
 pub mod engine;
 pub mod entity;
 pub mod facts;
+pub mod harness;
 pub mod interp;
 pub mod ir;
 pub mod library;

@@ -35,6 +35,9 @@ enum Command {
     /// listing): the kernel's loop, in groups of four pixels per iteration.
     #[cfg(feature = "native")]
     Asm(driver::asm::Args),
+    /// Run a texture on two engines and report the first instruction where they part: its
+    /// source line, the pixel and its inputs, and both values (exit code 1 where they do).
+    Diverge(driver::diverge::Args),
     /// List the built-in T-codes.
     Ops,
 }
@@ -50,6 +53,13 @@ fn run(command: Command) -> driver::Result<()> {
         #[cfg(feature = "native")]
         Command::Asm(args) => driver::asm::run(&args),
         Command::Ops => driver::ops(),
+        Command::Diverge(args) => {
+            if driver::diverge::run(&args)? {
+                Ok(())
+            } else {
+                Err(Error::Diverged)
+            }
+        }
     }
 }
 
@@ -57,7 +67,7 @@ fn main() -> ExitCode {
     match run(Cli::parse().command) {
         Ok(()) | Err(Error::ClosedPipe) => ExitCode::SUCCESS,
         // Its diagnostics are on standard error already.
-        Err(Error::Diagnosed) => ExitCode::FAILURE,
+        Err(Error::Diagnosed | Error::Diverged) => ExitCode::FAILURE,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

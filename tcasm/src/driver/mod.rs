@@ -4,6 +4,7 @@
 //! any backend.
 
 pub mod competitors;
+pub mod diverge;
 pub mod engines;
 pub mod gallery;
 pub mod ir;
@@ -30,6 +31,9 @@ pub enum Error {
     /// quietly, as a success.
     #[error("standard output was closed")]
     ClosedPipe,
+    /// Two engines gave different bits; the report is on standard output.
+    #[error("the engines disagree")]
+    Diverged,
     #[error("cannot write to standard output: {0}")]
     Stdout(std::io::Error),
     #[error("cannot read `{}`: {source}", path.display())]

@@ -8,6 +8,7 @@ pub mod shape;
 pub mod skips;
 mod specialize;
 
+pub(crate) use optimize::dead_code;
 pub use optimize::optimize;
 pub use shape::{shape, Costs, Shaped};
 pub use specialize::{bound_params, param_bounds, specialize};

@@ -273,8 +273,9 @@ fn decide(op: CmpOp, a: Range, b: Range) -> Option<bool> {
     }
 }
 
-/// Keeps only the instructions some output needs, renumbered in order.
-fn dead_code(mut p: Program) -> Program {
+/// Keeps only the instructions some output needs, renumbered in order (inputs and
+/// parameters stay declared, so the program's interface is unchanged).
+pub(crate) fn dead_code(mut p: Program) -> Program {
     let mut live = vec![false; p.insts.len()];
     for o in &p.outputs {
         live[o.value.index()] = true;

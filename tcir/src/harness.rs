@@ -1,0 +1,242 @@
+//! Engines against each other: comparison, the first diverging value, and shrinking.
+//!
+//! Every engine promises the interpreter's bits. [`compare`] checks two engines' outputs
+//! on the same columns; [`expose`] makes any values of a program outputs, so an engine
+//! itself reports them and [`first_divergence`] can name the first instruction where two
+//! engines part; [`shrink`] reduces a failing program and its inputs to a small one that
+//! still fails, ready to be a regression case.
+
+use crate::engine::{Engine, RunError};
+use crate::ir::{Op, Output, Program, Value};
+use crate::passes::dead_code;
+use crate::verify::Verified;
+
+/// Where two engines' outputs differ first: the output, the pixel, and both raw values.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Mismatch {
+    pub output: String,
+    pub pixel: usize,
+    pub want: i64,
+    pub got: i64,
+}
+
+impl std::fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "output `{}` at pixel {}: {} where {} was expected",
+            self.output, self.pixel, self.got, self.want
+        )
+    }
+}
+
+/// Runs both engines on the same columns and returns the first output bit that differs
+/// (outputs in order, then pixels), or `None` where they agree.
+pub fn compare(
+    reference: &dyn Engine,
+    engine: &dyn Engine,
+    params: &[i64],
+    inputs: &[&[i64]],
+    len: usize,
+) -> Result<Option<Mismatch>, RunError> {
+    let want = reference.run(params, inputs, len)?;
+    let got = engine.run(params, inputs, len)?;
+    for ((name, w), g) in want.names.iter().zip(&want.columns).zip(&got.columns) {
+        if let Some(pixel) = (0..len).find(|&p| w[p] != g[p]) {
+            return Ok(Some(Mismatch { output: name.clone(), pixel, want: w[pixel], got: g[pixel] }));
+        }
+    }
+    Ok(None)
+}
+
+/// `program` with `values` as extra outputs, named `v3` for value 3 (after its own
+/// outputs, which keep their names and order): any engine then computes and reports them.
+pub fn expose(program: &Verified, values: &[Value]) -> Verified {
+    let mut p: Program = program.program().clone();
+    for &v in values {
+        let name = v.to_string();
+        if p.output(&name).is_none() {
+            p.outputs.push(Output { name, value: v });
+        }
+    }
+    Verified::by_pass(p)
+}
+
+/// How to build an engine for a program.
+pub type Build<'a, E> = &'a dyn Fn(&Verified) -> Result<Box<dyn Engine>, E>;
+
+/// The first value, in program order, whose bits two engines disagree on.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Divergence {
+    pub value: Value,
+    pub pixel: usize,
+    /// The value there on each engine, raw.
+    pub a: i64,
+    pub b: i64,
+}
+
+/// Runs `program` with every value exposed on two engines (built by `build_a` and
+/// `build_b` from the exposed program) and returns the first value that differs, at its
+/// first pixel. Values are compared in program order, so the result is where the engines
+/// part, not where the difference shows.
+pub fn first_divergence<E: std::fmt::Debug>(
+    program: &Verified,
+    build_a: Build<'_, E>,
+    build_b: Build<'_, E>,
+    params: &[i64],
+    inputs: &[&[i64]],
+    len: usize,
+) -> Result<Option<Divergence>, DivergeError<E>> {
+    let all: Vec<Value> = (0..program.insts.len() as u32).map(Value).collect();
+    let exposed = expose(program, &all);
+    let a = build_a(&exposed).map_err(DivergeError::Build)?;
+    let b = build_b(&exposed).map_err(DivergeError::Build)?;
+    let ra = a.run(params, inputs, len).map_err(DivergeError::Run)?;
+    let rb = b.run(params, inputs, len).map_err(DivergeError::Run)?;
+    for &v in &all {
+        let name = v.to_string();
+        let (Some(ca), Some(cb)) = (ra.get(&name), rb.get(&name)) else { continue };
+        if let Some(pixel) = (0..len).find(|&p| ca[p] != cb[p]) {
+            return Ok(Some(Divergence { value: v, pixel, a: ca[pixel], b: cb[pixel] }));
+        }
+    }
+    Ok(None)
+}
+
+/// Why [`first_divergence`] could not compare.
+#[derive(Debug, thiserror::Error)]
+pub enum DivergeError<E: std::fmt::Debug> {
+    #[error("an engine could not be built: {0:?}")]
+    Build(E),
+    #[error(transparent)]
+    Run(RunError),
+}
+
+/// A failing case: a program, its parameters and its input columns (one per input).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Case {
+    pub program: Verified,
+    pub params: Vec<i64>,
+    pub inputs: Vec<Vec<i64>>,
+}
+
+impl Case {
+    pub fn len(&self) -> usize {
+        self.inputs.first().map_or(0, |c| c.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The columns as the engines take them.
+    pub fn columns(&self) -> Vec<&[i64]> {
+        self.inputs.iter().map(|c| c.as_slice()).collect()
+    }
+}
+
+/// Reduces a case that `fails` to a smaller one that still fails: one pixel (the first
+/// that fails alone), one output, then instructions replaced by operands or constants and
+/// constants moved towards zero, until no step helps. `fails` is asked of every candidate
+/// (and should be false, not panic, where an engine errs).
+pub fn shrink(case: Case, fails: &dyn Fn(&Case) -> bool) -> Case {
+    let mut best = case;
+    if !fails(&best) {
+        return best;
+    }
+    // One pixel.
+    if best.len() > 1 {
+        if let Some(one) = (0..best.len()).map(|p| pixel(&best, p)).find(|c| fails(c)) {
+            best = one;
+        }
+    }
+    // One output.
+    if best.program.outputs.len() > 1 {
+        let outputs = best.program.outputs.clone();
+        if let Some(c) = outputs.iter().map(|o| with_outputs(&best, vec![o.clone()])).find(|c| fails(c)) {
+            best = c;
+        }
+    }
+    // Instructions, from the last, until nothing changes.
+    loop {
+        let mut changed = false;
+        let mut k = best.program.insts.len();
+        while k > 0 {
+            k -= 1;
+            if k >= best.program.insts.len() {
+                continue;
+            }
+            if let Some(c) = simpler_insts(&best, Value(k as u32)).into_iter().find(|c| fails(c)) {
+                best = c;
+                changed = true;
+            }
+        }
+        if !changed {
+            return best;
+        }
+    }
+}
+
+/// The case on pixel `p` alone.
+fn pixel(case: &Case, p: usize) -> Case {
+    Case { inputs: case.inputs.iter().map(|c| vec![c[p]]).collect(), ..case.clone() }
+}
+
+/// The case with only these outputs, unused instructions dropped.
+fn with_outputs(case: &Case, outputs: Vec<Output>) -> Case {
+    let mut p = case.program.program().clone();
+    p.outputs = outputs;
+    Case { program: Verified::by_pass(dead_code(p)), ..case.clone() }
+}
+
+/// Simpler programs for value `v`: each of its operands of its own type in its place, then
+/// the constant zero, then (for a constant) half of it.
+fn simpler_insts(case: &Case, v: Value) -> Vec<Case> {
+    let p = &case.program;
+    let inst = &p.insts[v.index()];
+    let mut ops: Vec<Op> = Vec::new();
+    match inst.op {
+        Op::Input(_) | Op::Param(_) => ops.push(Op::Const(0)),
+        Op::Const(0) => {}
+        Op::Const(c) => {
+            ops.push(Op::Const(0));
+            ops.push(Op::Const(c / 2));
+        }
+        _ => ops.push(Op::Const(0)),
+    }
+    let mut out: Vec<Case> = inst
+        .op
+        .args()
+        .into_iter()
+        .filter(|&a| p.ty(a) == inst.ty)
+        .map(|a| replaced(case, v, Replacement::Value(a)))
+        .collect();
+    out.extend(ops.into_iter().map(|op| replaced(case, v, Replacement::Op(op))));
+    out.retain(|c| c.program.insts.len() <= case.program.insts.len() && c != case);
+    out
+}
+
+enum Replacement {
+    /// Every use of the value reads this earlier value instead.
+    Value(Value),
+    /// The value is computed by this operation (a constant of its type).
+    Op(Op),
+}
+
+fn replaced(case: &Case, v: Value, with: Replacement) -> Case {
+    let mut p = case.program.program().clone();
+    match with {
+        Replacement::Value(a) => {
+            for inst in &mut p.insts[v.index() + 1..] {
+                inst.op.map_args(|x| if x == v { a } else { x });
+            }
+            for o in &mut p.outputs {
+                if o.value == v {
+                    o.value = a;
+                }
+            }
+        }
+        Replacement::Op(op) => p.insts[v.index()].op = op,
+    }
+    Case { program: Verified::by_pass(dead_code(p)), ..case.clone() }
+}

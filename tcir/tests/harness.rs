@@ -1,0 +1,109 @@
+//! The differential harness finds a wrong engine, shrinks its failure to a few
+//! instructions, and names the instruction where it parts from the interpreter.
+
+use tcir::engine::{Engine, Interp, RunError};
+use tcir::harness::{self, Case};
+use tcir::interp::Outputs;
+use tcir::random::{self, Rng, Shape};
+use tcir::{BinaryOp, Op, Verified};
+
+/// A test-only engine that computes every `min` as a `max`: the interpreter over the
+/// program so mutated.
+#[derive(Debug)]
+struct MinAsMax {
+    program: Verified,
+    wrong: Interp,
+}
+
+impl MinAsMax {
+    fn new(program: &Verified) -> MinAsMax {
+        let mut p = program.program().clone();
+        for inst in &mut p.insts {
+            if let Op::Binary(op @ BinaryOp::Min, ..) = &mut inst.op {
+                *op = BinaryOp::Max;
+            }
+        }
+        let wrong = Interp::new(&Verified::new(p).expect("still valid"));
+        MinAsMax { program: program.clone(), wrong }
+    }
+}
+
+impl Engine for MinAsMax {
+    fn name(&self) -> &'static str {
+        "min-as-max"
+    }
+    fn program(&self) -> &Verified {
+        &self.program
+    }
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
+        self.wrong.run(params, inputs, len)
+    }
+}
+
+fn fails(case: &Case) -> bool {
+    let cols = case.columns();
+    let reference = Interp::new(&case.program);
+    let faulty = MinAsMax::new(&case.program);
+    matches!(harness::compare(&reference, &faulty, &case.params, &cols, case.len()), Ok(Some(_)))
+}
+
+#[test]
+fn a_wrong_engine_is_found_shrunk_and_its_instruction_named() {
+    let mut found = 0;
+    for seed in 0..400u64 {
+        let mut rng = Rng::new(seed ^ 0xd1ff);
+        let program = random::program(&mut rng, Shape { insts: 40, ..Shape::default() });
+        let len = 64;
+        let case = Case {
+            params: random::params(&mut rng, &program),
+            inputs: random::inputs(&mut rng, &program, len),
+            program,
+        };
+        if !fails(&case) {
+            continue;
+        }
+        found += 1;
+        let small = harness::shrink(case.clone(), &fails);
+        assert!(fails(&small), "seed {seed}: the shrunk case still fails");
+        assert_eq!(small.len(), 1, "seed {seed}: one pixel");
+        let computed =
+            small.program.insts.iter().filter(|i| !matches!(i.op, Op::Input(_) | Op::Param(_))).count();
+        assert!(computed <= 6, "seed {seed}: {computed} instructions left\n{}", small.program);
+        assert!(
+            small.program.insts.iter().any(|i| matches!(i.op, Op::Binary(BinaryOp::Min, ..))),
+            "seed {seed}: the min is kept\n{}",
+            small.program
+        );
+        // The first divergence, on the original case, is a min, at a pixel where the
+        // engines differ there.
+        let interp = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(Interp::new(p))) };
+        let faulty = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(MinAsMax::new(p))) };
+        let cols = case.columns();
+        let d = harness::first_divergence(&case.program, &interp, &faulty, &case.params, &cols, case.len())
+            .expect("runs")
+            .expect("a divergence");
+        assert!(
+            matches!(case.program.insts[d.value.index()].op, Op::Binary(BinaryOp::Min, ..)),
+            "seed {seed}"
+        );
+        assert_ne!(d.a, d.b);
+        if found == 20 {
+            break;
+        }
+    }
+    assert!(found >= 20, "only {found} programs where the fault shows");
+}
+
+#[test]
+fn agreeing_engines_have_no_divergence() {
+    let mut rng = Rng::new(7);
+    let program = random::program(&mut rng, Shape { insts: 30, ..Shape::default() });
+    let inputs = random::inputs(&mut rng, &program, 50);
+    let params = random::params(&mut rng, &program);
+    let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
+    let interp = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(Interp::new(p))) };
+    let d = harness::first_divergence(&program, &interp, &interp, &params, &cols, 50).expect("runs");
+    assert_eq!(d, None);
+    let e = Interp::new(&program);
+    assert_eq!(harness::compare(&e, &e, &params, &cols, 50).expect("runs"), None);
+}
