@@ -440,6 +440,49 @@ impl tcir::engine::Engine for Kernel {
     }
 }
 
+/// How many cores a kernel runs on as an engine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cores {
+    /// The calling thread alone ([`Kernel::run_canonical`]).
+    One,
+    /// Tiles over all cores ([`Kernel::run_canonical_parallel`]).
+    All,
+}
+
+/// A kernel as an engine on a chosen number of cores (see [`Kernel::on`]).
+#[derive(Clone, Copy, Debug)]
+pub struct OnCores<'k> {
+    kernel: &'k Kernel,
+    cores: Cores,
+}
+
+impl Kernel {
+    /// This kernel as an engine that runs on `cores`.
+    pub fn on(&self, cores: Cores) -> OnCores<'_> {
+        OnCores { kernel: self, cores }
+    }
+}
+
+impl tcir::engine::Engine for OnCores<'_> {
+    fn name(&self) -> &'static str {
+        match self.cores {
+            Cores::One => "native on one core",
+            Cores::All => "native on all cores",
+        }
+    }
+
+    fn program(&self) -> &Verified {
+        &self.kernel.program
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
+        Ok(match self.cores {
+            Cores::One => self.kernel.run_canonical(params, inputs, len)?,
+            Cores::All => self.kernel.run_canonical_parallel(params, inputs, len)?,
+        })
+    }
+}
+
 /// A tiered kernel as an engine: each run on the fastest tier compiled by then.
 impl tcir::engine::Engine for TieredKernel {
     fn name(&self) -> &'static str {

@@ -74,7 +74,8 @@ fn param_sets(kernel: &backend_native::Kernel, p: &tcir::Program, random: Vec<i6
     sets
 }
 
-/// Checks `kernel` against the interpreter on one set of parameters and inputs.
+/// Checks `kernel` against the interpreter on one set of parameters and inputs, through the
+/// comparison every differential test shares (`tcir::harness::agree`).
 fn agree_on(
     seed: u64,
     p: &tcir::Program,
@@ -84,19 +85,9 @@ fn agree_on(
     len: usize,
 ) {
     let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-    let want = tcir::interp::run(p, params, &refs, len).expect("interpreter runs");
-    let got = kernel.run_canonical(params, &refs, len).expect("kernel runs");
-    if got != want {
-        for (k, (g, w)) in got.columns.iter().zip(&want.columns).enumerate() {
-            if let Some(px) = (0..len).find(|&i| g[i] != w[i]) {
-                let inputs: Vec<i64> = cols.iter().map(|c| c[px]).collect();
-                panic!(
-                    "seed {seed}: output {} differs at pixel {px}: native {} interp {}\ninputs {inputs:?} params {params:?}\n{p}\noptimized:\n{}",
-                    want.names[k], g[px], w[px], tcir::passes::optimize(&verified(p))
-                );
-            }
-        }
-    }
+    let reference = tcir::engine::Interp::new(&verified(p));
+    tcir::harness::agree(&reference, &kernel.on(backend_native::Cores::One), params, &refs, len)
+        .unwrap_or_else(|e| panic!("seed {seed}: {e}\nas written:\n{p}"));
 }
 
 #[test]

@@ -240,3 +240,55 @@ fn replaced(case: &Case, v: Value, with: Replacement) -> Case {
     }
     Case { program: Verified::by_pass(dead_code(p)), ..case.clone() }
 }
+
+/// Two engines' disagreement on a case, with everything needed to reproduce it.
+#[derive(Debug)]
+pub struct Disagreement {
+    pub reference: &'static str,
+    pub engine: &'static str,
+    pub mismatch: Mismatch,
+    /// Each input's raw value at the pixel, and the parameters.
+    pub inputs: Vec<i64>,
+    pub params: Vec<i64>,
+    /// The program's text.
+    pub program: String,
+}
+
+impl std::fmt::Display for Disagreement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{} against {}: {}", self.engine, self.reference, self.mismatch)?;
+        writeln!(f, "inputs there {:?}, params {:?}", self.inputs, self.params)?;
+        write!(f, "{}", self.program)
+    }
+}
+
+/// Why two engines could not be shown to agree.
+#[derive(Debug, thiserror::Error)]
+pub enum AgreeError {
+    #[error("{0}")]
+    Disagree(Box<Disagreement>),
+    #[error("an engine failed to run: {0}")]
+    Run(#[from] RunError),
+}
+
+/// Checks that `engine` gives `reference`'s bits on these columns; where it does not,
+/// returns the first mismatch with the inputs at its pixel and the program.
+pub fn agree(
+    reference: &dyn Engine,
+    engine: &dyn Engine,
+    params: &[i64],
+    inputs: &[&[i64]],
+    len: usize,
+) -> Result<(), AgreeError> {
+    match compare(reference, engine, params, inputs, len)? {
+        None => Ok(()),
+        Some(mismatch) => Err(AgreeError::Disagree(Box::new(Disagreement {
+            reference: reference.name(),
+            engine: engine.name(),
+            inputs: inputs.iter().map(|c| c[mismatch.pixel]).collect(),
+            mismatch,
+            params: params.to_vec(),
+            program: engine.program().to_string(),
+        }))),
+    }
+}

@@ -44,3 +44,22 @@ pub fn native_as_written(p: &Verified, options: backend_native::Options) -> back
     backend_native::compile_with(&Analyzed::new(p.clone()), options)
         .unwrap_or_else(|e| panic!("{}: {e}", p.name))
 }
+
+/// Checks every engine against the interpreter on the columns `cols` (one per input of
+/// `p`), through the one comparison every differential test shares
+/// (`tcir::harness::agree`); panics with the first mismatch, its inputs and the program.
+pub fn agree_with_interp(
+    what: &str,
+    p: &Verified,
+    engines: &[&dyn tcir::engine::Engine],
+    params: &[i64],
+    cols: &[Vec<i64>],
+) {
+    let reference = tcir::engine::Interp::new(p);
+    let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+    let len = cols.first().map_or(0, |c| c.len());
+    for engine in engines {
+        tcir::harness::agree(&reference, *engine, params, &refs, len)
+            .unwrap_or_else(|e| panic!("{what}, {len} pixels: {e}"));
+    }
+}

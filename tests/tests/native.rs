@@ -2,6 +2,8 @@
 //! inputs (U, V, D, time, normals, colours), default and random parameters and odd buffer
 //! lengths, on one core and on all, at both tiers and without the optimizer.
 
+use backend_native::Cores;
+use tcir::engine::Engine;
 use tcir::random::Rng;
 
 #[test]
@@ -35,23 +37,14 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
                 .collect();
             // The last seed sets every parameter at random: kernels assume nothing of them.
             let params = if seed == 5 { tcir::random::params(&mut rng, &p) } else { p.default_params() };
-            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
-            let got = kernel.run_canonical(&params, &refs, len).expect("kernel runs");
-            assert_eq!(got, want, "{name}, {len} pixels");
-            for (other, what) in [(&quick, "quick tier"), (&plain, "unoptimized")] {
-                let got = other.run_canonical(&params, &refs, len).expect("kernel runs");
-                assert_eq!(got, want, "{name}, {len} pixels, {what}");
-            }
-            // The parallel run gives the same bits.
-            let lanes: Vec<Vec<i32>> =
-                cols.iter().map(|c| c.iter().map(|&r| backend_native::to_lane(r)).collect()).collect();
-            let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
-            assert_eq!(
-                kernel.run_parallel(&params, &lane_refs, len).expect("runs"),
-                kernel.run(&params, &lane_refs, len).expect("runs"),
-                "{name}: parallel and serial runs differ"
-            );
+            // Optimized on one core and on all, the quick tier, and the program as written.
+            let engines: [&dyn Engine; 4] = [
+                &kernel.on(Cores::One),
+                &kernel.on(Cores::All),
+                &quick.on(Cores::One),
+                &plain.on(Cores::One),
+            ];
+            tcasm_tests::agree_with_interp(&name, &p, &engines, &params, &cols);
         }
     }
 }
@@ -74,22 +67,20 @@ fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
         for (width, height, time) in [(100, 37, 0), (256, 9, 3 << 15), (61, 1, -(5 << 16))] {
             let surface = tcasm::driver::render::Surface { width, height, scale: 4 << 16, time };
             let cols = tcasm::driver::render::surface_inputs(&p, &surface);
-            let len = (width * height) as usize;
             let params = p.default_params();
-            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let want = tcir::interp::run(&p, &params, &refs, len).expect("interpreter runs");
-            for (k, what) in [(&kernel, "optimized"), (&quick, "quick tier")] {
-                let got = k.run_canonical(&params, &refs, len).expect("kernel runs");
-                assert_eq!(got, want, "{name}, {width}×{height}, {what}");
-                let lanes: Vec<Vec<i32>> =
-                    cols.iter().map(|c| c.iter().map(|&r| backend_native::to_lane(r)).collect()).collect();
-                let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
-                assert_eq!(
-                    k.run_parallel(&params, &lane_refs, len).expect("runs"),
-                    k.run(&params, &lane_refs, len).expect("runs"),
-                    "{name}, {width}×{height}, {what}: parallel and serial runs differ"
-                );
-            }
+            let engines: [&dyn Engine; 4] = [
+                &kernel.on(Cores::One),
+                &kernel.on(Cores::All),
+                &quick.on(Cores::One),
+                &quick.on(Cores::All),
+            ];
+            tcasm_tests::agree_with_interp(
+                &format!("{name}, {width}×{height}"),
+                &p,
+                &engines,
+                &params,
+                &cols,
+            );
         }
     }
 }
