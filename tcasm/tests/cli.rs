@@ -285,3 +285,11 @@ fn diverge_reports_agreement_and_wants_two_engines() {
     assert!(!out.status.success());
     assert!(text(&out.stderr).contains("no engine `frob`"), "{}", text(&out.stderr));
 }
+
+#[test]
+fn difftest_runs_random_programs_and_sums_up() {
+    let out = tcasm(&["difftest", "--programs", "200", "--engines", "native-quick,native-optimized,native"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let summary = text(&out.stdout);
+    assert!(summary.contains("200 programs, 12800 pixels") && summary.contains(": 0 mismatches in"), "{summary}");
+}

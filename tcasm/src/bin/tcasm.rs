@@ -38,6 +38,9 @@ enum Command {
     /// Run a texture on two engines and report the first instruction where they part: its
     /// source line, the pixel and its inputs, and both values (exit code 1 where they do).
     Diverge(driver::diverge::Args),
+    /// Run random programs on engines against the interpreter; each mismatch is shrunk to
+    /// a few instructions and printed as IR text (exit code 1 where any differs).
+    Difftest(driver::difftest::Args),
     /// List the built-in T-codes.
     Ops,
 }
@@ -53,6 +56,13 @@ fn run(command: Command) -> driver::Result<()> {
         #[cfg(feature = "native")]
         Command::Asm(args) => driver::asm::run(&args),
         Command::Ops => driver::ops(),
+        Command::Difftest(args) => {
+            if driver::difftest::run(&args)? {
+                Ok(())
+            } else {
+                Err(Error::Diverged)
+            }
+        }
         Command::Diverge(args) => {
             if driver::diverge::run(&args)? {
                 Ok(())

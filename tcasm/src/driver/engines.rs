@@ -13,6 +13,12 @@ pub enum Kind {
     /// optimized one is compiled (both give the interpreter's bits).
     #[cfg(feature = "native")]
     Native,
+    /// The native backend's quick tier alone (all cores).
+    #[cfg(feature = "native")]
+    NativeQuick,
+    /// The native backend's optimized tier alone (all cores).
+    #[cfg(feature = "native")]
+    NativeOptimized,
 }
 
 impl Kind {
@@ -21,6 +27,10 @@ impl Kind {
         Kind::Interp,
         #[cfg(feature = "native")]
         Kind::Native,
+        #[cfg(feature = "native")]
+        Kind::NativeQuick,
+        #[cfg(feature = "native")]
+        Kind::NativeOptimized,
     ];
 
     pub fn name(self) -> &'static str {
@@ -28,6 +38,10 @@ impl Kind {
             Kind::Interp => "interp",
             #[cfg(feature = "native")]
             Kind::Native => "native",
+            #[cfg(feature = "native")]
+            Kind::NativeQuick => "native-quick",
+            #[cfg(feature = "native")]
+            Kind::NativeOptimized => "native-optimized",
         }
     }
 
@@ -36,9 +50,12 @@ impl Kind {
         Kind::ALL.iter().copied().find(|k| k.name() == name)
     }
 
-    /// The fastest engine this build has.
+    /// The engine a render uses by default: the native backend where built.
     pub fn best() -> Kind {
-        *Kind::ALL.last().expect("the interpreter is always built")
+        #[cfg(feature = "native")]
+        return Kind::Native;
+        #[cfg(not(feature = "native"))]
+        Kind::Interp
     }
 }
 
@@ -59,6 +76,19 @@ pub fn build(kind: Kind, program: &Verified) -> Result<Box<dyn Engine>, EngineEr
         Kind::Native => {
             let analyzed = tcir::Analyzed::optimized(program);
             Box::new(backend_native::TieredKernel::compile(&analyzed)?)
+        }
+        #[cfg(feature = "native")]
+        Kind::NativeQuick | Kind::NativeOptimized => {
+            let tier = if kind == Kind::NativeQuick {
+                backend_native::Tier::Quick
+            } else {
+                backend_native::Tier::Optimized
+            };
+            let analyzed = tcir::Analyzed::optimized(program);
+            Box::new(backend_native::compile_with(
+                &analyzed,
+                backend_native::Options { tier, ..Default::default() },
+            )?)
         }
     })
 }

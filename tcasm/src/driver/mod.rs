@@ -4,6 +4,7 @@
 //! any backend.
 
 pub mod competitors;
+pub mod difftest;
 pub mod diverge;
 pub mod engines;
 pub mod gallery;
