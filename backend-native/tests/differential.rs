@@ -106,6 +106,30 @@ fn ten_thousand_random_programs_agree_with_the_interpreter() {
     }
 }
 
+/// Random programs that also use the T-code library's generators and operators (noise,
+/// waves, sines, Julia, cells, splines, tables), as the front end lowers them.
+#[test]
+fn random_texture_programs_agree_with_the_interpreter() {
+    let count: u64 = std::env::var("NATIVE_DIFF_TEXTURES").ok().and_then(|v| v.parse().ok()).unwrap_or(600);
+    for seed in 0..count {
+        let mut rng = Rng::new(seed ^ 0x7e47);
+        let shape = Shape {
+            inputs: 1 + (seed as usize % 4),
+            params: seed as usize % 3,
+            insts: 8 + (seed as usize % 24),
+            outputs: 2,
+        };
+        let p = random::texture_program(&mut rng, shape);
+        let kernel = compile_with(&p, options(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}\n{p}"));
+        let len = [1, 5, 37, 130][seed as usize % 4];
+        let cols = random::inputs(&mut rng, &p, len);
+        let params = random::params(&mut rng, &p);
+        for params in &param_sets(&kernel, &p, params) {
+            agree_on(seed, &p, &kernel, params, &cols, len);
+        }
+    }
+}
+
 /// Inputs that repeat each value over runs of 16 pixels (an iteration of four groups), in
 /// every other run, make every condition hold alike across those iterations: the kernels'
 /// jumps over skippable regions are taken there, and must give the same bits.

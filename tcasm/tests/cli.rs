@@ -291,5 +291,8 @@ fn difftest_runs_random_programs_and_sums_up() {
     let out = tcasm(&["difftest", "--programs", "200", "--engines", "native-quick,native-optimized,native"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let summary = text(&out.stdout);
-    assert!(summary.contains("200 programs, 12800 pixels") && summary.contains(": 0 mismatches in"), "{summary}");
+    assert!(
+        summary.contains("200 programs, 12800 pixels") && summary.contains(": 0 mismatches in"),
+        "{summary}"
+    );
 }

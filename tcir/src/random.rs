@@ -94,6 +94,8 @@ impl Default for Shape {
 struct Gen<'a> {
     rng: &'a mut Rng,
     b: Builder,
+    /// Whether steps may also build the T-code library's generators and operators.
+    library: bool,
 }
 
 impl Gen<'_> {
@@ -167,7 +169,51 @@ impl Gen<'_> {
         }
     }
 
+    /// One of the T-code library's generators or operators, on s15.16 operands (as the
+    /// front end lowers them), with small counts.
+    fn library_op(&mut self) {
+        let d = Type::DEFAULT;
+        let mut v = || self.of_type(d);
+        let (x, y, z, w) = (v(), v(), v(), v());
+        let count = 1 + self.rng.below(3) as u32;
+        match self.rng.below(13) {
+            0 => self.b.floor(x),
+            1 => self.b.frac(x),
+            2 => self.b.sin_turns(x),
+            3 => self.b.noise2(x, y),
+            4 => self.b.noise3(x, y, z),
+            5 => {
+                let duty = self.of_type(d);
+                self.b.swave(x, y, z, w, duty)
+            }
+            6 => self.b.lerp(x, y, z),
+            7 => self.b.clamp(x, y, z),
+            8 => self.b.cells(x, y),
+            9 => self.b.sines(x, y, count, z, w),
+            10 => self.b.julia(x, y, z, w, 2 * count),
+            11 => {
+                let octaves = crate::library::Octaves { count, freq: z, gain: w };
+                let third = self.rng.chance(50).then_some(y);
+                self.b.fnoise(x, y, third, w, octaves)
+            }
+            _ => {
+                // A spline takes four knots at least, a table two (as the front end checks).
+                let spline = self.rng.chance(50);
+                let n = if spline { 4 } else { 2 } + self.rng.below(4) as usize;
+                let knots: Vec<Value> = (0..n).map(|_| self.of_type(d)).collect();
+                if spline {
+                    self.b.spline(x, &knots)
+                } else {
+                    self.b.table(x, &knots)
+                }
+            }
+        };
+    }
+
     fn step(&mut self) {
+        if self.library && self.rng.chance(12) {
+            return self.library_op();
+        }
         let rng_op = self.rng.below(14);
         match rng_op {
             12 | 13 => self.narrowed(),
@@ -244,8 +290,19 @@ impl Gen<'_> {
 
 /// A random well-typed program, verified.
 pub fn program(rng: &mut Rng, shape: Shape) -> Verified {
+    generate(rng, shape, false)
+}
+
+/// A random program that also uses the T-code library's generators and operators (noise,
+/// waves, sines, Julia, cells, splines, tables, ...) as the front end lowers them, among
+/// the primitives: what reaches every T-code's lowering.
+pub fn texture_program(rng: &mut Rng, shape: Shape) -> Verified {
+    generate(rng, shape, true)
+}
+
+fn generate(rng: &mut Rng, shape: Shape, library: bool) -> Verified {
     let name = format!("random{}", rng.below(1_000_000));
-    let mut g = Gen { rng, b: Builder::new(name) };
+    let mut g = Gen { rng, b: Builder::new(name), library };
     for i in 0..shape.inputs {
         let ty = if g.rng.chance(10) { Type::Bool } else { Type::Fixed(fixed(g.rng)) };
         let id = g.b.declare_input(&format!("in{i}"), ty);

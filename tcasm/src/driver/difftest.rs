@@ -38,7 +38,12 @@ pub fn case(seed: u64, args: &Args) -> Case {
         insts: 1 + (seed as usize * 7 % args.insts.max(1)),
         outputs: 1 + (seed as usize % 3),
     };
-    let program = random::program(&mut rng, shape);
+    // Every other seed also draws on the T-code library (noise, waves, Julia, tables...).
+    let program = if seed % 2 == 1 {
+        random::texture_program(&mut rng, shape)
+    } else {
+        random::program(&mut rng, shape)
+    };
     let inputs = random::inputs(&mut rng, &program, args.pixels.max(1));
     let params = random::params(&mut rng, &program);
     Case { program, params, inputs }
