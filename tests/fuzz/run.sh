@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Runs one coverage-guided fuzz target for a while (not part of CI):
+#   tests/fuzz/run.sh front_end 600     # the front end, ten minutes
+#   tests/fuzz/run.sh pipeline 600      # every engine against the interpreter
+# Needs the nightly toolchain and cargo-fuzz (installed here if missing). A crash leaves
+# its input in tests/fuzz/artifacts/TARGET/; fix it and keep the input as a regression
+# case (tests/errors/ for the front end, tests/corpus/ for the engines).
+set -euo pipefail
+cd "$(dirname "$0")"
+target=${1:-front_end}
+secs=${2:-60}
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz
+mkdir -p "corpus/$target"
+if [ "$target" = front_end ]; then
+    # Seeds: every stdlib texture and every case of the error corpus.
+    cp ../../stdlib/*.tc ../errors/*.tc "corpus/$target/"
+fi
+cargo +nightly fuzz run "$target" "corpus/$target" -- -max_total_time="$secs" -print_final_stats=1
