@@ -15,4 +15,6 @@ if [ "$target" = front_end ]; then
     # Seeds: every stdlib texture and every case of the error corpus.
     cp ../../stdlib/*.tc ../errors/*.tc "corpus/$target/"
 fi
-cargo +nightly fuzz run "$target" "corpus/$target" -- -max_total_time="$secs" -print_final_stats=1
+features=()
+[ "$target" = pipeline ] && features=(--features pipeline)
+cargo +nightly fuzz run "${features[@]}" "$target" "corpus/$target" -- -max_total_time="$secs" -print_final_stats=1
