@@ -77,9 +77,8 @@ impl DebugInfo {
         }
     }
 
-    /// The same tables for a program whose instructions are renumbered but keep their
-    /// origins: instructions `range` of the new program, created while rebuilding old
-    /// value `from`, all take its origin (where they have none yet).
+    /// Gives instructions `range` of a program being rebuilt (those made while rebuilding
+    /// one old instruction, whose origin is `from`) that origin, where they have none yet.
     pub fn inherit(&mut self, from: Option<OriginId>, range: std::ops::Range<usize>) {
         if from.is_none() {
             return;

@@ -7,7 +7,7 @@
 
 use crate::entity::SecondaryMap;
 use crate::ir::Value;
-use crate::passes::ranges::{self, Ranges};
+use crate::passes::ranges::{self, Range, Ranges};
 use crate::passes::skips;
 use crate::verify::Verified;
 
@@ -37,7 +37,7 @@ impl Facts {
     /// position, so a reordering keeps each value's facts.
     pub fn renumbered(&self, map: impl IntoIterator<Item = (Value, Value)>) -> Facts {
         let mut f = Facts {
-            ranges: Ranges::with_default(self.ranges.get(Value(u32::MAX)).to_owned()),
+            ranges: Ranges::with_default(Range::point(0)),
             low_zeros: SecondaryMap::default(),
             varying: SecondaryMap::default(),
         };
