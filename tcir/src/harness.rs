@@ -7,7 +7,7 @@
 //! still fails, ready to be a regression case.
 
 use crate::engine::{Engine, RunError};
-use crate::ir::{Op, Output, Program, Value};
+use crate::ir::{Input, Op, Output, Param, Program, Value};
 use crate::passes::dead_code;
 use crate::verify::Verified;
 
@@ -291,4 +291,33 @@ pub fn agree(
             program: engine.program().to_string(),
         }))),
     }
+}
+
+/// One program that computes all of `programs` side by side: program `k`'s inputs,
+/// parameters and outputs are its own, renamed `p{k}.{name}`, in order after those of
+/// the programs before it. An engine that compiles slowly (a GPU pipeline) tests many
+/// programs in one compilation this way; the name of a mismatched output says which.
+pub fn batch(programs: &[Verified]) -> Verified {
+    let mut out = Program::new(format!("batch of {}", programs.len()));
+    for (k, p) in programs.iter().enumerate() {
+        let (values, inputs, params) =
+            (out.insts.len() as u32, out.inputs.len() as u32, out.params.len() as u32);
+        let name = |n: &str| format!("p{k}.{n}");
+        out.inputs.extend(p.inputs.iter().map(|i| Input { name: name(&i.name), ..i.clone() }));
+        out.params.extend(p.params.iter().map(|q| Param { name: name(&q.name), ..q.clone() }));
+        for inst in &p.insts {
+            let mut inst = inst.clone();
+            inst.op.map_args(|v| Value(v.0 + values));
+            match &mut inst.op {
+                Op::Input(id) => id.0 += inputs,
+                Op::Param(id) => id.0 += params,
+                _ => {}
+            }
+            out.insts.push(inst);
+        }
+        out.outputs.extend(
+            p.outputs.iter().map(|o| Output { name: name(&o.name), value: Value(o.value.0 + values) }),
+        );
+    }
+    Verified::by_pass(out)
 }

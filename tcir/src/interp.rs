@@ -127,7 +127,9 @@ pub fn check_params(program: &Program, params: &[i64]) -> Result<(), InterpError
     Ok(())
 }
 
-fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<(), InterpError> {
+/// Checks the columns and parameters of a run: one column of `len` canonical raw values per
+/// input, each in its type's range, and the parameters as [`check_params`] does.
+pub fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<(), InterpError> {
     if inputs.len() != program.inputs.len() {
         return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
     }

@@ -107,3 +107,35 @@ fn agreeing_engines_have_no_divergence() {
     let e = Interp::new(&program);
     assert_eq!(harness::compare(&e, &e, &params, &cols, 50).expect("runs"), None);
 }
+
+#[test]
+fn a_batch_verifies_and_computes_each_program() {
+    let mut rng = Rng::new(7);
+    let programs: Vec<Verified> = (0..20).map(|_| random::program(&mut rng, Shape::default())).collect();
+    let batch = harness::batch(&programs);
+    Verified::new(batch.program().clone()).expect("a batch of verified programs verifies");
+    let len = 37;
+    let mut columns = Vec::new();
+    let mut params = Vec::new();
+    for p in &programs {
+        columns.extend(random::inputs(&mut rng, p, len));
+        params.extend(random::params(&mut rng, p));
+    }
+    let refs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+    let all = Interp::new(&batch).run(&params, &refs, len).expect("the batch runs");
+    let (mut inputs, mut first_param) = (0, 0);
+    for (k, p) in programs.iter().enumerate() {
+        let own = &refs[inputs..inputs + p.inputs.len()];
+        let own_params = &params[first_param..first_param + p.params.len()];
+        let alone = Interp::new(p).run(own_params, own, len).expect("the program runs");
+        for (name, column) in alone.names.iter().zip(&alone.columns) {
+            assert_eq!(
+                all.get(&format!("p{k}.{name}")),
+                Some(column.as_slice()),
+                "program {k}, output {name}"
+            );
+        }
+        inputs += p.inputs.len();
+        first_param += p.params.len();
+    }
+}
