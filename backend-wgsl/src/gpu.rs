@@ -1,0 +1,315 @@
+//! Running shaders through wgpu: one device per process, one pipeline per program.
+
+use crate::emit::{emit, Shader, WORKGROUP};
+use std::sync::{mpsc, Arc, OnceLock};
+use std::time::{Duration, Instant};
+use tcir::engine::{Engine, RunError};
+use tcir::interp::Outputs;
+use tcir::{Analyzed, Type, Verified};
+
+/// Why no device could be had, or a shader not built on it.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no GPU adapter was found ({0}). wgpu needs a Vulkan, Metal or DirectX 12 driver; \
+         on Debian or Ubuntu without a GPU, Mesa's CPU driver serves: \
+         `apt-get install mesa-vulkan-drivers libvulkan1`"
+    )]
+    NoAdapter(String),
+    #[error("the adapter `{adapter}` gave no device: {message}")]
+    NoDevice { adapter: String, message: String },
+    #[error(transparent)]
+    Invalid(#[from] crate::InvalidShader),
+    #[error("the device rejected the shader: {0}")]
+    Rejected(String),
+}
+
+/// A wgpu device and queue, with the bind group layout every shader shares.
+pub struct Gpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// The most bytes one storage binding may hold: a run longer than its columns allow
+    /// goes in several dispatches.
+    max_binding: u64,
+}
+
+impl std::fmt::Debug for Gpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Gpu").field("adapter", &self.info.name).field("backend", &self.info.backend).finish()
+    }
+}
+
+impl Gpu {
+    /// The process's device, made on first use (the first adapter wgpu offers, preferring
+    /// a discrete GPU; `WGPU_BACKEND` and `WGPU_ADAPTER_NAME` choose another).
+    pub fn shared() -> Result<Arc<Gpu>, GpuError> {
+        static SHARED: OnceLock<Result<Arc<Gpu>, GpuError>> = OnceLock::new();
+        SHARED.get_or_init(|| Gpu::new().map(Arc::new)).clone()
+    }
+
+    /// A new device.
+    pub fn new() -> Result<Gpu, GpuError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let instance = wgpu::Instance::new(desc);
+        let options = wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        };
+        let adapter = pollster::block_on(instance.request_adapter(&options))
+            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("tcasm"),
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::NoDevice { adapter: info.name.clone(), message: e.to_string() })?;
+        // Errors are caught by error scopes around each use; one that escapes them is
+        // dropped here rather than aborting the process.
+        device.on_uncaptured_error(Arc::new(|_| {}));
+        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("tcasm columns"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage(1, true),
+                storage(2, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("tcasm"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let max_binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        Ok(Gpu { device, queue, info, layout, pipeline_layout, max_binding })
+    }
+
+    /// The adapter's name and backend, as a user reads them.
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    /// Runs `f` with the device's validation and memory errors caught.
+    fn scoped<T>(&self, f: impl FnOnce() -> T) -> Result<T, String> {
+        let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let out = f();
+        let errors = [pollster::block_on(validation.pop()), pollster::block_on(memory.pop())];
+        match errors.into_iter().flatten().next() {
+            Some(e) => Err(e.to_string()),
+            None => Ok(out),
+        }
+    }
+}
+
+/// A program compiled to a compute pipeline.
+pub struct Kernel {
+    gpu: Arc<Gpu>,
+    pipeline: wgpu::ComputePipeline,
+    program: Verified,
+    shader: Shader,
+    build_time: Duration,
+}
+
+impl std::fmt::Debug for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Kernel").field("program", &self.program.name).field("gpu", &self.gpu).finish()
+    }
+}
+
+impl Kernel {
+    /// Compiles `analyzed` on the process's device.
+    pub fn compile(analyzed: &Analyzed) -> Result<Kernel, GpuError> {
+        Kernel::compile_on(Gpu::shared()?, analyzed)
+    }
+
+    /// Compiles `analyzed` on `gpu`: prints the shader, validates it with naga, and builds
+    /// its pipeline.
+    pub fn compile_on(gpu: Arc<Gpu>, analyzed: &Analyzed) -> Result<Kernel, GpuError> {
+        let start = Instant::now();
+        let shader = emit(analyzed);
+        crate::validate(&shader.source)?;
+        let pipeline = gpu
+            .scoped(|| {
+                let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&analyzed.program.name),
+                    source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
+                });
+                gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&analyzed.program.name),
+                    layout: Some(&gpu.pipeline_layout),
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            })
+            .map_err(GpuError::Rejected)?;
+        Ok(Kernel { gpu, pipeline, program: analyzed.program.clone(), shader, build_time: start.elapsed() })
+    }
+
+    /// The shader it runs.
+    pub fn shader(&self) -> &Shader {
+        &self.shader
+    }
+
+    /// How long printing, validating and building the pipeline took.
+    pub fn build_time(&self) -> Duration {
+        self.build_time
+    }
+
+    /// The device it runs on.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// Runs one dispatch over `len` pixels of 32-bit columns (the input columns one after
+    /// another in `inputs`); returns the output columns likewise.
+    fn dispatch(&self, uniforms: &[u32], inputs: &[u32], len: usize) -> Result<Vec<u32>, String> {
+        use wgpu::util::DeviceExt;
+        let gpu = &*self.gpu;
+        let device = &gpu.device;
+        let out_bytes = (self.shader.outputs * len * 4).max(4) as u64;
+        let (sender, receiver) = mpsc::channel();
+        let readback = gpu.scoped(|| {
+            let buffer = |label, contents: &[u32], usage| {
+                let bytes: Vec<u8> = contents.iter().flat_map(|w| w.to_le_bytes()).collect();
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: &bytes,
+                    usage,
+                })
+            };
+            let uniform = buffer("tcasm uniforms", uniforms, wgpu::BufferUsages::UNIFORM);
+            let padded_inputs: &[u32] = if inputs.is_empty() { &[0] } else { inputs };
+            let input = buffer("tcasm inputs", padded_inputs, wgpu::BufferUsages::STORAGE);
+            let output = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("tcasm outputs"),
+                size: out_bytes,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let readback = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("tcasm readback"),
+                size: out_bytes,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &gpu.layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: input.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: output.as_entire_binding() },
+                ],
+            });
+            let (x, y) = grid(len);
+            let mut encoder = device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, out_bytes);
+            gpu.queue.submit([encoder.finish()]);
+            readback.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = sender.send(r);
+            });
+            readback
+        })?;
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| e.to_string())?;
+        receiver.recv().map_err(|e| e.to_string())?.map_err(|e| e.to_string())?;
+        let view = readback.slice(..).get_mapped_range().map_err(|e| e.to_string())?;
+        let words = view.chunks_exact(4).take(self.shader.outputs * len);
+        Ok(words.map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
+    }
+
+    /// The most pixels one dispatch takes: every column must fit one storage binding.
+    fn chunk(&self) -> usize {
+        let columns = self.shader.inputs.max(self.shader.outputs).max(1) as u64;
+        let by_binding = self.gpu.max_binding / (4 * columns);
+        (by_binding as usize).clamp(WORKGROUP as usize, 1 << 24)
+    }
+}
+
+/// Workgroups for `len` pixels, as x by y (each dimension at most 65,535), and so the row
+/// stride the shader reads (`x` times the workgroup size).
+fn grid(len: usize) -> (u32, u32) {
+    let groups = len.div_ceil(WORKGROUP as usize).max(1);
+    let x = groups.min(65_535);
+    (x as u32, groups.div_ceil(x) as u32)
+}
+
+/// A canonical raw value's 32 bits.
+fn to_word(raw: i64) -> u32 {
+    raw as u32
+}
+
+/// 32 bits read back as the canonical raw value of `ty`.
+fn from_word(word: u32, ty: Type) -> i64 {
+    match ty {
+        Type::Fixed(f) if f.signed => word as i32 as i64,
+        _ => word as i64,
+    }
+}
+
+impl Engine for Kernel {
+    fn name(&self) -> &'static str {
+        "wgsl"
+    }
+
+    fn program(&self) -> &Verified {
+        &self.program
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
+        let p = &self.program;
+        tcir::interp::check(p, params, inputs, len)?;
+        let failed = |message: String| RunError::Engine { engine: "wgsl", message };
+        let mut columns: Vec<Vec<i64>> = p.outputs.iter().map(|_| Vec::with_capacity(len)).collect();
+        let chunk = self.chunk();
+        let mut start = 0;
+        while start < len {
+            let n = chunk.min(len - start);
+            let (x, _) = grid(n);
+            let mut uniforms = vec![n as u32, x * WORKGROUP, 0, 0];
+            uniforms.extend(params.iter().map(|&r| to_word(r)));
+            uniforms.resize(4 + 4 * p.params.len().div_ceil(4).max(1), 0);
+            let words: Vec<u32> =
+                inputs.iter().flat_map(|c| c[start..start + n].iter().map(|&r| to_word(r))).collect();
+            let out = self.dispatch(&uniforms, &words, n).map_err(failed)?;
+            for (k, (column, o)) in columns.iter_mut().zip(&p.outputs).enumerate() {
+                let ty = p.ty(o.value);
+                column.extend(out[k * n..(k + 1) * n].iter().map(|&w| from_word(w, ty)));
+            }
+            start += n;
+        }
+        Ok(Outputs { names: p.outputs.iter().map(|o| o.name.clone()).collect(), columns })
+    }
+}
