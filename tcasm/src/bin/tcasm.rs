@@ -28,13 +28,18 @@ enum Command {
     /// Render every stdlib texture into DIR/gallery/ and write DIR/gallery.md.
     Gallery(driver::gallery::Args),
     /// Measure throughput on texture files, side by side: the interpreter, the native
-    /// backend on one core and on all, and hand-written Rust where it exists (medians).
+    /// backend on one core and on all, hand-written Rust where it exists, and the WGSL
+    /// backend where an adapter is found (medians).
     #[cfg(feature = "native")]
     Bench(driver::bench::Args),
     /// Print the x86-64 code the native backend generates for a file (Cranelift's
     /// listing): the kernel's loop, in groups of four pixels per iteration.
     #[cfg(feature = "native")]
     Asm(driver::asm::Args),
+    /// Print the WGSL compute shader the WGSL backend generates for a file, validated by
+    /// naga (docs/wgsl.md: its bindings, and how to run it from another program).
+    #[cfg(feature = "wgsl")]
+    Wgsl(driver::wgsl::Args),
     /// Run a texture on two engines and report the first instruction where they part: its
     /// source line, the pixel and its inputs, and both values (exit code 1 where they do).
     Diverge(driver::diverge::Args),
@@ -55,6 +60,8 @@ fn run(command: Command) -> driver::Result<()> {
         Command::Bench(args) => driver::bench::run(&args),
         #[cfg(feature = "native")]
         Command::Asm(args) => driver::asm::run(&args),
+        #[cfg(feature = "wgsl")]
+        Command::Wgsl(args) => driver::wgsl::run(&args),
         Command::Ops => driver::ops(),
         Command::Difftest(args) => {
             if driver::difftest::run(&args)? {

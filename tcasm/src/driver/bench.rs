@@ -47,14 +47,26 @@ struct Row {
     /// The median of the rounds' ratios of `native1`'s time to `nativeN`'s.
     speedup: f64,
     rust: Option<f64>,
+    wgsl: Option<Wgsl>,
     pixels: usize,
+}
+
+/// The WGSL backend's figures for one texture.
+struct Wgsl {
+    /// Printing the shader and validating it with naga (median).
+    emit: f64,
+    /// Building its pipeline on the device, and running it on one pixel the first time
+    /// (once: a driver may cache what it compiled).
+    pipeline: f64,
+    /// Seconds per frame (median), columns from and to the host included.
+    frame: f64,
 }
 
 pub fn run(args: &Args) -> Result<()> {
     let files = if args.files.is_empty() { stdlib_textures() } else { args.files.clone() };
     say!("native kernels {}", backend_native::Tuning::host());
     say!(
-        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}",
+        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8} {:>8} {:>8} {:>9} {:>9}",
         "texture",
         "insts",
         "opt",
@@ -66,10 +78,14 @@ pub fn run(args: &Args) -> Result<()> {
         "rust1",
         "nat1/intp",
         "nat1/rust",
-        "natN/1"
+        "natN/1",
+        "wgsl ms",
+        "pipe ms",
+        "wgsl",
+        "wgsl/nat1"
     );
     say!(
-        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8} {:>8} {:>8} {:>9}",
         "",
         "",
         "",
@@ -78,6 +94,12 @@ pub fn run(args: &Args) -> Result<()> {
         "Mpx/s",
         "Mpx/s",
         "Mpx/s",
+        "Mpx/s",
+        "",
+        "",
+        "",
+        "",
+        "",
         "Mpx/s"
     );
     for f in files {
@@ -93,8 +115,17 @@ fn print(r: &Row) -> Result<()> {
         Some(t) => (format!("{:.2}", rate(t)), format!("{:.2}x", t / r.native1)),
         None => ("-".into(), "-".into()),
     };
+    let wgsl = match &r.wgsl {
+        Some(w) => [
+            format!("{:.2}", w.emit * 1e3),
+            format!("{:.0}", w.pipeline * 1e3),
+            format!("{:.2}", rate(w.frame)),
+            format!("{:.2}x", r.native1 / w.frame),
+        ],
+        None => ["-".into(), "-".into(), "-".into(), "-".into()],
+    };
     say!(
-        "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10} {:>7.2}x",
+        "{:<10} {:>6} {:>6} {:>8.2} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9} {:>9.0}x {:>10} {:>7.2}x {:>8} {:>8} {:>9} {:>9}",
         r.name,
         r.insts,
         r.optimized,
@@ -106,7 +137,11 @@ fn print(r: &Row) -> Result<()> {
         rust_text,
         r.interp / r.native1,
         vs_rust,
-        r.speedup
+        r.speedup,
+        wgsl[0],
+        wgsl[1],
+        wgsl[2],
+        wgsl[3]
     );
     Ok(())
 }
@@ -163,8 +198,10 @@ fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
     let quick = median_secs(args.runs, || native(quick_options).map(|k| k.compile_time));
     let columns = frame(&program, &read(file)?, args)?;
     let len = (args.size * args.size) as usize;
-    let [interp, native1, native_n, rust, speedup] =
-        time_engines(&program, &kernel, &name, &columns, len, args.runs)?;
+    let wgsl = wgsl_engine(&analyzed, args.runs)?;
+    let engine = wgsl.as_ref().map(|w| &*w.engine);
+    let [interp, native1, native_n, rust, speedup, wgsl_frame] =
+        time_engines(&program, &kernel, engine, &name, &columns, len, args.runs)?;
     Ok(Row {
         name,
         insts: program.insts.len(),
@@ -176,21 +213,63 @@ fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
         native_n,
         speedup,
         rust: (!rust.is_nan()).then_some(rust),
+        wgsl: wgsl.map(|w| Wgsl { emit: w.emit, pipeline: w.pipeline, frame: wgsl_frame }),
         pixels: len,
     })
 }
 
+/// The WGSL backend's engine for a texture, built.
+struct WgslEngine {
+    engine: Box<dyn tcir::engine::Engine>,
+    emit: f64,
+    pipeline: f64,
+}
+
+/// The WGSL backend's engine for a texture, with the median time to print and validate
+/// its shader and the time its pipeline took to build and first run; `None` (said once)
+/// where there is no adapter.
+#[cfg(feature = "wgsl")]
+fn wgsl_engine(analyzed: &Analyzed, runs: usize) -> Result<Option<WgslEngine>> {
+    let emit = median_secs(runs, || backend_wgsl::validate(&backend_wgsl::emit(analyzed).source).is_ok());
+    let start = Instant::now();
+    let built = backend_wgsl::Kernel::compile(analyzed).and_then(|k| {
+        let one: Vec<Vec<i64>> = analyzed.program.inputs.iter().map(|_| vec![0]).collect();
+        let refs: Vec<&[i64]> = one.iter().map(|c| c.as_slice()).collect();
+        tcir::engine::Engine::run(&k, &analyzed.program.default_params(), &refs, 1)
+            .map_err(|e| backend_wgsl::GpuError::Rejected(e.to_string()))?;
+        Ok(k)
+    });
+    match built {
+        Ok(kernel) => {
+            Ok(Some(WgslEngine { engine: Box::new(kernel), emit, pipeline: start.elapsed().as_secs_f64() }))
+        }
+        Err(e) => {
+            static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+            if !SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                say!("wgsl: {e}");
+            }
+            Ok(None)
+        }
+    }
+}
+
+#[cfg(not(feature = "wgsl"))]
+fn wgsl_engine(_: &Analyzed, _: usize) -> Result<Option<WgslEngine>> {
+    Ok(None)
+}
+
 /// Median seconds per frame of the interpreter, the kernel on one core and on all, and the
 /// hand-written Rust (NaN where there is none), then the median of the rounds' ratios of
-/// one core's time to all cores'.
+/// one core's time to all cores', then the WGSL engine's (NaN where there is none).
 fn time_engines(
     program: &Verified,
     kernel: &backend_native::Kernel,
+    wgsl: Option<&dyn tcir::engine::Engine>,
     name: &str,
     columns: &[Vec<i64>],
     len: usize,
     runs: usize,
-) -> Result<[f64; 5]> {
+) -> Result<[f64; 6]> {
     let params = program.default_params();
     let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
     let lanes: Vec<Vec<i32>> =
@@ -211,7 +290,11 @@ fn time_engines(
     if let Some(run) = rust_run.as_mut() {
         run();
     }
-    let mut times: [Vec<f64>; 4] = Default::default();
+    if let Some(engine) = wgsl {
+        tcir::harness::agree(&tcir::engine::Interp::new(program), engine, &params, &inputs, len)
+            .map_err(|e| tcir::engine::RunError::Engine { engine: "wgsl", message: e.to_string() })?;
+    }
+    let mut times: [Vec<f64>; 5] = Default::default();
     for _ in 0..runs.max(1) {
         let mut time = |k: usize, f: &mut dyn FnMut()| {
             let t = Instant::now();
@@ -230,13 +313,18 @@ fn time_engines(
         if let Some(run) = rust_run.as_mut() {
             time(3, run);
         }
+        if let Some(engine) = wgsl {
+            time(4, &mut || {
+                let _ = std::hint::black_box(engine.run(&params, &inputs, len));
+            });
+        }
     }
     // All cores against one: the median of each round's own ratio, which the machine's
     // slow moments move least.
     let mut speedups: Vec<f64> = times[1].iter().zip(&times[2]).map(|(one, all)| one / all).collect();
     let speedup = median(&mut speedups);
-    let [interp, native1, native_n, rust] = times.map(|mut t| median(&mut t));
-    Ok([interp, native1, native_n, rust, speedup])
+    let [interp, native1, native_n, rust, wgsl] = times.map(|mut t| median(&mut t));
+    Ok([interp, native1, native_n, rust, speedup, wgsl])
 }
 
 /// The hand-written Rust version of a texture, ready to run on its input columns, where

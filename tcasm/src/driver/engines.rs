@@ -19,6 +19,10 @@ pub enum Kind {
     /// The native backend's optimized tier alone (all cores).
     #[cfg(feature = "native")]
     NativeOptimized,
+    /// The WGSL backend: a compute shader run through wgpu on the first adapter found (a
+    /// GPU, or Mesa's lavapipe on the CPU).
+    #[cfg(feature = "wgsl")]
+    Wgsl,
 }
 
 impl Kind {
@@ -31,6 +35,8 @@ impl Kind {
         Kind::NativeQuick,
         #[cfg(feature = "native")]
         Kind::NativeOptimized,
+        #[cfg(feature = "wgsl")]
+        Kind::Wgsl,
     ];
 
     pub fn name(self) -> &'static str {
@@ -42,6 +48,8 @@ impl Kind {
             Kind::NativeQuick => "native-quick",
             #[cfg(feature = "native")]
             Kind::NativeOptimized => "native-optimized",
+            #[cfg(feature = "wgsl")]
+            Kind::Wgsl => "wgsl",
         }
     }
 
@@ -65,6 +73,9 @@ pub enum EngineError {
     #[cfg(feature = "native")]
     #[error(transparent)]
     Native(#[from] backend_native::CompileError),
+    #[cfg(feature = "wgsl")]
+    #[error(transparent)]
+    Wgsl(#[from] backend_wgsl::GpuError),
 }
 
 /// Compiles `program` for the engine `kind`. Backends compile its optimized form, with
@@ -90,5 +101,7 @@ pub fn build(kind: Kind, program: &Verified) -> Result<Box<dyn Engine>, EngineEr
                 backend_native::Options { tier, ..Default::default() },
             )?)
         }
+        #[cfg(feature = "wgsl")]
+        Kind::Wgsl => Box::new(backend_wgsl::Kernel::compile(&tcir::Analyzed::optimized(program))?),
     })
 }

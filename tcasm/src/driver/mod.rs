@@ -10,6 +10,8 @@ pub mod engines;
 pub mod gallery;
 pub mod ir;
 pub mod render;
+#[cfg(feature = "wgsl")]
+pub mod wgsl;
 
 #[cfg(feature = "native")]
 pub mod asm;
