@@ -1,0 +1,15 @@
+//! The cross-crate tests, one module a subject, in one binary: each test binary links the
+//! whole toolchain (Cranelift, wgpu, naga), so one link instead of eleven, and the tests of
+//! every subject share the cores.
+
+mod antialiasing;
+mod competitors;
+mod corpus;
+mod diagnostics;
+mod engines;
+mod native;
+mod robustness;
+mod spans;
+mod stdlib;
+mod tcodes;
+mod wgsl;
