@@ -63,3 +63,22 @@ pub fn agree_with_interp(
             .unwrap_or_else(|e| panic!("{what}, {len} pixels: {e}"));
     }
 }
+
+/// `len` pixels of each of a texture's inputs: texture-like values (within ±8.0) most of
+/// the time, any `s15.16` value some of the time.
+pub fn texture_inputs(rng: &mut tcir::random::Rng, p: &Verified, len: usize) -> Vec<Vec<i64>> {
+    p.inputs
+        .iter()
+        .map(|_| {
+            (0..len)
+                .map(|_| {
+                    if rng.chance(85) {
+                        rng.range(-8 << 16, 8 << 16)
+                    } else {
+                        tcir::random::raw(rng, tcir::Type::DEFAULT)
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}

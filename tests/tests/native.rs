@@ -19,22 +19,7 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
         let plain = tcasm_tests::native_as_written(&p, backend_native::Options::default());
         for (seed, len) in [(1u64, 1usize), (2, 3), (3, 1000), (4, 16 * 1024 + 5), (5, 77)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
-            // Texture-like inputs most of the time, any s15.16 value some of the time.
-            let cols: Vec<Vec<i64>> = p
-                .inputs
-                .iter()
-                .map(|_| {
-                    (0..len)
-                        .map(|_| {
-                            if rng.chance(85) {
-                                rng.range(-8 << 16, 8 << 16)
-                            } else {
-                                tcir::random::raw(&mut rng, tcir::Type::DEFAULT)
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
+            let cols = tcasm_tests::texture_inputs(&mut rng, &p, len);
             // The last seed sets every parameter at random: kernels assume nothing of them.
             let params = if seed == 5 { tcir::random::params(&mut rng, &p) } else { p.default_params() };
             // Optimized on one core and on all, the quick tier, and the program as written.

@@ -31,22 +31,7 @@ fn stdlib_textures_are_bit_exact_through_wgpu() {
         let plain = kernel(&Analyzed::new(p.clone()));
         for (seed, len) in [(1u64, 1usize), (2, 1000), (3, 16 * 1024 + 5)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
-            // Texture-like inputs most of the time, any s15.16 value some of the time.
-            let cols: Vec<Vec<i64>> = p
-                .inputs
-                .iter()
-                .map(|_| {
-                    (0..len)
-                        .map(|_| {
-                            if rng.chance(85) {
-                                rng.range(-8 << 16, 8 << 16)
-                            } else {
-                                random::raw(&mut rng, tcir::Type::DEFAULT)
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
+            let cols = tcasm_tests::texture_inputs(&mut rng, &p, len);
             let params = if seed == 3 { random::params(&mut rng, &p) } else { p.default_params() };
             let engines: [&dyn Engine; 2] = [&optimized, &plain];
             tcasm_tests::agree_with_interp(&name, &p, &engines, &params, &cols);
