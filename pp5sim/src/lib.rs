@@ -1,6 +1,8 @@
 //! `pp5sim`: a model of the Pixel-Planes 5 Renderer and a fast simulator of it.
 //!
-//! - [`isa`]: the IGC instruction set at bit level, its timing model, and the textual
+//! - [`command`]: IGC commands (arithmetic on fields of pixel memory), their listing, and
+//!   their expansion into micro-instructions.
+//! - [`isa`]: the micro-instruction set at bit level, its timing model, and the textual
 //!   listing format (parse and print round-trip).
 //! - [`sim`]: the bit-sliced simulator, one renderer or a whole frame of them.
 //! - [`reference`](mod@reference): a per-processor simulator, obviously correct, for differential tests.
@@ -9,6 +11,7 @@
 //!
 //! `docs/pp5.md` states what is documented about the machine and what is inferred.
 
+pub mod command;
 mod dispatch;
 pub mod isa;
 pub mod reference;
