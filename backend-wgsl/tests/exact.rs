@@ -3,91 +3,19 @@
 //! 32-bit formats, where the products, quotients and roots need more than one word.
 
 use backend_wgsl::Kernel;
+use tcir::cases::{every_op, pairs, values};
 use tcir::engine::Interp;
 use tcir::harness;
-use tcir::ir::{Input, Inst, Output};
-use tcir::{Analyzed, BinaryOp, CmpOp, Op, Program, ShiftOp, Type, UnaryOp, Value, Verified};
+use tcir::{Analyzed, BinaryOp, Type, Verified};
 
 fn t(s: &str) -> Type {
     Type::parse(s).expect("a type").expect("not empty")
 }
 
-/// A program of inputs `a: ta` and `b: tb` with one output for every primitive that
-/// takes them, into each of `results` where the primitive changes format.
-fn every_op(ta: Type, tb: Type, results: &[Type]) -> Verified {
-    let mut p = Program::new(format!("ops on {ta} and {tb}"));
-    p.inputs = vec![Input { name: "a".into(), ty: ta }, Input { name: "b".into(), ty: tb }];
-    let push = |p: &mut Program, op: Op, ty: Type| {
-        p.insts.push(Inst { op, ty });
-        let v = Value(p.insts.len() as u32 - 1);
-        p.outputs.push(Output { name: format!("o{}", v.0), value: v });
-        v
-    };
-    let (a, b) = (
-        push(&mut p, Op::Input(tcir::ir::InputId(0)), ta),
-        push(&mut p, Op::Input(tcir::ir::InputId(1)), tb),
-    );
-    for &r in results {
-        for op in [BinaryOp::Mul, BinaryOp::MulWrap, BinaryOp::Div] {
-            push(&mut p, Op::Binary(op, a, b), r);
-            push(&mut p, Op::Binary(op, b, a), r);
-        }
-        push(&mut p, Op::Unary(UnaryOp::Sqrt, a), r);
-        push(&mut p, Op::Convert(a), r);
-        push(&mut p, Op::Convert(b), r);
-    }
-    let flag = push(&mut p, Op::Convert(a), Type::Bool);
-    for &r in results {
-        push(&mut p, Op::Convert(flag), r);
-    }
-    if ta == tb {
-        use BinaryOp::*;
-        for op in [Add, Sub, AddWrap, SubWrap, Min, Max, And, Or, Xor] {
-            push(&mut p, Op::Binary(op, a, b), ta);
-        }
-        for op in [UnaryOp::Neg, UnaryOp::Abs, UnaryOp::Not] {
-            push(&mut p, Op::Unary(op, a), ta);
-        }
-        for n in (0..ta.width() as u8).step_by(3).chain([ta.width() as u8 - 1]) {
-            push(&mut p, Op::Shift(ShiftOp::Shl, a, n), ta);
-            push(&mut p, Op::Shift(ShiftOp::Shr, a, n), ta);
-        }
-        let mut lt = a;
-        for op in [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge, CmpOp::Eq, CmpOp::Ne] {
-            lt = push(&mut p, Op::Cmp(op, a, b), Type::Bool);
-        }
-        let c = push(&mut p, Op::Cmp(CmpOp::Lt, a, b), Type::Bool);
-        push(&mut p, Op::Binary(BinaryOp::Xor, c, lt), Type::Bool);
-        push(&mut p, Op::Binary(BinaryOp::And, c, flag), Type::Bool);
-        push(&mut p, Op::Binary(BinaryOp::Or, c, flag), Type::Bool);
-        push(&mut p, Op::Unary(UnaryOp::Not, c), Type::Bool);
-        push(&mut p, Op::Select(c, a, b), ta);
-    }
-    Verified::new(p).unwrap_or_else(|e| panic!("{e:?}"))
-}
-
-/// Every value of a type (for small ones) or its edges and a few between (for wide ones).
-fn values(ty: Type) -> Vec<i64> {
-    let f = ty.fixed().expect("fixed");
-    if f.width() <= 5 {
-        return (f.min_raw()..=f.max_raw()).collect();
-    }
-    let (lo, hi) = (f.min_raw(), f.max_raw());
-    let mut v =
-        vec![lo, lo + 1, lo + 2, -2, -1, 0, 1, 2, 3, hi / 2, hi / 2 + 1, hi - 1, hi, 1 << f.frac_bits];
-    v.extend([0x1234_5678, 0x7654_3210, 0xffff, 0x10000, 0x10001, 46341, 65535 * 65535, 0x8000_0001]);
-    v.retain(|&x| f.contains(x));
-    v.sort();
-    v.dedup();
-    v
-}
-
 /// Runs `program` on every pair of `values` through wgpu and the interpreter.
 fn check(program: &Verified) {
     let (ta, tb) = (program.inputs[0].ty, program.inputs[1].ty);
-    let (va, vb) = (values(ta), values(tb));
-    let a: Vec<i64> = va.iter().flat_map(|&x| vb.iter().map(move |_| x)).collect();
-    let b: Vec<i64> = va.iter().flat_map(|_| vb.iter().copied()).collect();
+    let (a, b) = pairs(&values(ta), &values(tb));
     let kernel = Kernel::compile(&Analyzed::new(program.clone())).unwrap_or_else(|e| panic!("{e}"));
     let result = harness::agree(&Interp::new(program), &kernel, &[], &[&a, &b], a.len());
     if let Err(e) = result {

@@ -180,10 +180,12 @@ pub enum Command<L = Loc> {
     Cmp { cond: Cond, d: L, a: Operand<L>, b: Operand<L> },
     /// `d := c ? a : b`, `c` one bit.
     Mux { d: L, c: Operand<L>, a: Operand<L>, b: Operand<L> },
-    /// `q := min(floor(n · 2^shift / d), 2^width(q) − 1)`, `n` and `d` natural numbers (a zero
-    /// divisor gives all ones); restoring division over `work`
+    /// `q := min(floor(N / d), 2^width(q) − 1)`, a zero divisor giving all ones, for the
+    /// dividend `N = (n · 2^shift) xor −flip`: `n` shifted left, and every bit flipped where
+    /// the one-bit `flip` is set. `N` and `d` must be natural numbers (`n` may be a signed
+    /// field whose flip makes it one). Restoring division over `work`
     /// ([`Command::div_work_bits`] bits).
-    Div { q: L, n: L, shift: u8, d: L, work: L },
+    Div { q: L, n: L, shift: u8, flip: Operand<L>, d: L, work: L },
     /// `r := min(floor(sqrt(a · 2^shift)), 2^width(r) − 1)`, `a` a natural number; restoring,
     /// two bits a step, over `work` ([`Command::sqrt_work_bits`] bits).
     Sqrt { r: L, a: L, shift: u8, work: L },
@@ -206,9 +208,13 @@ impl<L: Copy> Command<L> {
         match self {
             Command::Copy { a, .. } => field(a).into_iter().collect(),
             Command::Not { a, .. } => vec![*a],
-            Command::Bin { a, b, .. } | Command::Cmp { a, b, .. } => [a, b].into_iter().filter_map(field).collect(),
+            Command::Bin { a, b, .. } | Command::Cmp { a, b, .. } => {
+                [a, b].into_iter().filter_map(field).collect()
+            }
             Command::Mux { c, a, b, .. } => [c, a, b].into_iter().filter_map(field).collect(),
-            Command::Div { n, d, .. } => vec![*n, *d],
+            Command::Div { n, flip, d, .. } => {
+                [Some(*n), field(flip), Some(*d)].into_iter().flatten().collect()
+            }
             Command::Sqrt { a, .. } => vec![*a],
             Command::Eval { .. } | Command::Store { .. } | Command::Load { .. } => vec![],
         }
@@ -253,7 +259,10 @@ impl<L: Copy> Command<L> {
                 let (c, a, b) = (op(c), op(a), op(b));
                 Command::Mux { d: f(d), c, a, b }
             }
-            Command::Div { q, n, shift, d, work } => Command::Div { q: f(q), n: f(n), shift, d: f(d), work: f(work) },
+            Command::Div { q, n, shift, flip, d, work } => {
+                let flip = op(flip);
+                Command::Div { q: f(q), n: f(n), shift, flip, d: f(d), work: f(work) }
+            }
             Command::Sqrt { r, a, shift, work } => Command::Sqrt { r: f(r), a: f(a), shift, work: f(work) },
             Command::Eval { d, q } => Command::Eval { d: f(d), q },
             Command::Store { block, mem } => Command::Store { block, mem },
@@ -271,8 +280,11 @@ impl<L: Copy> Command<L> {
         }
         match self {
             Command::Copy { a, .. } => lit(a).into_iter().collect(),
-            Command::Bin { a, b, .. } | Command::Cmp { a, b, .. } => [a, b].into_iter().filter_map(lit).collect(),
+            Command::Bin { a, b, .. } | Command::Cmp { a, b, .. } => {
+                [a, b].into_iter().filter_map(lit).collect()
+            }
             Command::Mux { c, a, b, .. } => [c, a, b].into_iter().filter_map(lit).collect(),
+            Command::Div { flip, .. } => lit(flip).into_iter().collect(),
             _ => vec![],
         }
     }
@@ -281,12 +293,12 @@ impl<L: Copy> Command<L> {
 impl Command<Loc> {
     /// Scratch bits a division needs: quotient width `w`, divisor width `j`.
     pub fn div_work_bits(w: usize, j: usize) -> usize {
-        w + 2 * j + 3
+        w + j + 2
     }
 
     /// Scratch bits a square root needs for a root of `w` bits.
     pub fn sqrt_work_bits(w: usize) -> usize {
-        4 * w + 5
+        2 * w + 3
     }
 
     /// Appends the command's micro-instructions to `out`.
@@ -323,7 +335,7 @@ impl Command<Loc> {
                     e.alu(d.dst(i), b.bit(i), a.bit(i), t::MUX_C, t::C);
                 }
             }
-            Command::Div { q, n, shift, d, work } => e.div(q, n, shift as usize, d, work),
+            Command::Div { q, n, shift, flip, d, work } => e.div(q, n, shift as usize, flip.bit(0), d, work),
             Command::Sqrt { r, a, shift, work } => e.sqrt(r, a, shift as usize, work),
             Command::Eval { d, q } => {
                 e.out.push(Instr::Qee(q));
@@ -345,10 +357,10 @@ impl Command<Loc> {
             }
         }
         match *self {
-            Command::Store { block, mem } | Command::Load { mem, block } => {
-                if block as usize >= BS_BLOCKS || mem as usize + BS_BLOCK_BITS > MEM_BITS {
-                    return Err(format!("transfer b{block}, m{mem} is outside memory"));
-                }
+            Command::Store { block, mem } | Command::Load { mem, block }
+                if block as usize >= BS_BLOCKS || mem as usize + BS_BLOCK_BITS > MEM_BITS =>
+            {
+                return Err(format!("transfer b{block}, m{mem} is outside memory"));
             }
             Command::Div { q, d, work, .. } if (work.w()) < Self::div_work_bits(q.w(), d.w()) => {
                 return Err(format!("div needs {} work bits", Self::div_work_bits(q.w(), d.w())));
@@ -365,6 +377,7 @@ impl Command<Loc> {
 const ZERO: Src = Src::Const(false);
 const ONE: Src = Src::Const(true);
 const NOT_C: u8 = !t::C;
+const OR_A_C: u8 = t::A | t::C;
 
 struct Expander<'a> {
     out: &'a mut Listing,
@@ -465,60 +478,80 @@ impl Expander<'_> {
         }
     }
 
-    fn div(&mut self, q: Loc, n: Loc, shift: usize, d: Loc, work: Loc) {
+    /// Restoring division. The subtraction happens in place under the enable bit (where
+    /// the partial remainder reaches the divisor), so no trial field is needed.
+    fn div(&mut self, q: Loc, n: Loc, shift: usize, flip: Src, d: Loc, work: Loc) {
         let (w, j) = (q.w(), d.w());
-        // The dividend's bit i; its bits are read as a natural number.
-        let nb = |i: usize| if i >= shift && i - shift < n.w() { Src::Mem(n.offset + (i - shift) as u8) } else { ZERO };
         let m = n.w() + shift;
+        // The dividend's bit i, and whether it needs the flip applied.
+        let nb = |i: usize| match i.checked_sub(shift) {
+            None => (ZERO, true),
+            Some(k) if i < m => (n.bit(k), true),
+            Some(_) => (ZERO, false),
+        };
         let wb = |i: usize| Dst::Mem(work.offset + i as u8);
         let ws = |i: usize| Src::Mem(work.offset + i as u8);
-        // Layout: [0, w + j + 1) the dividend's low bits under the sliding window,
-        // [w + j + 1, w + 2j + 2) the trial difference, then the overflow flag.
-        let trial = w + j + 1;
-        let flag = w + 2 * j + 2;
-        // Overflow where the bits above the quotient, N >> w, reach the divisor.
-        let hi = m.saturating_sub(w).max(j) + 1;
-        self.set_carry(true);
-        for i in 0..hi {
-            let x = nb(i + w);
-            let y = if i < j { Src::Mem(d.offset + i as u8) } else { ZERO };
-            self.alu(Dst::None, x, y, t::C, t::MAJ_NOT_B);
+        let db = |i: usize| if i < j { Src::Mem(d.offset + i as u8) } else { ZERO };
+        // Layout: [0, w + j + 1) the dividend's low bits under the sliding window, then the
+        // overflow flag.
+        let flag = w + j + 1;
+        // Overflow where N >> w reaches the divisor: a bit at or above w + j, or the j bits
+        // above w at least d.
+        self.set_carry(false);
+        let or_xor = crate::isa::table(|x, y, c| c | (x ^ y));
+        for i in w + j..m {
+            let (x, flipped) = nb(i);
+            self.alu(Dst::None, x, if flipped { flip } else { ZERO }, t::C, or_xor);
         }
         self.alu(wb(flag), ZERO, ZERO, t::C, t::C);
         for i in 0..w + j {
-            self.alu(wb(i), nb(i), ZERO, t::A, t::C);
+            let (x, flipped) = nb(i);
+            self.alu(wb(i), x, if flipped { flip } else { ZERO }, t::XOR, t::C);
         }
         self.alu(wb(w + j), ZERO, ZERO, t::A, t::C);
+        self.set_carry(true);
+        for k in 0..j {
+            self.alu(Dst::None, ws(w + k), db(k), t::C, t::MAJ_NOT_B);
+        }
+        self.alu(wb(flag), ws(flag), ZERO, OR_A_C, t::C);
         for i in (0..w).rev() {
-            // The partial remainder is work[i .. i + j + 1]; subtract the divisor.
+            // The partial remainder is work[i .. i + j + 1]: where it reaches the divisor,
+            // the quotient bit is one and the divisor is subtracted.
             self.set_carry(true);
             for k in 0..=j {
-                let y = if k < j { Src::Mem(d.offset + k as u8) } else { ZERO };
-                self.alu(wb(trial + k), ws(i + k), y, t::DIFF, t::MAJ_NOT_B);
+                self.alu(Dst::None, ws(i + k), db(k), t::C, t::MAJ_NOT_B);
             }
             self.alu(q.dst(i), ZERO, ZERO, t::C, t::C);
+            self.alu(Dst::Enable, ZERO, ZERO, t::C, t::C);
+            self.set_carry(true);
             for k in 0..=j {
-                self.alu(wb(i + k), ws(i + k), ws(trial + k), t::MUX_C, t::C);
+                self.alu(wb(i + k), ws(i + k), db(k), t::DIFF, t::MAJ_NOT_B);
             }
+            self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
         }
         for i in 0..w {
             self.alu(q.dst(i), Src::Mem(q.offset + i as u8), ws(flag), t::OR, t::C);
         }
     }
 
+    /// Restoring square root, two bits a step, subtracting in place under the enable bit.
     fn sqrt(&mut self, r: Loc, a: Loc, shift: usize, work: Loc) {
         let m = r.w();
-        let ab = |i: usize| if i >= shift && i - shift < a.w() { Src::Mem(a.offset + (i - shift) as u8) } else { ZERO };
+        let ab = |i: usize| {
+            if i >= shift && i - shift < a.w() {
+                Src::Mem(a.offset + (i - shift) as u8)
+            } else {
+                ZERO
+            }
+        };
         let wb = |i: usize| Dst::Mem(work.offset + i as u8);
         let ws = |i: usize| Src::Mem(work.offset + i as u8);
-        // Layout: [0, 2m + 2) the radicand under the window, [2m + 2, 4m + 4) the trial,
-        // then the overflow flag: any radicand bit at or above 2m.
-        let trial = 2 * m + 2;
-        let flag = 4 * m + 4;
+        // Layout: [0, 2m + 2) the radicand under the window, then the overflow flag: any
+        // radicand bit at or above 2m.
+        let flag = 2 * m + 2;
         self.set_carry(false);
-        let or = crate::isa::table(|x, _, c| x | c);
         for i in 2 * m..a.w() + shift {
-            self.alu(Dst::None, ab(i), ZERO, t::C, or);
+            self.alu(Dst::None, ab(i), ZERO, t::C, OR_A_C);
         }
         self.alu(wb(flag), ZERO, ZERO, t::C, t::C);
         for i in 0..2 * m + 2 {
@@ -528,22 +561,26 @@ impl Expander<'_> {
             self.alu(r.dst(i), ZERO, ZERO, t::A, t::C);
         }
         for i in (0..m).rev() {
-            // Window work[2i ..]; subtract 4Q + 1, Q the root's bits above i.
+            // Window work[2i ..]; where it reaches 4Q + 1 (Q the root's bits above i), the
+            // root bit is one and 4Q + 1 is subtracted.
             let len = 2 * m + 2 - 2 * i;
+            let y = |k: usize| match k {
+                0 => ONE,
+                1 => ZERO,
+                _ if i + k - 1 < m => Src::Mem(r.offset + (i + k - 1) as u8),
+                _ => ZERO,
+            };
             self.set_carry(true);
             for k in 0..len {
-                let y = match k {
-                    0 => ONE,
-                    1 => ZERO,
-                    _ if i + k - 1 < m => Src::Mem(r.offset + (i + k - 1) as u8),
-                    _ => ZERO,
-                };
-                self.alu(wb(trial + k), ws(2 * i + k), y, t::DIFF, t::MAJ_NOT_B);
+                self.alu(Dst::None, ws(2 * i + k), y(k), t::C, t::MAJ_NOT_B);
             }
             self.alu(r.dst(i), ZERO, ZERO, t::C, t::C);
+            self.alu(Dst::Enable, ZERO, ZERO, t::C, t::C);
+            self.set_carry(true);
             for k in 0..len {
-                self.alu(wb(2 * i + k), ws(2 * i + k), ws(trial + k), t::MUX_C, t::C);
+                self.alu(wb(2 * i + k), ws(2 * i + k), y(k), t::DIFF, t::MAJ_NOT_B);
             }
+            self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
         }
         for i in 0..m {
             self.alu(r.dst(i), Src::Mem(r.offset + i as u8), ws(flag), t::OR, t::C);
@@ -612,7 +649,9 @@ impl fmt::Display for Command {
             Command::Bin { op, d, a, b } => write!(f, "{:<6} {d}, {a}, {b}", op.name()),
             Command::Cmp { cond, d, a, b } => write!(f, "{:<6} {d}, {a}, {b}", cond.name()),
             Command::Mux { d, c, a, b } => write!(f, "{:<6} {d}, {c}, {a}, {b}", "mux"),
-            Command::Div { q, n, shift, d, work } => write!(f, "{:<6} {q}, {n}, #{shift}, {d}, {work}", "div"),
+            Command::Div { q, n, shift, flip, d, work } => {
+                write!(f, "{:<6} {q}, {n}, #{shift}, {flip}, {d}, {work}", "div")
+            }
             Command::Sqrt { r, a, shift, work } => write!(f, "{:<6} {r}, {a}, #{shift}, {work}", "sqrt"),
             Command::Eval { d, q } => {
                 write!(f, "{:<6} {d}, {}, {}, {}", "eval", q.a, q.b, q.c)?;
@@ -712,7 +751,10 @@ impl<'a> Words<'a> {
         let save = self.pos;
         let (at, w) = self.next();
         if let Some(k) = w.strip_prefix('#') {
-            return k.parse::<i64>().map(Operand::Lit).or_else(|_| self.err(at, format!("`{w}` is not a literal")));
+            return k
+                .parse::<i64>()
+                .map(Operand::Lit)
+                .or_else(|_| self.err(at, format!("`{w}` is not a literal")));
         }
         self.pos = save;
         self.loc().map(Operand::Field)
@@ -797,9 +839,11 @@ pub fn parse(text: &str) -> Result<Script, ParseError> {
                     w.comma()?;
                     let shift = w.lit()?;
                     w.comma()?;
+                    let flip = w.operand()?;
+                    w.comma()?;
                     let d = w.loc()?;
                     w.comma()?;
-                    Command::Div { q, n, shift, d, work: w.loc()? }
+                    Command::Div { q, n, shift, flip, d, work: w.loc()? }
                 }
                 "sqrt" => {
                     let r = w.loc()?;

@@ -116,9 +116,7 @@ fn arithmetic_and_bitwise_commands_are_exact() {
         let d = if op != BinOp::Mul && ka.is_none() && rng.chance(20) { l[0] } else { l[2] };
         let cmd = Command::Bin { op, d, a, b };
         let inputs = [l[0], l[1]];
-        run(&cmd, &inputs, d, &mut rng, &|v| {
-            op.eval(ka.unwrap_or(v[0]) as i128, kb.unwrap_or(v[1]) as i128)
-        });
+        run(&cmd, &inputs, d, &mut rng, &|v| op.eval(ka.unwrap_or(v[0]) as i128, kb.unwrap_or(v[1]) as i128));
     }
 }
 
@@ -174,16 +172,23 @@ fn isqrt(n: u128) -> u128 {
 #[test]
 fn division_saturates_its_quotient() {
     let mut rng = Rng(3);
-    for _ in 0..150 {
+    for _ in 0..200 {
         let (wn, wd, wq) = (width(&mut rng, 34), width(&mut rng, 33), width(&mut rng, 34));
         let top = if rng.chance(50) { 3 } else { 34 };
         let shift = rng.below(top) as u8;
         let work = Command::div_work_bits(wq as usize, wd as usize) as u8;
-        let l = layout(&mut rng, &[(wn, false), (wd, false), (wq, false), (work, false)]);
-        let cmd = Command::Div { q: l[2], n: l[0], shift, d: l[1], work: l[3] };
+        // A signed dividend flipped by its own sign bit (the compiler's floor division),
+        // or a natural one flipped by nothing.
+        let signed = rng.chance(50);
+        let l = layout(&mut rng, &[(wn, signed), (wd, false), (wq, false), (work, false)]);
+        let n = l[0];
+        let flip =
+            if signed { Operand::Field(Loc::new(n.offset + n.width - 1, 1, false)) } else { Operand::Lit(0) };
+        let cmd = Command::Div { q: l[2], n, shift, flip, d: l[1], work: l[3] };
         let max = (1i128 << wq) - 1;
         run(&cmd, &[l[0], l[1]], l[2], &mut rng, &|v| {
-            let (n, d) = ((v[0] as i128) << shift, v[1] as i128);
+            let x = (v[0] as i128) << shift;
+            let (n, d) = (if x < 0 { !x } else { x }, v[1] as i128);
             if d == 0 {
                 max
             } else {
@@ -234,16 +239,33 @@ fn listings_round_trip() {
     let cmds = [
         Command::Copy { d: l(0, 8, true), a: Operand::Lit(-3) },
         Command::Not { d: l(8, 8, false), a: l(0, 8, true) },
-        Command::Bin { op: BinOp::Mul, d: l(16, 40, true), a: Operand::Field(l(0, 8, true)), b: Operand::Lit(77) },
-        Command::Cmp { cond: Cond::Le, d: l(60, 1, false), a: Operand::Field(l(0, 8, true)), b: Operand::Lit(5) },
+        Command::Bin {
+            op: BinOp::Mul,
+            d: l(16, 40, true),
+            a: Operand::Field(l(0, 8, true)),
+            b: Operand::Lit(77),
+        },
+        Command::Cmp {
+            cond: Cond::Le,
+            d: l(60, 1, false),
+            a: Operand::Field(l(0, 8, true)),
+            b: Operand::Lit(5),
+        },
         Command::Mux {
             d: l(61, 8, false),
             c: Operand::Field(l(60, 1, false)),
             a: Operand::Lit(1),
             b: Operand::Field(l(8, 8, false)),
         },
-        Command::Div { q: l(0, 8, false), n: l(8, 8, false), shift: 4, d: l(16, 8, false), work: l(30, 27, false) },
-        Command::Sqrt { r: l(0, 8, false), a: l(8, 16, false), shift: 0, work: l(40, 37, false) },
+        Command::Div {
+            q: l(0, 8, false),
+            n: l(8, 8, false),
+            shift: 4,
+            flip: Operand::Field(l(60, 1, false)),
+            d: l(16, 8, false),
+            work: l(30, 18, false),
+        },
+        Command::Sqrt { r: l(0, 8, false), a: l(8, 16, false), shift: 0, work: l(40, 19, false) },
         Command::Eval { d: l(0, 20, true), q: Qee { a: 1, b: 2, c: 3, ..Qee::default() } },
         Command::Store { block: 7, mem: 176 },
         Command::Load { mem: 0, block: 127 },
@@ -264,7 +286,7 @@ fn malformed_listings_get_a_line_and_column() {
         ("\n    frob m0:8s\n", 2, 5, "unknown command"),
         ("    copy m200:9s, #1\n", 1, 10, "outside"),
         ("    copy m0:8x, #1\n", 1, 10, "expected a field"),
-        ("    div m0:8u, m8:8u, #0, m16:8u, m24:8u\n", 1, 5, "work bits"),
+        ("    div m0:8u, m8:8u, #0, #0, m16:8u, m24:8u\n", 1, 5, "work bits"),
         ("    store b128, m0\n", 1, 11, "block"),
         ("    copy m0:8s, #1 extra\n", 1, 20, "unexpected text"),
     ] {

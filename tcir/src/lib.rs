@@ -18,6 +18,7 @@
 //! definition to buffers of pixels and is the golden model every backend is compared with.
 //! No operation's meaning needs floating point or integers wider than 32 bits.
 
+pub mod cases;
 pub mod debug;
 pub mod engine;
 pub mod entity;

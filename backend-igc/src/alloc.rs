@@ -1,0 +1,356 @@
+//! The bit-level allocator: virtual registers → fields of pixel memory, with backing-store
+//! transfers where the live bits do not fit.
+//!
+//! One pass over the commands. A register takes a run of bits when first written and gives
+//! it back after its last use; every register is contiguous. Where no run is free, registers
+//! are evicted: the window chosen is the one whose registers are next needed latest
+//! (Belady's rule), preferring registers whose backing-store copy is still good (dropping
+//! those costs nothing). An evicted register is stored in 32-bit blocks and loaded again
+//! before its next use, into a run rounded up to whole blocks (a load writes 32 bits).
+//! Inputs start in their G-buffer blocks; an output is evicted into, and finally stored to,
+//! its own block.
+
+use crate::lower::{Reg, VCode, V};
+use pp5sim::command::{Command, Loc};
+use pp5sim::isa::{BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS};
+
+/// The allocation: the commands over pixel memory, transfers included.
+#[derive(Clone, Debug)]
+pub struct Allocation {
+    pub cmds: Vec<Command>,
+    /// For each virtual command, its index in `cmds`.
+    pub at: Vec<usize>,
+    /// Peak pixel-memory bits in use.
+    pub pixel_bits: usize,
+    /// Peak backing-store bits in use, the G-buffer's included.
+    pub backing_bits: usize,
+    /// Blocks moved between pixel memory and the backing store.
+    pub transfers: usize,
+}
+
+/// Why a program does not fit.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum AllocError {
+    /// Command `cmd` alone needs `need` bits at once.
+    Pixels { cmd: usize, need: usize, have: usize },
+    /// The backing store is full at command `cmd`.
+    Backing { cmd: usize },
+}
+
+const BLOCK: usize = BS_BLOCK_BITS;
+
+/// Where each block of a `w`-bit register starts within it: every 32 bits, the last block
+/// ending with the register (it overlaps the one before where `w` is not a multiple of
+/// 32, and the overlap carries the same bits both ways), so transfers stay inside it.
+fn block_offsets(w: usize) -> impl Iterator<Item = usize> {
+    let n = w.div_ceil(BLOCK).max(1);
+    (0..n).map(move |j| (j * BLOCK).min(w.saturating_sub(BLOCK)))
+}
+
+struct State<'a> {
+    code: &'a VCode,
+    limit: usize,
+    /// Each bit's register.
+    owner: Vec<Option<Reg>>,
+    at: Vec<Option<usize>>,
+    /// The blocks holding a good copy of each register.
+    copy: Vec<Option<Vec<u8>>>,
+    /// The register's own block (inputs and outputs), never freed.
+    home: Vec<Option<u8>>,
+    written: Vec<bool>,
+    free_blocks: Vec<u8>,
+    blocks_used: usize,
+    uses: Vec<Vec<usize>>,
+    last: Vec<usize>,
+    out: Vec<Command>,
+    pixel_bits: usize,
+    backing_bits: usize,
+    transfers: usize,
+}
+
+fn regs_of(c: &Command<V>) -> (Vec<V>, Vec<V>) {
+    (c.uses(), c.defs())
+}
+
+/// Allocates `code` into `memory_bits` bits of pixel memory (at most [`MEM_BITS`]).
+pub fn allocate(code: &VCode, memory_bits: usize) -> Result<Allocation, AllocError> {
+    let limit = memory_bits.min(MEM_BITS);
+    let n = code.regs.len();
+    let end = code.cmds.len();
+    let mut uses = vec![Vec::new(); n];
+    let mut last = vec![0usize; n];
+    for (k, c) in code.cmds.iter().enumerate() {
+        let (u, d) = regs_of(c);
+        for v in u.iter().chain(&d) {
+            last[v.reg.0 as usize] = k;
+        }
+        for v in u {
+            uses[v.reg.0 as usize].push(k);
+        }
+    }
+    let mut home = vec![None; n];
+    let mut copy = vec![None; n];
+    let gbuffer = code.inputs.len() + code.outputs.len();
+    for &(r, b) in &code.inputs {
+        home[r.0 as usize] = Some(b);
+        copy[r.0 as usize] = Some(vec![b]);
+    }
+    for &(r, b) in &code.outputs {
+        home[r.0 as usize] = Some(b);
+        last[r.0 as usize] = end;
+    }
+    let mut s = State {
+        code,
+        limit,
+        owner: vec![None; limit],
+        at: vec![None; n],
+        copy,
+        home,
+        written: vec![false; n],
+        free_blocks: (gbuffer..BS_BLOCKS).rev().map(|b| b as u8).collect(),
+        blocks_used: gbuffer,
+        uses,
+        last,
+        out: Vec::new(),
+        pixel_bits: 0,
+        backing_bits: gbuffer * BLOCK,
+        transfers: 0,
+    };
+    let mut dying = vec![Vec::new(); end];
+    for (r, &l) in s.last.iter().enumerate() {
+        if l < end {
+            dying[l].push(Reg(r as u32));
+        }
+    }
+    let mut at = Vec::with_capacity(end);
+    for k in 0..end {
+        if k > 0 {
+            s.free_dead(&dying[k - 1]);
+        }
+        let c = &code.cmds[k];
+        let (u, d) = regs_of(c);
+        let mut pinned: Vec<Reg> = u.iter().chain(&d).map(|v| v.reg).collect();
+        pinned.sort();
+        pinned.dedup();
+        let need: usize = pinned.iter().map(|r| s.width(*r)).sum();
+        if need > limit {
+            return Err(AllocError::Pixels { cmd: k, need, have: limit });
+        }
+        // Registers read, and registers written again after holding a value, must be
+        // present; the others just need room. Where the registers already present split
+        // memory so that no run is left for the rest, they go out too and everything is
+        // placed again, largest first.
+        if s.place_all(&pinned, k, false).is_err() {
+            for &r in &pinned {
+                if s.at[r.0 as usize].is_some() {
+                    s.evict(r, k)?;
+                }
+            }
+            // Loads first, each into a run of whole blocks whose tail the others may use.
+            let mut order = pinned.clone();
+            order.sort_by_key(|&r| (s.copy[r.0 as usize].is_none(), std::cmp::Reverse(s.width(r))));
+            s.place_all(&order, k, true)?;
+        }
+        for v in &d {
+            s.written[v.reg.0 as usize] = true;
+            // A good copy elsewhere is stale once written (an output's home is written last).
+            if let Some(blocks) = s.copy[v.reg.0 as usize].take() {
+                s.release_blocks(v.reg, blocks);
+            }
+        }
+        let phys = c.map(|v| {
+            let base = s.at[v.reg.0 as usize].expect("pinned registers are placed");
+            Loc::new((base + v.from as usize) as u8, v.width, v.signed)
+        });
+        at.push(s.out.len());
+        s.out.push(phys);
+        let used = s.owner.iter().filter(|o| o.is_some()).count();
+        s.pixel_bits = s.pixel_bits.max(used);
+    }
+    for &(r, b) in &code.outputs {
+        if let Some(off) = s.at[r.0 as usize] {
+            s.out.push(Command::Store { block: b, mem: off as u8 });
+            s.transfers += 1;
+        }
+    }
+    Ok(Allocation {
+        cmds: s.out,
+        at,
+        pixel_bits: s.pixel_bits,
+        backing_bits: s.backing_bits,
+        transfers: s.transfers,
+    })
+}
+
+impl State<'_> {
+    fn place_all(&mut self, regs: &[Reg], k: usize, last_try: bool) -> Result<(), AllocError> {
+        for &r in regs {
+            if self.at[r.0 as usize].is_none() {
+                let has_value = self.copy[r.0 as usize].is_some();
+                match self.place(r, k, regs, has_value, last_try) {
+                    Ok(()) => {}
+                    Err(AllocError::Pixels { .. }) if !last_try => {
+                        return Err(AllocError::Pixels { cmd: k, need: 0, have: 0 })
+                    }
+                    Err(AllocError::Pixels { .. }) => {
+                        let need = regs.iter().map(|&p| self.width(p)).sum::<usize>();
+                        return Err(AllocError::Pixels { cmd: k, need, have: self.limit });
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn width(&self, r: Reg) -> usize {
+        self.code.regs[r.0 as usize] as usize
+    }
+
+    /// Frees the registers whose last use was command `k`.
+    fn free_dead(&mut self, dying: &[Reg]) {
+        for &reg in dying {
+            self.drop_bits(reg);
+            if let Some(blocks) = self.copy[reg.0 as usize].take() {
+                self.release_blocks(reg, blocks);
+            }
+        }
+    }
+
+    fn release_blocks(&mut self, r: Reg, blocks: Vec<u8>) {
+        if self.home[r.0 as usize].is_some() {
+            return;
+        }
+        for b in blocks {
+            self.free_blocks.push(b);
+            self.blocks_used -= 1;
+        }
+    }
+
+    fn drop_bits(&mut self, r: Reg) {
+        if let Some(off) = self.at[r.0 as usize].take() {
+            let w = self.width(r);
+            for bit in &mut self.owner[off..off + w] {
+                *bit = None;
+            }
+        }
+    }
+
+    fn next_use(&self, r: Reg, k: usize) -> usize {
+        let u = &self.uses[r.0 as usize];
+        let i = u.partition_point(|&x| x < k);
+        u.get(i).copied().unwrap_or(if self.last[r.0 as usize] >= self.code.cmds.len() {
+            usize::MAX - 1
+        } else {
+            usize::MAX
+        })
+    }
+
+    /// Gives `r` a run of bits before command `k`, loading its value when `load`.
+    /// With `pack`, it takes the lowest run clear of `pinned`, whatever it holds.
+    fn place(&mut self, r: Reg, k: usize, pinned: &[Reg], load: bool, pack: bool) -> Result<(), AllocError> {
+        let w = self.width(r);
+        // A load writes 32 bits; a register narrower than a block that outlives this
+        // command may be stored later, which reads 32.
+        let len = if load { w.max(BLOCK) } else { w };
+        let lives_on = self.last[r.0 as usize] > k;
+        let top = if !load && lives_on && w < BLOCK { MEM_BITS - BLOCK + w } else { MEM_BITS };
+        let top = top.min(self.limit);
+        if len > top {
+            return Err(AllocError::Pixels { cmd: k, need: len, have: top });
+        }
+        let off = self.window(len, top, k, pinned, pack).ok_or(AllocError::Pixels {
+            cmd: k,
+            need: pinned.iter().map(|&p| self.width(p)).sum::<usize>() + len - w,
+            have: self.limit,
+        })?;
+        // Evict what is there.
+        let mut victims: Vec<Reg> = self.owner[off..off + len].iter().flatten().copied().collect();
+        victims.dedup();
+        for v in victims {
+            self.evict(v, k)?;
+        }
+        if load {
+            let blocks = self.copy[r.0 as usize].clone().expect("a register to load has a copy");
+            for (&b, at) in blocks.iter().zip(block_offsets(w)) {
+                self.out.push(Command::Load { mem: (off + at) as u8, block: b });
+                self.transfers += 1;
+            }
+        }
+        for bit in &mut self.owner[off..off + w] {
+            *bit = Some(r);
+        }
+        self.at[r.0 as usize] = Some(off);
+        Ok(())
+    }
+
+    /// The best run of `len` bits below `top`: a free one if any, else the one whose
+    /// registers are needed latest, then the one with fewest bits to store.
+    fn window(&self, len: usize, top: usize, k: usize, pinned: &[Reg], pack: bool) -> Option<usize> {
+        // (soonest next use, bits to store, start): the largest soonest, then the fewest
+        // bits, then the lowest start.
+        let mut best: Option<(usize, usize, usize)> = None;
+        let mut start = 0;
+        while start + len <= top {
+            let run = start..start + len;
+            if let Some(bit) = run.clone().rev().find(|&b| self.owner[b].is_some_and(|o| pinned.contains(&o)))
+            {
+                start = bit + 1;
+                continue;
+            }
+            let mut soonest = usize::MAX;
+            let mut cost = 0usize;
+            let mut seen: Option<Reg> = None;
+            for o in run.filter_map(|b| self.owner[b]) {
+                if seen != Some(o) {
+                    seen = Some(o);
+                    soonest = soonest.min(self.next_use(o, k));
+                    if self.copy[o.0 as usize].is_none() {
+                        cost += self.width(o).div_ceil(BLOCK);
+                    }
+                }
+            }
+            if seen.is_none() || pack {
+                return Some(start);
+            }
+            let better = match best {
+                None => true,
+                Some((s, c, _)) => soonest > s || (soonest == s && cost < c),
+            };
+            if better {
+                best = Some((soonest, cost, start));
+            }
+            start += 1;
+        }
+        best.map(|b| b.2)
+    }
+
+    /// Moves `r` out of pixel memory, storing it unless a good copy exists.
+    fn evict(&mut self, r: Reg, k: usize) -> Result<(), AllocError> {
+        let i = r.0 as usize;
+        let off = self.at[i].expect("an evicted register is present");
+        // A register not yet written holds nothing to keep.
+        if self.copy[i].is_none() && self.written[i] {
+            let n = self.width(r).div_ceil(BLOCK);
+            let blocks: Vec<u8> = match self.home[i] {
+                Some(b) => vec![b],
+                None => {
+                    if self.free_blocks.len() < n {
+                        return Err(AllocError::Backing { cmd: k });
+                    }
+                    let bs: Vec<u8> = (0..n).map(|_| self.free_blocks.pop().expect("counted")).collect();
+                    self.blocks_used += n;
+                    self.backing_bits = self.backing_bits.max(self.blocks_used * BLOCK);
+                    bs
+                }
+            };
+            for (&b, at) in blocks.iter().zip(block_offsets(self.width(r))) {
+                self.out.push(Command::Store { block: b, mem: (off + at) as u8 });
+                self.transfers += 1;
+            }
+            self.copy[i] = Some(blocks);
+        }
+        self.drop_bits(r);
+        Ok(())
+    }
+}

@@ -1,0 +1,224 @@
+//! `backend-igc`: T-code programs compiled for Pixel-Planes 5.
+//!
+//! [`compile`] turns a verified program and its facts into IGC commands
+//! ([`pp5sim::command`]): instruction selection over virtual registers ([`lower`]), then the
+//! bit-level allocator ([`alloc`]) that fits them into the pixel processors' 208 bits of
+//! memory and moves what does not fit to the 4096-bit backing store. An independent checker
+//! ([`check`]) verifies every allocation in tests and debug builds. The result runs on
+//! pp5sim ([`Pp5`] is a [`tcir::engine::Engine`]) with exactly the interpreter's bits.
+//!
+//! The G-buffer (docs/pp5.md): input `k` of the program is backing-store block `k` of every
+//! processor, its canonical raw value as 32 bits; output `k` is written to block
+//! `inputs + k` the same way. Parameters and everything computed from them alone are
+//! literals of the commands, listed in a relocation table: [`Compiled::patch`] writes new
+//! values without compiling again.
+
+pub mod alloc;
+pub mod check;
+pub mod lower;
+
+use pp5sim::command::{Script, ScriptLine};
+use pp5sim::isa::{Listing, Timing, MEM_BITS};
+use pp5sim::sim::{Program, Renderer, PES};
+use tcir::engine::{Engine, RunError};
+use tcir::interp::Outputs;
+use tcir::ir::Value;
+use tcir::{Analyzed, Verified};
+
+/// How to compile.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Bits of pixel memory the allocator may use (the machine has 208; fewer makes it swap).
+    pub memory_bits: usize,
+    /// Run the allocation checker.
+    pub check: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { memory_bits: MEM_BITS, check: cfg!(debug_assertions) }
+    }
+}
+
+/// Why a program cannot run on the machine.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CompileError {
+    /// One instruction needs more pixel memory at once than there is.
+    #[error("{need} bits of pixel memory are live at once here; the machine has {have}")]
+    TooBig { at: Option<Value>, need: usize, have: usize },
+    #[error("the backing store (4096 bits) is full here")]
+    BackingFull { at: Option<Value> },
+    #[error("a program has at most {max} inputs and outputs together on this machine; this one has {has}")]
+    TooManyColumns { has: usize, max: usize },
+    /// The checker found the allocation wrong: a compiler bug.
+    #[error("internal error: {0}")]
+    Check(#[from] check::CheckError),
+}
+
+impl CompileError {
+    /// The instruction where it happens, for a diagnostic.
+    pub fn at(&self) -> Option<Value> {
+        match *self {
+            CompileError::TooBig { at, .. } | CompileError::BackingFull { at } => at,
+            _ => None,
+        }
+    }
+}
+
+/// What an allocation costs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Machine cycles of one run on a Renderer (micro-instructions and backing-store stalls).
+    pub cycles: u64,
+    pub pixel_bits: usize,
+    pub backing_bits: usize,
+    pub transfers: usize,
+    pub commands: usize,
+}
+
+/// A program compiled for the machine.
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    pub script: Script,
+    /// The IR instruction each command of `script` came from, where one did.
+    pub source: Vec<Option<Value>>,
+    /// Literals to rewrite when parameters change: (command, literal, uniform value).
+    pub relocs: Vec<(usize, usize, Value)>,
+    pub stats: Stats,
+    analyzed: Analyzed,
+}
+
+/// Compiles `a` for the machine.
+pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError> {
+    let p = a.program.program();
+    let columns = p.inputs.len() + p.outputs.len();
+    if columns > pp5sim::isa::BS_BLOCKS {
+        return Err(CompileError::TooManyColumns { has: columns, max: pp5sim::isa::BS_BLOCKS });
+    }
+    let code = lower::lower(a);
+    let alloc = alloc::allocate(&code, options.memory_bits).map_err(|e| match e {
+        alloc::AllocError::Pixels { cmd, need, have } => {
+            CompileError::TooBig { at: code.source.get(cmd).copied().flatten(), need, have }
+        }
+        alloc::AllocError::Backing { cmd } => {
+            CompileError::BackingFull { at: code.source.get(cmd).copied().flatten() }
+        }
+    })?;
+    if options.check {
+        check::check(&code, &alloc.cmds, &alloc.at, options.memory_bits)?;
+    }
+    let mut source = vec![None; alloc.cmds.len()];
+    for (k, &p) in alloc.at.iter().enumerate() {
+        source[p] = code.source[k];
+    }
+    let relocs = code.relocs.iter().map(|r| (alloc.at[r.cmd], r.lit, r.value)).collect();
+    let script = Script { lines: alloc.cmds.iter().map(|&c| ScriptLine::Command(c, None)).collect() };
+    let stats = Stats {
+        cycles: pp5sim::sim::cycles(&script.expand(), &Timing::default()),
+        pixel_bits: alloc.pixel_bits,
+        backing_bits: alloc.backing_bits,
+        transfers: alloc.transfers,
+        commands: alloc.cmds.len(),
+    };
+    Ok(Compiled { script, source, relocs, stats, analyzed: a.clone() })
+}
+
+impl Compiled {
+    /// Writes the literals that depend on parameters for these parameter values.
+    pub fn patch(&mut self, params: &[i64]) {
+        let uniform = lower::uniforms(&self.analyzed, params);
+        let mut commands: Vec<&mut pp5sim::command::Command> = self.script.commands_mut().collect();
+        for &(cmd, lit, value) in &self.relocs {
+            if let (Some(c), Some(k)) = (commands.get_mut(cmd), uniform[value.index()]) {
+                if let Some(slot) = c.lits_mut().into_iter().nth(lit) {
+                    *slot = k;
+                }
+            }
+        }
+    }
+
+    /// The listing, each command annotated by `note` of the instruction it came from, with a
+    /// comment line where the instruction changes.
+    pub fn listing(&self, note: impl Fn(Value) -> Option<String>) -> Script {
+        let mut out = Script::default();
+        let mut last = None;
+        for (c, &src) in self.script.commands().zip(&self.source) {
+            if src.is_some() && src != last {
+                if let Some(text) = src.and_then(&note) {
+                    out.lines.push(ScriptLine::Comment(text));
+                }
+                last = src;
+            }
+            out.lines.push(ScriptLine::Command(*c, None));
+        }
+        out
+    }
+
+    /// The micro-instructions.
+    pub fn expand(&self) -> Listing {
+        self.script.expand()
+    }
+}
+
+/// A program compiled for pp5sim, as an engine: each run patches the parameters, expands
+/// the commands and runs them on simulated Renderers, 16384 pixels at a time, inputs and
+/// outputs through the G-buffer blocks.
+#[derive(Debug)]
+pub struct Pp5 {
+    compiled: Compiled,
+    program: Verified,
+}
+
+impl Pp5 {
+    pub fn compile(a: &Analyzed, options: &Options) -> Result<Pp5, CompileError> {
+        Ok(Pp5 { compiled: compile(a, options)?, program: a.program.clone() })
+    }
+
+    pub fn compiled(&self) -> &Compiled {
+        &self.compiled
+    }
+}
+
+impl Engine for Pp5 {
+    fn name(&self) -> &'static str {
+        "pp5"
+    }
+
+    fn program(&self) -> &Verified {
+        &self.program
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
+        let p = self.program.program();
+        tcir::interp::check(p, params, inputs, len)?;
+        let mut compiled = self.compiled.clone();
+        compiled.patch(params);
+        let program = Program::new(&compiled.expand(), &Timing::default());
+        let mut columns: Vec<Vec<i64>> = p.outputs.iter().map(|_| Vec::with_capacity(len)).collect();
+        let mut start = 0;
+        while start < len {
+            let n = PES.min(len - start);
+            let mut r = Renderer::new((0, 0));
+            for (k, column) in inputs.iter().enumerate() {
+                for (pe, &raw) in column[start..start + n].iter().enumerate() {
+                    r.set_block(pe, k, raw as u32);
+                }
+            }
+            r.run(&program);
+            for (k, (column, o)) in columns.iter_mut().zip(&p.outputs).enumerate() {
+                let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
+                let block = inputs.len() + k;
+                column.extend((0..n).map(|pe| {
+                    let w = r.block(pe, block);
+                    if signed {
+                        w as i32 as i64
+                    } else {
+                        w as i64
+                    }
+                }));
+            }
+            start += n;
+        }
+        Ok(Outputs { names: p.outputs.iter().map(|o| o.name.clone()).collect(), columns })
+    }
+}

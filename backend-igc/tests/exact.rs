@@ -1,0 +1,202 @@
+//! The backend against the interpreter on pp5sim: every primitive on every pair of small
+//! values and on the edges of the wide formats, random programs (with the allocator's
+//! checker on), random programs in a pixel memory small enough that most must swap, and a
+//! checker that catches a broken allocation.
+
+use backend_igc::{alloc, check, compile, lower, CompileError, Options, Pp5};
+use pp5sim::command::Command;
+use tcir::cases::{every_op, pairs, values};
+use tcir::engine::{Engine, Interp};
+use tcir::harness;
+use tcir::random::{self, Rng, Shape};
+use tcir::{Analyzed, Type, Verified};
+
+fn t(s: &str) -> Type {
+    Type::parse(s).expect("a type").expect("not empty")
+}
+
+fn checked(memory_bits: usize) -> Options {
+    Options { memory_bits, check: true }
+}
+
+fn agree_on(
+    program: &Verified,
+    a: &Analyzed,
+    options: &Options,
+    params: &[i64],
+    inputs: &[Vec<i64>],
+    len: usize,
+) {
+    let engine =
+        Pp5::compile(a, options).unwrap_or_else(|e| panic!("{e}\n{}", tcir::text::print(program.program())));
+    let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
+    if let Err(e) = harness::agree(&Interp::new(program), &engine, params, &cols, len) {
+        panic!("{e}\n{}\n{}", tcir::text::print(program.program()), engine.compiled().script);
+    }
+}
+
+fn exhaustive(program: &Verified) {
+    let (ta, tb) = (program.inputs[0].ty, program.inputs[1].ty);
+    let (a, b) = pairs(&values(ta), &values(tb));
+    let len = a.len();
+    agree_on(program, &Analyzed::new(program.clone()), &checked(208), &[], &[a, b], len);
+}
+
+#[test]
+fn every_primitive_on_every_pair_of_small_values() {
+    let small: Vec<Type> =
+        ["u1.0", "u0.3", "s0.0", "s1.1", "s2.2", "u4.0", "s3.0"].iter().map(|s| t(s)).collect();
+    let results: Vec<Type> = ["u0.3", "s1.2", "u3.0", "s0.4"].iter().map(|s| t(s)).collect();
+    for &ta in &small {
+        for &tb in &small {
+            exhaustive(&every_op(ta, tb, &results));
+        }
+    }
+}
+
+#[test]
+fn every_primitive_on_the_edges_of_wide_formats() {
+    let wide: Vec<Type> = ["s15.16", "u32.0", "s0.31", "u0.32", "s7.8"].iter().map(|s| t(s)).collect();
+    let results: Vec<Type> = ["s15.16", "u32.0", "s0.31", "u0.8"].iter().map(|s| t(s)).collect();
+    for &ta in &wide {
+        for &tb in &wide {
+            exhaustive(&every_op(ta, tb, &results));
+        }
+    }
+}
+
+fn random_programs(seed: u64, count: usize, memory_bits: impl Fn(&Analyzed) -> usize) -> usize {
+    let mut rng = Rng::new(seed);
+    let mut swapped = 0;
+    for i in 0..count {
+        let shape = Shape { insts: 8 + (i % 5) * 8, ..Shape::default() };
+        let program = if i % 4 == 0 {
+            random::texture_program(&mut rng, shape)
+        } else {
+            random::program(&mut rng, shape)
+        };
+        let a = Analyzed::optimized(&program);
+        let options = checked(memory_bits(&a));
+        let len = 300;
+        let inputs = random::inputs(&mut rng, program.program(), len);
+        let params = random::params(&mut rng, program.program());
+        match backend_igc::compile(&a, &options) {
+            Ok(c) => swapped += (c.stats.transfers > 0) as usize,
+            Err(CompileError::TooBig { .. }) if options.memory_bits < 208 => continue,
+            Err(e) => panic!("{e}\n{}", tcir::text::print(program.program())),
+        }
+        agree_on(&program, &a, &options, &params, &inputs, len);
+    }
+    swapped
+}
+
+#[test]
+fn random_programs_are_bit_exact() {
+    random_programs(1, 400, |_| 208);
+}
+
+/// The least memory in which every command fits alone: then almost every program swaps.
+fn tight(a: &Analyzed) -> usize {
+    let code = lower::lower(a);
+    let most = code
+        .cmds
+        .iter()
+        .map(|c| {
+            let mut regs: Vec<_> = c.uses().iter().chain(&c.defs()).map(|v| v.reg).collect();
+            regs.sort();
+            regs.dedup();
+            regs.iter().map(|r| (code.regs[r.0 as usize] as usize).div_ceil(32) * 32).sum::<usize>()
+        })
+        .max()
+        .unwrap_or(32);
+    most.clamp(64, 208)
+}
+
+#[test]
+fn random_programs_swap_in_a_small_memory_and_stay_exact() {
+    let swapped = random_programs(2, 300, tight);
+    assert!(swapped >= 200, "only {swapped} of 300 programs swapped");
+}
+
+#[test]
+fn the_checker_catches_a_broken_allocation() {
+    let mut rng = Rng::new(3);
+    let mut caught = 0;
+    for _ in 0..50 {
+        let program = random::program(&mut rng, Shape { insts: 30, ..Shape::default() });
+        let a = Analyzed::optimized(&program);
+        let code = lower::lower(&a);
+        let memory = tight(&a);
+        let Ok(good) = alloc::allocate(&code, memory) else { continue };
+        check::check(&code, &good.cmds, &good.at, memory).expect("the allocator's own result checks");
+        // Move the first field one command reads by a bit, or drop one transfer: either
+        // makes some command read bits that are not its operand's.
+        let mut bad = good.clone();
+        let k = rng.below(bad.cmds.len() as u64) as usize;
+        match bad.cmds[k] {
+            Command::Store { .. } | Command::Load { .. } => {
+                bad.cmds.remove(k);
+                for p in &mut bad.at {
+                    if *p > k {
+                        *p -= 1;
+                    }
+                }
+            }
+            c => {
+                let Some(first) = c.uses().first().copied() else { continue };
+                let mut done = false;
+                bad.cmds[k] = c.map(|mut l| {
+                    if l == first && !std::mem::replace(&mut done, true) {
+                        l.offset = if l.offset > 0 { l.offset - 1 } else { l.offset + 1 };
+                    }
+                    l
+                });
+            }
+        }
+        if bad.cmds == good.cmds {
+            continue;
+        }
+        assert!(
+            check::check(&code, &bad.cmds, &bad.at, memory).is_err(),
+            "a broken allocation passed: command {k} `{}` became `{}`",
+            good.cmds[k],
+            bad.cmds.get(k).map_or(String::new(), |c| c.to_string())
+        );
+        caught += 1;
+    }
+    assert!(caught >= 30, "only {caught} mutations tried");
+}
+
+#[test]
+fn an_edited_literal_is_patched_without_compiling() {
+    let mut rng = Rng::new(4);
+    let mut patched = 0;
+    for _ in 0..40 {
+        let program = random::program(&mut rng, Shape { params: 3, ..Shape::default() });
+        let a = Analyzed::optimized(&program);
+        let engine = Pp5::compile(&a, &checked(208)).expect("compiles");
+        patched += !engine.compiled().relocs.is_empty() as usize;
+        let len = 200;
+        let inputs = random::inputs(&mut rng, program.program(), len);
+        let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
+        for _ in 0..3 {
+            let params = random::params(&mut rng, program.program());
+            harness::agree(&Interp::new(&program), &engine, &params, &cols, len)
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+    assert!(patched >= 20, "only {patched} programs had relocated literals");
+}
+
+#[test]
+fn a_program_too_big_for_memory_is_an_error_naming_its_instruction() {
+    let program = every_op(t("s15.16"), t("s15.16"), &[t("s15.16")]);
+    let a = Analyzed::new(program);
+    match compile(&a, &checked(40)) {
+        Err(e @ CompileError::TooBig { .. }) => assert!(e.at().is_some(), "{e}"),
+        other => panic!("expected TooBig, got {other:?}"),
+    }
+    let engine = Pp5::compile(&a, &checked(208)).expect("fits in 208 bits");
+    let out = engine.run(&[], &[&[], &[]], 0).expect("an empty run");
+    assert!(out.columns.iter().all(|c| c.is_empty()));
+}
