@@ -229,10 +229,11 @@ fn gallery_renders_every_texture() {
 }
 
 #[test]
-fn native_wgsl_and_interpreter_renders_are_identical() {
+fn every_engine_renders_the_same_bytes() {
     for texture in ["stdlib/checker.tc", "stdlib/fire.tc", "stdlib/marble.tc"] {
-        let (a, b, c) = (scratch("native.png"), scratch("interp.png"), scratch("wgsl.png"));
-        for (path, backend) in [(&a, "native"), (&b, "interp"), (&c, "wgsl")] {
+        let (a, b, c, d) =
+            (scratch("native.png"), scratch("interp.png"), scratch("wgsl.png"), scratch("pp5.png"));
+        for (path, backend) in [(&a, "native"), (&b, "interp"), (&c, "wgsl"), (&d, "pp5")] {
             let out = tcasm(&[
                 "render",
                 texture,
@@ -247,7 +248,27 @@ fn native_wgsl_and_interpreter_renders_are_identical() {
         }
         assert_eq!(read_png(&a).1, read_png(&b).1, "{texture}");
         assert_eq!(read_png(&c).1, read_png(&b).1, "{texture}");
+        assert_eq!(read_png(&d).1, read_png(&b).1, "{texture}");
     }
+}
+
+#[test]
+fn igc_prints_a_listing_and_its_costs() {
+    let out = tcasm(&["igc", "stdlib/checker.tc"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let listing = text(&out.stdout);
+    assert!(listing.contains("(stdlib/checker.tc:") && listing.contains("    mul "), "{listing}");
+    let out = tcasm(&["igc", "stdlib/checker.tc", "--stats"]);
+    let stats = text(&out.stdout);
+    for name in ["cycles", "pixel_bits", "backing_bits", "transfers", "commands"] {
+        let line =
+            stats.lines().find(|l| l.starts_with(&format!("{name}: "))).unwrap_or_else(|| panic!("{stats}"));
+        assert!(line[name.len() + 2..].parse::<u64>().is_ok(), "{line}");
+    }
+    let out = tcasm(&["igc", "stdlib/marble.tc", "--memory-bits", "40"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("does not fit Pixel-Planes 5") && err.contains("marble.tc"), "{err}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ mod corpus;
 mod diagnostics;
 mod engines;
 mod native;
+mod pp5;
 mod robustness;
 mod spans;
 mod stdlib;

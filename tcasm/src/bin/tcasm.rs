@@ -40,6 +40,10 @@ enum Command {
     /// naga (docs/wgsl.md: its bindings, and how to run it from another program).
     #[cfg(feature = "wgsl")]
     Wgsl(driver::wgsl::Args),
+    /// Print the IGC command listing the Pixel-Planes 5 backend generates for a file, each
+    /// group of commands under the source line it came from; `--stats` for its costs.
+    #[cfg(feature = "pp5")]
+    Igc(driver::igc::Args),
     /// Run a texture on two engines and report the first instruction where they part: its
     /// source line, the pixel and its inputs, and both values (exit code 1 where they do).
     Diverge(driver::diverge::Args),
@@ -62,6 +66,8 @@ fn run(command: Command) -> driver::Result<()> {
         Command::Asm(args) => driver::asm::run(&args),
         #[cfg(feature = "wgsl")]
         Command::Wgsl(args) => driver::wgsl::run(&args),
+        #[cfg(feature = "pp5")]
+        Command::Igc(args) => driver::igc::run(&args),
         Command::Ops => driver::ops(),
         Command::Difftest(args) => {
             if driver::difftest::run(&args)? {

@@ -23,6 +23,9 @@ pub enum Kind {
     /// GPU, or Mesa's lavapipe on the CPU).
     #[cfg(feature = "wgsl")]
     Wgsl,
+    /// The Pixel-Planes 5 backend: IGC commands run on pp5sim, the simulated machine.
+    #[cfg(feature = "pp5")]
+    Pp5,
 }
 
 impl Kind {
@@ -37,6 +40,8 @@ impl Kind {
         Kind::NativeOptimized,
         #[cfg(feature = "wgsl")]
         Kind::Wgsl,
+        #[cfg(feature = "pp5")]
+        Kind::Pp5,
     ];
 
     pub fn name(self) -> &'static str {
@@ -50,6 +55,8 @@ impl Kind {
             Kind::NativeOptimized => "native-optimized",
             #[cfg(feature = "wgsl")]
             Kind::Wgsl => "wgsl",
+            #[cfg(feature = "pp5")]
+            Kind::Pp5 => "pp5",
         }
     }
 
@@ -76,6 +83,9 @@ pub enum EngineError {
     #[cfg(feature = "wgsl")]
     #[error(transparent)]
     Wgsl(#[from] backend_wgsl::GpuError),
+    #[cfg(feature = "pp5")]
+    #[error(transparent)]
+    Pp5(#[from] backend_igc::CompileError),
 }
 
 /// Compiles `program` for the engine `kind`. Backends compile its optimized form, with
@@ -103,5 +113,10 @@ pub fn build(kind: Kind, program: &Verified) -> Result<Box<dyn Engine>, EngineEr
         }
         #[cfg(feature = "wgsl")]
         Kind::Wgsl => Box::new(backend_wgsl::Kernel::compile(&tcir::Analyzed::optimized(program))?),
+        #[cfg(feature = "pp5")]
+        Kind::Pp5 => {
+            let analyzed = tcir::Analyzed::optimized(program);
+            Box::new(backend_igc::Pp5::compile(&analyzed, &backend_igc::Options::default())?)
+        }
     })
 }

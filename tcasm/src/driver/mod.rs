@@ -8,6 +8,8 @@ pub mod difftest;
 pub mod diverge;
 pub mod engines;
 pub mod gallery;
+#[cfg(feature = "pp5")]
+pub mod igc;
 pub mod ir;
 pub mod render;
 #[cfg(feature = "wgsl")]

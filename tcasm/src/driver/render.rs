@@ -258,8 +258,9 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub supersample: Option<u32>,
     /// What runs the program: `native` (the default where built: the native backend's
-    /// kernels on all cores, the quick tier until the optimized one is compiled) or
-    /// `interp` (the reference interpreter). Every engine gives the same bits.
+    /// kernels on all cores, the quick tier until the optimized one is compiled), `wgsl`
+    /// (a compute shader through wgpu), `pp5` (IGC commands on the simulated Pixel-Planes
+    /// 5) or `interp` (the reference interpreter). Every engine gives the same bits.
     #[arg(long, value_parser = parse_engine)]
     pub backend: Option<super::engines::Kind>,
 }
