@@ -66,14 +66,18 @@ struct State<'a> {
     pixel_bits: usize,
     backing_bits: usize,
     transfers: usize,
+    /// Bits of pixel memory held now.
+    used: usize,
 }
 
 fn regs_of(c: &Command<V>) -> (Vec<V>, Vec<V>) {
     (c.uses(), c.defs())
 }
 
-/// Allocates `code` into `memory_bits` bits of pixel memory (at most [`MEM_BITS`]).
-pub fn allocate(code: &VCode, memory_bits: usize) -> Result<Allocation, AllocError> {
+/// Allocates `code` into `memory_bits` bits of pixel memory (at most [`MEM_BITS`]). With
+/// `homes`, every register that outlives the command writing it is stored to the backing
+/// store at once and loaded for each use (the 1992 way: registers live in memory).
+pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocation, AllocError> {
     let limit = memory_bits.min(MEM_BITS);
     let n = code.regs.len();
     let end = code.cmds.len();
@@ -115,6 +119,7 @@ pub fn allocate(code: &VCode, memory_bits: usize) -> Result<Allocation, AllocErr
         pixel_bits: 0,
         backing_bits: gbuffer * BLOCK,
         transfers: 0,
+        used: 0,
     };
     let mut dying = vec![Vec::new(); end];
     for (r, &l) in s.last.iter().enumerate() {
@@ -164,8 +169,17 @@ pub fn allocate(code: &VCode, memory_bits: usize) -> Result<Allocation, AllocErr
         });
         at.push(s.out.len());
         s.out.push(phys);
-        let used = s.owner.iter().filter(|o| o.is_some()).count();
-        s.pixel_bits = s.pixel_bits.max(used);
+        if homes {
+            let mut done: Vec<Reg> = Vec::new();
+            for v in &d {
+                let r = v.reg;
+                if s.last[r.0 as usize] > k && !done.contains(&r) && s.at[r.0 as usize].is_some() {
+                    s.evict(r, k)?;
+                    done.push(r);
+                }
+            }
+        }
+        s.pixel_bits = s.pixel_bits.max(s.used);
     }
     for &(r, b) in &code.outputs {
         if let Some(off) = s.at[r.0 as usize] {
@@ -233,6 +247,7 @@ impl State<'_> {
             for bit in &mut self.owner[off..off + w] {
                 *bit = None;
             }
+            self.used -= w;
         }
     }
 
@@ -259,7 +274,7 @@ impl State<'_> {
         if len > top {
             return Err(AllocError::Pixels { cmd: k, need: len, have: top });
         }
-        let off = self.window(len, top, k, pinned, pack).ok_or(AllocError::Pixels {
+        let off = self.window(len, top, k, pinned, pack, !lives_on).ok_or(AllocError::Pixels {
             cmd: k,
             need: pinned.iter().map(|&p| self.width(p)).sum::<usize>() + len - w,
             have: self.limit,
@@ -280,37 +295,84 @@ impl State<'_> {
         for bit in &mut self.owner[off..off + w] {
             *bit = Some(r);
         }
+        self.used += w;
         self.at[r.0 as usize] = Some(off);
         Ok(())
     }
 
     /// The best run of `len` bits below `top`: a free one if any, else the one whose
     /// registers are needed latest, then the one with fewest bits to store.
-    fn window(&self, len: usize, top: usize, k: usize, pinned: &[Reg], pack: bool) -> Option<usize> {
-        // (soonest next use, bits to store, start): the largest soonest, then the fewest
-        // bits, then the lowest start.
+    fn window(
+        &self,
+        len: usize,
+        top: usize,
+        k: usize,
+        pinned: &[Reg],
+        pack: bool,
+        high: bool,
+    ) -> Option<usize> {
+        // A free run, first fit: from the top for scratch that dies with this command, from
+        // the bottom for the rest, so that scratch leaves no holes between values.
+        let mut run = 0;
+        if !pack {
+            for i in 0..top {
+                let bit = if high { top - 1 - i } else { i };
+                run = if self.owner[bit].is_none() { run + 1 } else { 0 };
+                if run == len {
+                    return Some(if high { bit } else { bit + 1 - len });
+                }
+            }
+        }
+        // Otherwise the runs that start at the bottom or where a register starts or ends
+        // (the best run can be moved to one of these): the one whose registers are needed
+        // latest, then the one with fewest blocks to store, then the lowest.
+        let mut starts: Vec<usize> = vec![0];
+        let mut bit = 0;
+        while bit < top {
+            match self.owner[bit] {
+                Some(o) => {
+                    let end = bit + self.width(o);
+                    starts.push(bit);
+                    starts.push(end);
+                    if end >= len {
+                        starts.push(end - len);
+                    }
+                    bit = end;
+                }
+                None => bit += 1,
+            }
+        }
+        starts.sort_unstable();
+        starts.dedup();
         let mut best: Option<(usize, usize, usize)> = None;
-        let mut start = 0;
-        while start + len <= top {
-            let run = start..start + len;
-            if let Some(bit) = run.clone().rev().find(|&b| self.owner[b].is_some_and(|o| pinned.contains(&o)))
-            {
-                start = bit + 1;
+        for start in starts {
+            if start + len > top {
                 continue;
             }
             let mut soonest = usize::MAX;
             let mut cost = 0usize;
-            let mut seen: Option<Reg> = None;
-            for o in run.filter_map(|b| self.owner[b]) {
-                if seen != Some(o) {
-                    seen = Some(o);
-                    soonest = soonest.min(self.next_use(o, k));
-                    if self.copy[o.0 as usize].is_none() {
-                        cost += self.width(o).div_ceil(BLOCK);
+            let mut ok = true;
+            let mut bit = start;
+            while bit < start + len {
+                match self.owner[bit] {
+                    Some(o) if pinned.contains(&o) => {
+                        ok = false;
+                        break;
                     }
+                    Some(o) => {
+                        soonest = soonest.min(self.next_use(o, k));
+                        if self.copy[o.0 as usize].is_none() && self.written[o.0 as usize] {
+                            cost += self.width(o).div_ceil(BLOCK);
+                        }
+                        bit = self.at[o.0 as usize].expect("an owner is placed") + self.width(o);
+                    }
+                    None => bit += 1,
                 }
             }
-            if seen.is_none() || pack {
+            if !ok {
+                continue;
+            }
+            if pack {
                 return Some(start);
             }
             let better = match best {
@@ -320,7 +382,6 @@ impl State<'_> {
             if better {
                 best = Some((soonest, cost, start));
             }
-            start += 1;
         }
         best.map(|b| b.2)
     }

@@ -25,6 +25,17 @@ use tcir::interp::Outputs;
 use tcir::ir::Value;
 use tcir::{Analyzed, Verified};
 
+/// How much the compiler does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Level {
+    /// The 1992 way: every instruction alone at its type's full width, every value in a home
+    /// in the backing store (stored when written, loaded for each use).
+    O0,
+    /// Fields as wide as the facts say, values kept in pixel memory while they fit.
+    #[default]
+    O2,
+}
+
 /// How to compile.
 #[derive(Clone, Copy, Debug)]
 pub struct Options {
@@ -32,12 +43,29 @@ pub struct Options {
     pub memory_bits: usize,
     /// Run the allocation checker.
     pub check: bool,
+    pub level: Level,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { memory_bits: MEM_BITS, check: cfg!(debug_assertions) }
+        Options { memory_bits: MEM_BITS, check: cfg!(debug_assertions), level: Level::O2 }
     }
+}
+
+/// `a` with every range widened to its type's: what `-O0` compiles, knowing nothing.
+fn unnarrowed(a: &Analyzed) -> Analyzed {
+    let p = a.program.program();
+    let mut facts = a.facts.clone();
+    for (i, inst) in p.insts.iter().enumerate() {
+        let v = Value(i as u32);
+        let r = facts.ranges[v];
+        // Constants keep their one value; everything else may be anything of its type.
+        if r.lo != r.hi || !matches!(inst.op, tcir::Op::Const(_)) {
+            facts.ranges[v] = tcir::passes::ranges::Range::of_type(inst.ty);
+        }
+        facts.low_zeros[v] = 0;
+    }
+    Analyzed { program: a.program.clone(), facts, optimized: a.optimized }
 }
 
 /// Why a program cannot run on the machine.
@@ -84,7 +112,8 @@ pub struct Compiled {
     pub source: Vec<Option<Value>>,
     /// Literals to rewrite when parameters change: (command, literal, uniform value).
     pub relocs: Vec<(usize, usize, Value)>,
-    pub stats: Stats,
+    /// The allocation's figures (cycles are counted by [`Compiled::stats`]).
+    alloc: Stats,
     analyzed: Analyzed,
 }
 
@@ -95,8 +124,16 @@ pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError
     if columns > pp5sim::isa::BS_BLOCKS {
         return Err(CompileError::TooManyColumns { has: columns, max: pp5sim::isa::BS_BLOCKS });
     }
+    let wide;
+    let a = if options.level == Level::O0 {
+        wide = unnarrowed(a);
+        &wide
+    } else {
+        a
+    };
     let code = lower::lower(a);
-    let alloc = alloc::allocate(&code, options.memory_bits).map_err(|e| match e {
+    let homes = options.level == Level::O0;
+    let alloc = alloc::allocate(&code, options.memory_bits, homes).map_err(|e| match e {
         alloc::AllocError::Pixels { cmd, need, have } => {
             CompileError::TooBig { at: code.source.get(cmd).copied().flatten(), need, have }
         }
@@ -114,16 +151,22 @@ pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError
     let relocs = code.relocs.iter().map(|r| (alloc.at[r.cmd], r.lit, r.value)).collect();
     let script = Script { lines: alloc.cmds.iter().map(|&c| ScriptLine::Command(c, None)).collect() };
     let stats = Stats {
-        cycles: pp5sim::sim::cycles(&script.expand(), &Timing::default()),
+        cycles: 0,
         pixel_bits: alloc.pixel_bits,
         backing_bits: alloc.backing_bits,
         transfers: alloc.transfers,
         commands: alloc.cmds.len(),
     };
-    Ok(Compiled { script, source, relocs, stats, analyzed: a.clone() })
+    Ok(Compiled { script, source, relocs, alloc: stats, analyzed: a.clone() })
 }
 
 impl Compiled {
+    /// What it costs: the allocation's figures, and the cycles of one pass on a Renderer
+    /// (counted on the expansion, with the backing store's stalls).
+    pub fn stats(&self) -> Stats {
+        Stats { cycles: pp5sim::sim::cycles(&self.expand(), &Timing::default()), ..self.alloc }
+    }
+
     /// Writes the literals that depend on parameters for these parameter values.
     pub fn patch(&mut self, params: &[i64]) {
         let uniform = lower::uniforms(&self.analyzed, params);

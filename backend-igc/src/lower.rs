@@ -341,10 +341,10 @@ impl Lower<'_> {
                         self.saturate(Val::Field(d), e, ty)
                     }
                     UnaryOp::Abs => {
-                        if ra.lo >= 0 {
+                        let f = self.field(x, ra);
+                        if ra.lo >= 0 || !f.signed {
                             return x;
                         }
-                        let f = self.field(x, ra);
                         let flipped = self.temp(f.width, f.signed);
                         self.bin(BinOp::Xor, flipped, Val::Field(f), Val::Field(f.sign()));
                         let e = self.exact(v);
@@ -536,6 +536,9 @@ impl Lower<'_> {
         let yf = self.field(y, rb);
         let mag = |r: Range| Range::new(0, r.hi.max(0).max(-r.lo.min(0)));
         // a' and |b|.
+        // A field read as a natural number is one, whatever the range says.
+        let rb = if yf.signed { rb } else { Range::new(rb.lo.max(0), rb.hi) };
+        let ra = if xf.signed { ra } else { Range::new(ra.lo.max(0), ra.hi) };
         let (a1, ra1, b1) = if rb.lo < 0 {
             let ra1 = Range::new(ra.lo.min(-ra.hi), ra.hi.max(-ra.lo));
             let neg = self.fresh(ra1);
@@ -563,6 +566,7 @@ impl Lower<'_> {
             (xf, ra, yf)
         };
         let rb1 = mag(rb);
+        let ra1 = if a1.signed { ra1 } else { Range::new(ra1.lo.max(0), ra1.hi) };
         // N: a' itself, or !a' where a' < 0 (the command flips the bits by a''s sign bit,
         // the shifted-in ones included: then N = !(a'·2^e)).
         let flip = if ra1.lo < 0 { Operand::Field(a1.sign().sub(0, 1, false)) } else { Operand::Lit(0) };

@@ -3,7 +3,7 @@
 //! checker on), random programs in a pixel memory small enough that most must swap, and a
 //! checker that catches a broken allocation.
 
-use backend_igc::{alloc, check, compile, lower, CompileError, Options, Pp5};
+use backend_igc::{alloc, check, compile, lower, CompileError, Level, Options, Pp5};
 use pp5sim::command::Command;
 use tcir::cases::{every_op, pairs, values};
 use tcir::engine::{Engine, Interp};
@@ -16,7 +16,7 @@ fn t(s: &str) -> Type {
 }
 
 fn checked(memory_bits: usize) -> Options {
-    Options { memory_bits, check: true }
+    Options { memory_bits, check: true, ..Options::default() }
 }
 
 fn agree_on(
@@ -81,7 +81,7 @@ fn random_programs(seed: u64, count: usize, memory_bits: impl Fn(&Analyzed) -> u
         let inputs = random::inputs(&mut rng, program.program(), len);
         let params = random::params(&mut rng, program.program());
         match backend_igc::compile(&a, &options) {
-            Ok(c) => swapped += (c.stats.transfers > 0) as usize,
+            Ok(c) => swapped += (c.stats().transfers > 0) as usize,
             Err(CompileError::TooBig { .. }) if options.memory_bits < 208 => continue,
             Err(e) => panic!("{e}\n{}", tcir::text::print(program.program())),
         }
@@ -93,6 +93,21 @@ fn random_programs(seed: u64, count: usize, memory_bits: impl Fn(&Analyzed) -> u
 #[test]
 fn random_programs_are_bit_exact() {
     random_programs(1, 400, |_| 208);
+}
+
+#[test]
+fn random_programs_are_bit_exact_at_o0() {
+    let mut rng = Rng::new(5);
+    for i in 0..150 {
+        let shape = Shape { insts: 8 + (i % 4) * 8, ..Shape::default() };
+        let program = random::program(&mut rng, shape);
+        let a = Analyzed::new(program.clone());
+        let options = Options { level: Level::O0, ..checked(208) };
+        let len = 200;
+        let inputs = random::inputs(&mut rng, program.program(), len);
+        let params = random::params(&mut rng, program.program());
+        agree_on(&program, &a, &options, &params, &inputs, len);
+    }
 }
 
 /// The least memory in which every command fits alone: then almost every program swaps.
@@ -127,7 +142,7 @@ fn the_checker_catches_a_broken_allocation() {
         let a = Analyzed::optimized(&program);
         let code = lower::lower(&a);
         let memory = tight(&a);
-        let Ok(good) = alloc::allocate(&code, memory) else { continue };
+        let Ok(good) = alloc::allocate(&code, memory, false) else { continue };
         check::check(&code, &good.cmds, &good.at, memory).expect("the allocator's own result checks");
         // Move the first field one command reads by a bit, or drop one transfer: either
         // makes some command read bits that are not its operand's.

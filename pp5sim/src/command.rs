@@ -462,6 +462,7 @@ impl Expander<'_> {
             self.alu(d.dst(i), ZERO, ZERO, t::A, t::C);
         }
         match b {
+            Operand::Field(bl) if Operand::Field(bl) == a => self.square(d, bl),
             Operand::Lit(k) => {
                 for (j, digit) in crate::routines::csd(k, d.w()) {
                     self.accumulate(d, a, j, digit < 0);
@@ -480,6 +481,34 @@ impl Expander<'_> {
 
     /// Restoring division. The subtraction happens in place under the enable bit (where
     /// the partial remainder reaches the divisor), so no trial field is needed.
+    /// `d := x²` (d cleared): with s_i the weight signs of x's bits (−1 for a signed top),
+    /// x² = Σ x_i 4^i + Σ_{i<j} 2 s_i s_j x_i x_j 2^(i+j). Row j, under the enable x_j, adds
+    /// 4^j + (the field of the bits above j, read with x's sign) · 2^(2j+2): about half the
+    /// partial products of a general multiply.
+    fn square(&mut self, d: Loc, x: Loc) {
+        let n = x.w();
+        for j in 0..n.min(d.w().div_ceil(2)) {
+            let from = 2 * j;
+            if from >= d.w() {
+                break;
+            }
+            self.alu(Dst::Enable, Src::Mem(x.offset + j as u8), ZERO, t::A, t::C);
+            self.set_carry(false);
+            let above = (j + 1 < n).then(|| Loc::new(x.offset + j as u8 + 1, (n - j - 1) as u8, x.signed));
+            // Bit k of the row above `from`: 1, 0, then the bits above j, extended.
+            for i in from..d.w() {
+                let k = i - from;
+                let bit = match (k, above) {
+                    (0, _) => ONE,
+                    (1, _) | (_, None) => ZERO,
+                    (_, Some(v)) => v.bit(k - 2),
+                };
+                self.alu(d.dst(i), Src::Mem(d.offset + i as u8), bit, t::SUM, t::MAJ);
+            }
+        }
+        self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
+    }
+
     fn div(&mut self, q: Loc, n: Loc, shift: usize, flip: Src, d: Loc, work: Loc) {
         let (w, j) = (q.w(), d.w());
         let m = n.w() + shift;

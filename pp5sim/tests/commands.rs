@@ -112,11 +112,17 @@ fn arithmetic_and_bitwise_commands_are_exact() {
         let l = layout(&mut rng, &[(wa, s[0]), (wb, s[1]), (wd, s[2])]);
         let (a, ka) = if op == BinOp::Mul { (Operand::Field(l[0]), None) } else { operand(&mut rng, l[0]) };
         let (b, kb) = operand(&mut rng, l[1]);
+        // A square, sometimes.
+        let square = op == BinOp::Mul && rng.chance(30);
+        let (b, kb) = if square { (a, None) } else { (b, kb) };
         // In place, for the bitwise commands, sometimes.
         let d = if op != BinOp::Mul && ka.is_none() && rng.chance(20) { l[0] } else { l[2] };
         let cmd = Command::Bin { op, d, a, b };
         let inputs = [l[0], l[1]];
-        run(&cmd, &inputs, d, &mut rng, &|v| op.eval(ka.unwrap_or(v[0]) as i128, kb.unwrap_or(v[1]) as i128));
+        run(&cmd, &inputs, d, &mut rng, &|v| {
+            let y = if square { v[0] } else { kb.unwrap_or(v[1]) };
+            op.eval(ka.unwrap_or(v[0]) as i128, y as i128)
+        });
     }
 }
 

@@ -3,7 +3,7 @@
 //! on random inputs written into the G-buffer; also in a pixel memory of 176 bits,
 //! where most swap more.
 
-use backend_igc::{Options, Pp5};
+use backend_igc::{Level, Options, Pp5};
 use tcir::engine::Engine;
 use tcir::random::{self, Rng};
 use tcir::Analyzed;
@@ -16,11 +16,11 @@ fn stdlib_textures_are_bit_exact_on_pp5sim() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
         let analyzed = Analyzed::optimized(&p);
-        let full = Pp5::compile(&analyzed, &Options { memory_bits: 208, check: true })
+        let full = Pp5::compile(&analyzed, &Options { memory_bits: 208, check: true, ..Options::default() })
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let half = Pp5::compile(&analyzed, &Options { memory_bits: 176, check: true })
+        let half = Pp5::compile(&analyzed, &Options { memory_bits: 176, check: true, ..Options::default() })
             .unwrap_or_else(|e| panic!("{name} in 176 bits: {e}"));
-        let (more, less) = (half.compiled().stats.transfers, full.compiled().stats.transfers);
+        let (more, less) = (half.compiled().stats().transfers, full.compiled().stats().transfers);
         swapped_more += (more > less) as usize;
         for (seed, len) in [(1u64, 1usize), (2, 16 * 1024 + 5)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
@@ -31,4 +31,106 @@ fn stdlib_textures_are_bit_exact_on_pp5sim() {
         }
     }
     assert!(swapped_more * 2 > textures.len(), "only {swapped_more} textures swapped more in 176 bits");
+}
+
+/// One small program per T-code, a conditional, and a program that must swap: their IGC
+/// listings, reviewed as snapshots.
+const PROGRAMS: &[(&str, &str, usize)] = &[
+    ("copy", "copy D_Red, U", 208),
+    ("set", "set D_Red; 0.25", 208),
+    ("add", "add D_Red, U, V", 208),
+    ("add_literal", "add D_Red, U; 0.5", 208),
+    ("sub", "sub D_Red, U, V", 208),
+    ("mul", "mul D_Red, U, V", 208),
+    ("mul_literal", "mul D_Red, U; 3", 208),
+    ("div", "div D_Red, U, V", 208),
+    ("min", "min D_Red, U, V", 208),
+    ("max", "max D_Red, U; 1", 208),
+    ("scale", "scale D_Red, U; 2, 0.5", 208),
+    ("abs", "abs D_Red, U", 208),
+    ("neg", "neg D_Red, U", 208),
+    ("sqrt", "sqrt D_Red, U", 208),
+    ("clamp", "clamp D_Red, U; 0, 1", 208),
+    ("lerp", "clamp Tmp, U; 0, 1\nlerp D_Red, Tmp; 0.25, 0.75", 208),
+    ("lt", "lt D_Red, U, V", 208),
+    ("eq", "eq D_Red, U; 1", 208),
+    ("if_else", "if_lt U; 0.5\n  set D_Red; 1\nelse\n  copy D_Red, V\nendif", 208),
+    ("swave", "swave D_Red, U, D; 0, 1, 0.5", 208),
+    ("floor", "floor D_Red, U", 208),
+    ("frac", "frac D_Red, U", 208),
+    ("sin", "sin D_Red, U", 208),
+    ("noise", "noise D_Red, U, V", 208),
+    ("julia", "julia D_Red, U, V; -0.8, 0.156, 2", 208),
+    ("cells", "cells D_Red, U, V", 208),
+    ("spline", "frac Tmp, U\nspline D_Red, Tmp; 0, 1, 0.5, 0", 208),
+    ("ctable", "frac Tmp, U\nctable D_Red, D_Green, D_Blue, Tmp; 0, 0, 0, 1, 1, 1", 208),
+    (
+        "swapping",
+        "mul A, U, V\nmul B, U, U\nmul C, V, V\nadd D_Red, A, B\nadd D_Green, B, C\nadd D_Blue, C, A",
+        160,
+    ),
+];
+
+#[test]
+fn listings_of_small_programs_match_their_snapshots() {
+    for &(name, src, memory_bits) in PROGRAMS {
+        let c = tcasm::compile_str("test.tc", src, &[]);
+        let Some(p) = c.program else { panic!("{name} does not compile:\n{}", c.rendered()) };
+        let analyzed = Analyzed::optimized(&p);
+        let options = Options { memory_bits, check: true, ..Options::default() };
+        let compiled = backend_igc::compile(&analyzed, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        if name == "swapping" {
+            assert!(compiled.stats().transfers > 2, "{name} does not swap");
+        }
+        let listing = tcasm::driver::igc::listing(&analyzed, &c.files, &compiled);
+        let text = listing.to_string();
+        assert_eq!(pp5sim::command::parse(&text).expect("the listing parses").to_string(), text);
+        let s = compiled.stats();
+        let head = format!(
+            "{src}\n\ncycles: {}\npixel_bits: {}\nbacking_bits: {}\ntransfers: {}\ncommands: {}\n\n",
+            s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.commands
+        );
+        insta::assert_snapshot!(format!("igc_{name}"), head + &text);
+    }
+}
+
+/// Each stdlib texture's costs at -O0 and -O2, and at -O2 the commands and cycles of each
+/// T-code (in order of first appearance): a full listing is too long to review.
+#[test]
+fn stdlib_costs_match_their_snapshots() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_stem().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&format!("{name}.tc"));
+        let fast = Options { check: false, ..Options::default() };
+        let o0 = backend_igc::compile(&Analyzed::new(p.clone()), &Options { level: Level::O0, ..fast })
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let analyzed = Analyzed::optimized(&p);
+        let o2 = backend_igc::compile(&analyzed, &fast).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let s = o2.stats();
+        let mut text = format!(
+            "-O0 cycles: {}\n-O2 cycles: {}\npixel_bits: {}\nbacking_bits: {}\ntransfers: {}\ncommands: {}\n\n",
+            o0.stats().cycles, s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.commands
+        );
+        let mut per: Vec<(String, usize, usize)> = Vec::new();
+        let program = analyzed.program.program();
+        for (c, src) in o2.script.commands().zip(&o2.source) {
+            let tcode = src
+                .and_then(|v| program.debug.origin(v))
+                .map_or("(transfers)".to_string(), |o| o.tcode.clone());
+            let mut l = pp5sim::isa::Listing::default();
+            c.expand(&mut l);
+            let cycles = l.instrs().count();
+            match per.iter_mut().find(|e| e.0 == tcode) {
+                Some(e) => {
+                    e.1 += 1;
+                    e.2 += cycles;
+                }
+                None => per.push((tcode, 1, cycles)),
+            }
+        }
+        for (tcode, commands, cycles) in per {
+            text.push_str(&format!("{tcode:<12} {commands:>5} commands {cycles:>8} cycles\n"));
+        }
+        insta::assert_snapshot!(format!("igc_costs_{name}"), text);
+    }
 }

@@ -32,6 +32,9 @@ pub struct Args {
     /// where pixels do not come in raster order.
     #[arg(long)]
     pub scattered: bool,
+    /// Measure only the Pixel-Planes 5 backend (its table).
+    #[arg(long)]
+    pub pp5: bool,
 }
 
 /// One texture's figures: seconds per frame are medians.
@@ -64,6 +67,66 @@ struct Wgsl {
 
 pub fn run(args: &Args) -> Result<()> {
     let files = if args.files.is_empty() { stdlib_textures() } else { args.files.clone() };
+    if !args.pp5 {
+        engines_table(&files, args)?;
+    }
+    #[cfg(feature = "pp5")]
+    pp5_table(&files, args)?;
+    Ok(())
+}
+
+/// The Pixel-Planes 5 backend's figures: cycles of a pass at -O0 and -O2, the -O2
+/// allocation's peaks and traffic, the simulated frame rate at 640×512 on the paper's 20
+/// Renderers (one pass each), and the compiler's time (IR to commands, allocation
+/// included) and a parameter patch's (medians).
+#[cfg(feature = "pp5")]
+fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
+    use backend_igc::{compile, Level, Options};
+    say!(
+        "{:<10} {:>9} {:>9} {:>7} {:>6} {:>8} {:>6} {:>9} {:>9} {:>9}",
+        "pp5",
+        "O0 cyc",
+        "O2 cyc",
+        "O0/O2",
+        "pixel",
+        "backing",
+        "xfers",
+        "fps@20R",
+        "igc ms",
+        "patch µs"
+    );
+    let fast = Options { check: false, ..Options::default() };
+    for file in files {
+        let program = compile_file(file, &[])?;
+        let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let err = |e: backend_igc::CompileError| super::Error::Engine(e.into());
+        let o0 =
+            compile(&Analyzed::new(program.clone()), &Options { level: Level::O0, ..fast }).map_err(err)?;
+        let analyzed = Analyzed::optimized(&program);
+        let mut o2 = compile(&analyzed, &fast).map_err(err)?;
+        let build = median_secs(args.runs, || compile(&analyzed, &fast).is_ok());
+        let params = program.default_params();
+        let patch = median_secs(args.runs.max(25), || o2.patch(&params));
+        let s = o2.stats();
+        let fps = pp5sim::isa::Timing::default().clock_hz as f64 / s.cycles as f64;
+        say!(
+            "{:<10} {:>9} {:>9} {:>6.2}x {:>6} {:>8} {:>6} {:>9.0} {:>9.3} {:>9.1}",
+            name,
+            o0.stats().cycles,
+            s.cycles,
+            o0.stats().cycles as f64 / s.cycles as f64,
+            s.pixel_bits,
+            s.backing_bits,
+            s.transfers,
+            fps,
+            build * 1e3,
+            patch * 1e6
+        );
+    }
+    Ok(())
+}
+
+fn engines_table(files: &[PathBuf], args: &Args) -> Result<()> {
     say!("native kernels {}", backend_native::Tuning::host());
     say!(
         "{:<10} {:>6} {:>6} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8} {:>8} {:>8} {:>9} {:>9}",
@@ -103,7 +166,7 @@ pub fn run(args: &Args) -> Result<()> {
         "Mpx/s"
     );
     for f in files {
-        let row = measure(&f, args)?;
+        let row = measure(f, args)?;
         print(&row)?;
     }
     Ok(())

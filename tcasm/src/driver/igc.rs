@@ -3,7 +3,7 @@
 
 use super::{compile_file_with_sources, to_stdout, Error, Result};
 use crate::diag::Files;
-use backend_igc::{CompileError, Options};
+use backend_igc::{CompileError, Level, Options};
 use codespan_reporting::diagnostic::{Diagnostic, Label};
 use tcir::{Analyzed, Program};
 
@@ -18,31 +18,45 @@ pub struct Args {
     /// Bits of pixel memory to allocate into (the machine has 208; fewer makes it swap).
     #[arg(long, default_value_t = 208, value_parser = clap::value_parser!(u16).range(32..=208))]
     pub memory_bits: u16,
-    /// Compile the program as written, without the optimizer.
-    #[arg(long)]
-    pub no_optimize: bool,
+    /// `-O0`: the 1992 way, each instruction of the program as written alone at its
+    /// type's full width, every value in a home in the backing store; `-O2` (the default):
+    /// the optimized program, fields as narrow as the facts allow, the allocator.
+    #[arg(short = 'O', default_value = "2", value_parser = ["0", "2"])]
+    pub opt: String,
 }
 
 pub fn run(args: &Args) -> Result<()> {
     let (program, files) = compile_file_with_sources(&args.source.file, &args.source.include)?;
-    let analyzed = if args.no_optimize { Analyzed::new(program) } else { Analyzed::optimized(&program) };
-    let options = Options { memory_bits: args.memory_bits as usize, ..Options::default() };
+    let (analyzed, level) = match args.opt.as_str() {
+        "0" => (Analyzed::new(program), Level::O0),
+        _ => (Analyzed::optimized(&program), Level::O2),
+    };
+    let options = Options { memory_bits: args.memory_bits as usize, level, ..Options::default() };
     let compiled = backend_igc::compile(&analyzed, &options)
         .map_err(|e| diagnose(analyzed.program.program(), &files, e))?;
     if args.stats {
-        let s = compiled.stats;
+        let s = compiled.stats();
         return to_stdout(format_args!(
             "cycles: {}\npixel_bits: {}\nbacking_bits: {}\ntransfers: {}\ncommands: {}\n",
             s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.commands
         ));
     }
+    to_stdout(format_args!("{}", listing(&analyzed, &files, &compiled)))
+}
+
+/// The command listing, each group of commands under its instruction's IR text and source
+/// line (through macros).
+pub fn listing(
+    analyzed: &Analyzed,
+    files: &Files,
+    compiled: &backend_igc::Compiled,
+) -> pp5sim::command::Script {
     let p = analyzed.program.program();
     let lines = inst_lines(p);
-    let listing = compiled.listing(|v| {
+    compiled.listing(|v| {
         let text = lines.get(v.index()).map_or("", String::as_str);
-        Some(format!("{text}  ({})", super::ir::origin(p, &files, v)))
-    });
-    to_stdout(format_args!("{listing}"))
+        Some(format!("{text}  ({})", super::ir::origin(p, files, v)))
+    })
 }
 
 /// Each instruction's own line of IR text, by value.

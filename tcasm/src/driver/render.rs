@@ -263,6 +263,10 @@ pub struct Args {
     /// 5) or `interp` (the reference interpreter). Every engine gives the same bits.
     #[arg(long, value_parser = parse_engine)]
     pub backend: Option<super::engines::Kind>,
+    /// With `--backend pp5`: the Pixel-Planes 5 Renderers the frame time is reported for
+    /// (the paper's machine had 20 for a 640×512 frame: one per 128×128 region).
+    #[arg(long, default_value = "20", value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub renderers: u16,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -355,5 +359,32 @@ pub fn run(args: &Args) -> Result<(), Error> {
     let kind = if images[0].alpha { "RGBA" } else { "RGB" };
     let what = if count > 1 { format!("{count} frames at {fps} fps, ") } else { String::new() };
     eprintln!("wrote {} ({}{}x{}, {kind})", args.output.display(), what, args.size.0, args.size.1);
+    #[cfg(feature = "pp5")]
+    if args.backend == Some(super::engines::Kind::Pp5) {
+        report_pp5(&program, args, samples)?;
+    }
+    Ok(())
+}
+
+/// What the frame costs on the machine: a pass of the program over each 128×128 region,
+/// the regions shared among the Renderers.
+#[cfg(feature = "pp5")]
+fn report_pp5(program: &tcir::Verified, args: &Args, samples: u32) -> Result<(), Error> {
+    let analyzed = tcir::Analyzed::optimized(program);
+    let compiled = backend_igc::compile(&analyzed, &backend_igc::Options::default())
+        .map_err(|e| Error::Engine(e.into()))?;
+    let side = pp5sim::sim::SIDE as u32;
+    let regions = args.size.0.div_ceil(side) as u64 * args.size.1.div_ceil(side) as u64;
+    let renderers = u64::from(args.renderers);
+    let passes = regions.div_ceil(renderers) * u64::from(samples);
+    let clock = pp5sim::isa::Timing::default().clock_hz;
+    let cycles = compiled.stats().cycles;
+    let secs = (cycles * passes) as f64 / clock as f64;
+    eprintln!(
+        "pp5: {cycles} cycles a pass; {regions} regions on {renderers} Renderers, {passes} passes: {:.3} ms a frame at {} MHz ({:.0} frames/s)",
+        secs * 1e3,
+        clock / 1_000_000,
+        1.0 / secs
+    );
     Ok(())
 }
