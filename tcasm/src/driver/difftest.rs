@@ -52,6 +52,8 @@ pub fn case(seed: u64, args: &Args) -> Case {
 /// Whether `kind` gives other bits than the interpreter on `case` (an engine that fails to
 /// build or run counts as a mismatch).
 fn fails(kind: Kind, case: &Case) -> bool {
+    // Irrefutable in a build without backends, where no engine can fail to build.
+    #[allow(irrefutable_let_patterns)]
     let Ok(engine) = engines::build(kind, &case.program) else { return true };
     let reference = Interp::new(&case.program);
     !matches!(
