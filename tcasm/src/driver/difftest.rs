@@ -54,7 +54,9 @@ pub fn case(seed: u64, args: &Args) -> Case {
 fn fails(kind: Kind, case: &Case) -> bool {
     // Irrefutable in a build without backends, where no engine can fail to build.
     #[allow(irrefutable_let_patterns)]
-    let Ok(engine) = engines::build(kind, &case.program) else { return true };
+    let Ok(engine) = engines::build(kind, &case.program) else {
+        return true;
+    };
     let reference = Interp::new(&case.program);
     !matches!(
         harness::compare(&reference, engine.as_ref(), &case.params, &case.columns(), case.len()),
