@@ -11,7 +11,7 @@
 //! its own block.
 
 use crate::lower::{Reg, VCode, V};
-use pp5sim::command::{Command, Loc};
+use pp5sim::command::{Command, Loc, Operand};
 use pp5sim::isa::{BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS};
 
 /// The allocation: the commands over pixel memory, transfers included.
@@ -26,6 +26,8 @@ pub struct Allocation {
     pub backing_bits: usize,
     /// Blocks moved between pixel memory and the backing store.
     pub transfers: usize,
+    /// Registers moved within pixel memory to make room.
+    pub moves: usize,
 }
 
 /// Why a program does not fit.
@@ -68,6 +70,7 @@ struct State<'a> {
     transfers: usize,
     /// Bits of pixel memory held now.
     used: usize,
+    moves: usize,
 }
 
 fn regs_of(c: &Command<V>) -> (Vec<V>, Vec<V>) {
@@ -120,6 +123,7 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         backing_bits: gbuffer * BLOCK,
         transfers: 0,
         used: 0,
+        moves: 0,
     };
     let mut dying = vec![Vec::new(); end];
     for (r, &l) in s.last.iter().enumerate() {
@@ -143,18 +147,20 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         }
         // Registers read, and registers written again after holding a value, must be
         // present; the others just need room. Where the registers already present split
-        // memory so that no run is left for the rest, they go out too and everything is
-        // placed again, largest first.
-        if s.place_all(&pinned, k, false).is_err() {
+        // memory so that no run is left for the rest, they move down together (copies
+        // within pixel memory, no transfer) and the rest is placed above them, loads first.
+        if s.place_all(&pinned, &pinned, k, false).is_err() {
             for &r in &pinned {
-                if s.at[r.0 as usize].is_some() {
-                    s.evict(r, k)?;
+                if s.at[r.0 as usize].is_some() && s.copy[r.0 as usize].is_none() && !s.written[r.0 as usize]
+                {
+                    s.drop_bits(r);
                 }
             }
-            // Loads first, each into a run of whole blocks whose tail the others may use.
-            let mut order = pinned.clone();
+            s.compact(&pinned, k)?;
+            let mut order: Vec<Reg> =
+                pinned.iter().copied().filter(|r| s.at[r.0 as usize].is_none()).collect();
             order.sort_by_key(|&r| (s.copy[r.0 as usize].is_none(), std::cmp::Reverse(s.width(r))));
-            s.place_all(&order, k, true)?;
+            s.place_all(&order, &pinned, k, true)?;
         }
         for v in &d {
             s.written[v.reg.0 as usize] = true;
@@ -193,21 +199,66 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         pixel_bits: s.pixel_bits,
         backing_bits: s.backing_bits,
         transfers: s.transfers,
+        moves: s.moves,
     })
 }
 
 impl State<'_> {
-    fn place_all(&mut self, regs: &[Reg], k: usize, last_try: bool) -> Result<(), AllocError> {
+    /// Moves the present registers of `pinned` to the bottom of memory, lowest first, each
+    /// into the bits just above the last (a downward copy may overlap its source), evicting
+    /// what else is there.
+    fn compact(&mut self, pinned: &[Reg], k: usize) -> Result<(), AllocError> {
+        let mut present: Vec<(usize, Reg)> =
+            pinned.iter().filter_map(|&r| self.at[r.0 as usize].map(|off| (off, r))).collect();
+        present.sort();
+        let mut next = 0;
+        for (off, r) in present {
+            let w = self.width(r);
+            if next < off {
+                let mut victims: Vec<Reg> = self.owner[next..off.min(next + w)]
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .filter(|&o| o != r)
+                    .collect();
+                victims.dedup();
+                for v in victims {
+                    self.evict(v, k)?;
+                }
+                self.drop_bits(r);
+                self.out.push(Command::Copy {
+                    d: Loc::new(next as u8, w as u8, false),
+                    a: Operand::Field(Loc::new(off as u8, w as u8, false)),
+                });
+                self.moves += 1;
+                for bit in &mut self.owner[next..next + w] {
+                    *bit = Some(r);
+                }
+                self.used += w;
+                self.at[r.0 as usize] = Some(next);
+            }
+            next += w;
+        }
+        Ok(())
+    }
+
+    fn place_all(
+        &mut self,
+        regs: &[Reg],
+        pinned: &[Reg],
+        k: usize,
+        last_try: bool,
+    ) -> Result<(), AllocError> {
         for &r in regs {
             if self.at[r.0 as usize].is_none() {
                 let has_value = self.copy[r.0 as usize].is_some();
-                match self.place(r, k, regs, has_value, last_try) {
+                match self.place(r, k, pinned, has_value, last_try) {
                     Ok(()) => {}
                     Err(AllocError::Pixels { .. }) if !last_try => {
                         return Err(AllocError::Pixels { cmd: k, need: 0, have: 0 })
                     }
                     Err(AllocError::Pixels { .. }) => {
-                        let need = regs.iter().map(|&p| self.width(p)).sum::<usize>();
+                        let need = pinned.iter().map(|&p| self.width(p)).sum::<usize>();
                         return Err(AllocError::Pixels { cmd: k, need, have: self.limit });
                     }
                     Err(e) => return Err(e),

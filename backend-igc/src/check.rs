@@ -1,7 +1,8 @@
 //! An independent checker of allocations: it shares no code with the allocator and trusts
 //! nothing it says beyond the commands themselves.
 //!
-//! It follows every bit of pixel memory and backing store through the physical commands,
+//! It follows every bit of pixel memory and backing store through the physical commands
+//! (the program's, and the allocator's transfers and moves, which carry tags along),
 //! tagging each with the virtual register bit it holds, and checks that every command of the
 //! program appears in order, the same command over fields of the same shapes; that every
 //! field it reads holds exactly the bits of the virtual field it stands for; that no write
@@ -11,7 +12,7 @@
 //! convention).
 
 use crate::lower::{Reg, VCode, V};
-use pp5sim::command::{Command, Loc};
+use pp5sim::command::{Command, Loc, Operand};
 use pp5sim::isa::{BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS};
 use std::collections::HashMap;
 
@@ -95,6 +96,20 @@ pub fn check(code: &VCode, cmds: &[Command], at: &[usize], memory_bits: usize) -
                             p,
                             format!("the transfer destroys bit {bit} of r{} while it is needed", r.0),
                         );
+                    }
+                }
+            }
+            Command::Copy { d, a: Operand::Field(l) } if at.get(k) != Some(&p) => {
+                // A move the allocator made: the bits go along, low first.
+                if d.width != l.width || d.offset as usize + d.width as usize > memory_bits {
+                    return err(p, format!("move `{c}` changes width or leaves memory"));
+                }
+                for i in 0..d.width as usize {
+                    let from = tags.mem[l.offset as usize + i];
+                    let old = tags.set(d.offset as usize + i, false, from);
+                    if lost(&tags, old, k) {
+                        let (r, bit) = old.expect("lost bits have tags");
+                        return err(p, format!("the move destroys bit {bit} of r{} while it is needed", r.0));
                     }
                 }
             }

@@ -101,6 +101,8 @@ pub struct Stats {
     pub pixel_bits: usize,
     pub backing_bits: usize,
     pub transfers: usize,
+    /// Registers moved within pixel memory to make room (copies, no transfer).
+    pub moves: usize,
     pub commands: usize,
 }
 
@@ -117,8 +119,19 @@ pub struct Compiled {
     analyzed: Analyzed,
 }
 
-/// Compiles `a` for the machine.
+/// Compiles `a` for the machine, every input from its G-buffer block.
 pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError> {
+    compile_with(a, options, &[])
+}
+
+/// Compiles `a` for the machine with input `k` from `sources[k]` (the G-buffer where
+/// `sources` is shorter): for a flat surface, U and V from the expression evaluator and the
+/// inputs that are one value for the whole surface broadcast.
+pub fn compile_with(
+    a: &Analyzed,
+    options: &Options,
+    sources: &[lower::Source],
+) -> Result<Compiled, CompileError> {
     let p = a.program.program();
     let columns = p.inputs.len() + p.outputs.len();
     if columns > pp5sim::isa::BS_BLOCKS {
@@ -131,7 +144,9 @@ pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError
     } else {
         a
     };
-    let code = lower::lower(a);
+    let mut all = sources.to_vec();
+    all.resize(p.inputs.len(), lower::Source::GBuffer);
+    let code = lower::lower_with(a, &all);
     let homes = options.level == Level::O0;
     let alloc = alloc::allocate(&code, options.memory_bits, homes).map_err(|e| match e {
         alloc::AllocError::Pixels { cmd, need, have } => {
@@ -155,6 +170,7 @@ pub fn compile(a: &Analyzed, options: &Options) -> Result<Compiled, CompileError
         pixel_bits: alloc.pixel_bits,
         backing_bits: alloc.backing_bits,
         transfers: alloc.transfers,
+        moves: alloc.moves,
         commands: alloc.cmds.len(),
     };
     Ok(Compiled { script, source, relocs, alloc: stats, analyzed: a.clone() })
@@ -200,6 +216,48 @@ impl Compiled {
     /// The micro-instructions.
     pub fn expand(&self) -> Listing {
         self.script.expand()
+    }
+
+    /// Runs over a `width`×`height` frame of simulated Renderers (one per 128×128 region,
+    /// each at its screen position, so the expression evaluator sees screen coordinates),
+    /// with G-buffer inputs from `gbuffer` (one column per program input, pixels row by
+    /// row; the columns of inputs compiled from another source are not read). Returns the
+    /// output columns, pixels row by row.
+    pub fn run_frame(
+        &self,
+        params: &[i64],
+        gbuffer: &[&[i64]],
+        width: usize,
+        height: usize,
+    ) -> Vec<Vec<i64>> {
+        let mut c = self.clone();
+        c.patch(params);
+        let program = Program::new(&c.expand(), &Timing::default());
+        let mut frame = pp5sim::sim::Frame::new(width, height);
+        let p = self.analyzed.program.program();
+        for (k, column) in gbuffer.iter().enumerate() {
+            for (i, &raw) in column.iter().enumerate().take(width * height) {
+                frame.set_block(i % width, i / width, k, raw as u32);
+            }
+        }
+        frame.run(&program);
+        p.outputs
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
+                (0..width * height)
+                    .map(|i| {
+                        let w = frame.block(i % width, i / width, p.inputs.len() + k);
+                        if signed {
+                            w as i32 as i64
+                        } else {
+                            w as i64
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
     }
 }
 

@@ -68,6 +68,18 @@ pub struct VCode {
     pub outputs: Vec<(Reg, u8)>,
 }
 
+/// Where an input's value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// Its G-buffer block, written before the program runs.
+    GBuffer,
+    /// The expression evaluator: `A·x + B·y + C` at screen pixel (x, y), exactly (how a
+    /// flat surface's U and V arrive).
+    Linear(pp5sim::isa::Qee),
+    /// One value for every pixel, broadcast as a literal.
+    Broadcast(i64),
+}
+
 /// An operand as lowering sees it.
 #[derive(Clone, Copy, Debug)]
 enum Val {
@@ -124,15 +136,26 @@ struct Lower<'a> {
     now: Option<Value>,
 }
 
-/// Selects commands for the program.
+/// Selects commands for the program, every input from its G-buffer block.
 pub fn lower(a: &Analyzed) -> VCode {
+    lower_with(a, &vec![Source::GBuffer; a.program.inputs.len()])
+}
+
+/// Selects commands for the program, input `k` coming from `sources[k]`.
+pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
     let p = a.program.program();
     let defaults: Vec<i64> = p.params.iter().map(|q| q.default).collect();
     let uniform = uniforms(a, &defaults);
     let mut l = Lower { a, code: VCode::default(), vals: vec![None; p.insts.len()], now: None };
+    // Every input keeps its G-buffer block (the layout is fixed); only those read from it
+    // start there.
+    let mut input_regs = Vec::new();
     for (k, input) in p.inputs.iter().enumerate() {
         let reg = l.reg(input.ty.width() as u8);
-        l.code.inputs.push((reg, k as u8));
+        input_regs.push(reg);
+        if sources.get(k).copied().unwrap_or(Source::GBuffer) == Source::GBuffer {
+            l.code.inputs.push((reg, k as u8));
+        }
     }
     let live = live_values(a);
     // Each output is copied into its 32-bit register as soon as its value exists, so the
@@ -154,9 +177,17 @@ pub fn lower(a: &Analyzed) -> VCode {
         } else if let Some(k) = uniform[i] {
             Val::Lit(k, Some(v))
         } else if let Op::Input(id) = inst.op {
-            let reg = l.code.inputs[id.index()].0;
             let t = fixed(inst.ty);
-            Val::Field(V { reg, from: 0, width: inst.ty.width() as u8, signed: t.signed })
+            let field = |reg| V { reg, from: 0, width: inst.ty.width() as u8, signed: t.signed };
+            match sources.get(id.index()).copied().unwrap_or(Source::GBuffer) {
+                Source::GBuffer => Val::Field(field(input_regs[id.index()])),
+                Source::Broadcast(k) => Val::Lit(k, None),
+                Source::Linear(q) => {
+                    let d = field(l.reg(inst.ty.width() as u8));
+                    l.push(Command::Eval { d, q }, &[]);
+                    Val::Field(d)
+                }
+            }
         } else {
             l.inst(v)
         };
@@ -399,8 +430,9 @@ impl Lower<'_> {
                         let (ra, rb) = (self.range(a), self.range(b));
                         let prod = ranges::product(ra, rb, a == b);
                         let s = frac(t(a)) + frac(t(b)) - frac(ty);
-                        let (x, y) = if matches!(x, Val::Lit(..)) { (y, x) } else { (x, y) };
-                        let xf = self.field(x, ra);
+                        // A literal multiplies best second (its digits are the adds).
+                        let (x, y, rx) = if matches!(x, Val::Lit(..)) { (y, x, rb) } else { (x, y, ra) };
+                        let xf = self.field(x, rx);
                         if op == BinaryOp::MulWrap {
                             // Only the low bits of the product that reach the result.
                             let d = self.fresh(rv);
@@ -587,7 +619,7 @@ impl Lower<'_> {
         };
         // The quotient's width: what saturation into the type needs, less where the facts
         // bound it.
-        let full = if r.signed { r.width() - 1 } else { r.width() } as u8;
+        let full = (if r.signed { r.width() - 1 } else { r.width() }).max(1) as u8;
         let w = if rb1.lo >= 1 {
             let most = top / rb1.lo;
             if most < (1i128 << full) - 1 {

@@ -90,9 +90,51 @@ fn random_programs(seed: u64, count: usize, memory_bits: impl Fn(&Analyzed) -> u
     swapped
 }
 
+/// `count` random programs from `seed`, ten to a compiled program (`harness::batch`), every
+/// other batch optimized and the others as written (which isolates the backend); one in
+/// four of the library's generators and operators as well as primitives.
+fn batched_random_programs(seed: u64, count: usize) {
+    let mut rng = Rng::new(seed);
+    let mut done = 0;
+    let mut batch_no = 0;
+    while done < count {
+        let n = 10.min(count - done);
+        let programs: Vec<Verified> = (0..n)
+            .map(|i| {
+                let shape = Shape { insts: 8 + ((done + i) % 5) * 8, ..Shape::default() };
+                if (done + i) % 4 == 0 {
+                    random::texture_program(&mut rng, shape)
+                } else {
+                    random::program(&mut rng, shape)
+                }
+            })
+            .collect();
+        let program = harness::batch(&programs);
+        let a =
+            if batch_no % 2 == 0 { Analyzed::optimized(&program) } else { Analyzed::new(program.clone()) };
+        let len = 257;
+        let inputs = random::inputs(&mut rng, program.program(), len);
+        let params = random::params(&mut rng, program.program());
+        agree_on(&program, &a, &checked(208), &params, &inputs, len);
+        done += n;
+        batch_no += 1;
+    }
+}
+
+/// How many random programs each of the two tests below runs (5,000 unless
+/// `PP5_DIFF_PROGRAMS` says otherwise): two tests, so that two cores run at once.
+fn programs_per_test() -> usize {
+    std::env::var("PP5_DIFF_PROGRAMS").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000) / 2
+}
+
 #[test]
-fn random_programs_are_bit_exact() {
-    random_programs(1, 400, |_| 208);
+fn random_programs_are_bit_exact_first_half() {
+    batched_random_programs(0x1997, programs_per_test());
+}
+
+#[test]
+fn random_programs_are_bit_exact_second_half() {
+    batched_random_programs(0x1992, programs_per_test());
 }
 
 #[test]
@@ -214,4 +256,32 @@ fn a_program_too_big_for_memory_is_an_error_naming_its_instruction() {
     let engine = Pp5::compile(&a, &checked(208)).expect("fits in 208 bits");
     let out = engine.run(&[], &[&[], &[]], 0).expect("an empty run");
     assert!(out.columns.iter().all(|c| c.is_empty()));
+}
+
+/// A live set beyond what pixel memory and the backing store hold together (160 values of
+/// 32 bits, all needed at the end) is a diagnostic naming where, in bounded time.
+#[test]
+fn a_live_set_beyond_the_backing_store_is_an_error() {
+    let mut b = tcir::Builder::new("hostile");
+    let (iu, iv) = (b.declare_input("U", Type::DEFAULT), b.declare_input("V", Type::DEFAULT));
+    let (u, v) = (b.input(iu), b.input(iv));
+    let values: Vec<tcir::Value> = (0..160)
+        .map(|k| {
+            let c = b.constant(Type::DEFAULT, (k + 3) << 12);
+            let x = b.binary(tcir::BinaryOp::Mul, u, c);
+            b.binary(tcir::BinaryOp::AddWrap, x, v)
+        })
+        .collect();
+    let mut sum = values[0];
+    for &x in &values[1..] {
+        sum = b.binary(tcir::BinaryOp::Xor, sum, x);
+    }
+    b.output("out", sum);
+    let program = Verified::new(b.finish()).expect("verifies");
+    let started = std::time::Instant::now();
+    match compile(&Analyzed::new(program), &checked(208)) {
+        Err(e @ CompileError::BackingFull { .. }) => assert!(e.at().is_some(), "{e}"),
+        other => panic!("expected BackingFull, got {other:?}"),
+    }
+    assert!(started.elapsed().as_secs() < 10, "took {:?}", started.elapsed());
 }

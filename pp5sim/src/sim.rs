@@ -567,6 +567,17 @@ impl Frame {
         ((y / SIDE) * per_row + x / SIDE, (y % SIDE) * SIDE + x % SIDE)
     }
 
+    /// Backing-store block `block` at screen pixel (x, y).
+    pub fn block(&self, x: usize, y: usize, block: usize) -> u32 {
+        let (r, pe) = self.locate(x, y);
+        self.regions[r].block(pe, block)
+    }
+
+    pub fn set_block(&mut self, x: usize, y: usize, block: usize, v: u32) {
+        let (r, pe) = self.locate(x, y);
+        self.regions[r].set_block(pe, block, v);
+    }
+
     /// A field at screen pixel (x, y).
     pub fn field(&self, x: usize, y: usize, offset: usize, width: usize, signed: bool) -> i64 {
         let (r, pe) = self.locate(x, y);

@@ -1,9 +1,11 @@
 //! The Pixel-Planes 5 backend: every stdlib texture compiles into the machine's 208 bits
 //! of pixel memory (its allocation checked) and runs on pp5sim with the interpreter's bits,
-//! on random inputs written into the G-buffer; also in a pixel memory of 176 bits,
-//! where most swap more.
+//! on random inputs written into the G-buffer and on a flat surface's frame (U and V from
+//! the expression evaluator); also in a pixel memory of 176 bits, where most swap more.
 
+use backend_igc::lower::Source;
 use backend_igc::{Level, Options, Pp5};
+use pp5sim::isa::Qee;
 use tcir::engine::Engine;
 use tcir::random::{self, Rng};
 use tcir::Analyzed;
@@ -132,5 +134,72 @@ fn stdlib_costs_match_their_snapshots() {
             text.push_str(&format!("{tcode:<12} {commands:>5} commands {cycles:>8} cycles\n"));
         }
         insta::assert_snapshot!(format!("igc_costs_{name}"), text);
+    }
+}
+
+/// Where each input of a flat, screen-aligned surface comes from on the machine: U and V
+/// from the expression evaluator where they are exactly linear in the screen position, the
+/// inputs that are one value for the surface broadcast, the rest from the G-buffer.
+fn flat_sources(p: &tcir::Verified, s: &tcasm::driver::render::Surface) -> Vec<Source> {
+    let columns = tcasm::driver::render::surface_inputs(p, s);
+    let w = s.width as i64;
+    let linear = |x: bool| {
+        let a = s.scale / w;
+        let exact = s.scale % w == 0 && a * (w.max(s.height as i64) - 1) + a / 2 <= i32::MAX as i64;
+        let (a32, c) = (a as i32, (a / 2) as i32);
+        exact.then(|| {
+            Source::Linear(if x {
+                Qee { a: a32, c, ..Qee::default() }
+            } else {
+                Qee { b: a32, c, ..Qee::default() }
+            })
+        })
+    };
+    p.inputs
+        .iter()
+        .zip(&columns)
+        .map(|(input, column)| match input.name.as_str() {
+            "U" => linear(true).unwrap_or(Source::GBuffer),
+            "V" => linear(false).unwrap_or(Source::GBuffer),
+            _ if column.iter().all(|&v| v == column[0]) => Source::Broadcast(column[0]),
+            _ => Source::GBuffer,
+        })
+        .collect()
+}
+
+#[test]
+fn stdlib_textures_on_the_flat_surface_frame_are_bit_exact() {
+    for path in tcasm_tests::stdlib_textures() {
+        let name = path.file_name().expect("a file").to_string_lossy().into_owned();
+        let p = tcasm_tests::compile_stdlib(&name);
+        let text = std::fs::read_to_string(&path).expect("readable");
+        let surface = tcasm::driver::gallery::viewed_surface(&text, 256).expect("a view");
+        let sources = flat_sources(&p, &surface);
+        assert!(
+            sources.iter().any(|s| matches!(s, Source::Linear(_))),
+            "{name}: no input from the evaluator"
+        );
+        let analyzed = Analyzed::optimized(&p);
+        let options = Options { check: true, ..Options::default() };
+        let compiled = backend_igc::compile_with(&analyzed, &options, &sources)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let columns = tcasm::driver::render::surface_inputs(&p, &surface);
+        let refs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+        let (w, h) = (surface.width as usize, surface.height as usize);
+        let params = p.default_params();
+        let want = tcir::interp::run(&p, &params, &refs, w * h).expect("the interpreter runs");
+        let got = compiled.run_frame(&params, &refs, w, h);
+        for (k, (g, e)) in got.iter().zip(&want.columns).enumerate() {
+            if let Some(i) = (0..w * h).find(|&i| g[i] != e[i]) {
+                panic!(
+                    "{name}: output {} at pixel ({}, {}): {} where {} was expected",
+                    want.names[k],
+                    i % w,
+                    i / w,
+                    g[i],
+                    e[i]
+                );
+            }
+        }
     }
 }

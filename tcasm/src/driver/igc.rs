@@ -12,7 +12,8 @@ pub struct Args {
     #[command(flatten)]
     pub source: super::Source,
     /// Print the costs instead, one `name: value` line each: cycles of one pass on a
-    /// Renderer, peak pixel-memory and backing-store bits, blocks transferred, commands.
+    /// Renderer, peak pixel-memory and backing-store bits, blocks transferred, registers
+    /// moved within pixel memory, commands.
     #[arg(long)]
     pub stats: bool,
     /// Bits of pixel memory to allocate into (the machine has 208; fewer makes it swap).
@@ -37,8 +38,8 @@ pub fn run(args: &Args) -> Result<()> {
     if args.stats {
         let s = compiled.stats();
         return to_stdout(format_args!(
-            "cycles: {}\npixel_bits: {}\nbacking_bits: {}\ntransfers: {}\ncommands: {}\n",
-            s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.commands
+            "cycles: {}\npixel_bits: {}\nbacking_bits: {}\ntransfers: {}\nmoves: {}\ncommands: {}\n",
+            s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.moves, s.commands
         ));
     }
     to_stdout(format_args!("{}", listing(&analyzed, &files, &compiled)))
