@@ -466,3 +466,55 @@ impl State<'_> {
         Ok(())
     }
 }
+
+/// A lower bound on the blocks any allocation of `code` into `memory_bits` bits transfers:
+/// each input read is loaded once and each output stored once; and where the values that
+/// are defined before a command and needed after it exceed what memory holds beside that
+/// command's own fields, the excess has been stored, a block per 32 bits at least.
+pub fn transfer_lower_bound(code: &VCode, memory_bits: usize) -> usize {
+    let n = code.regs.len();
+    let mut first_def = vec![usize::MAX; n];
+    let mut last_use = vec![0usize; n];
+    let mut used = vec![false; n];
+    for (k, c) in code.cmds.iter().enumerate() {
+        for v in c.defs() {
+            let i = v.reg.0 as usize;
+            first_def[i] = first_def[i].min(k);
+        }
+        for v in c.uses() {
+            let i = v.reg.0 as usize;
+            last_use[i] = k;
+            used[i] = true;
+        }
+    }
+    let mandatory = code.inputs.iter().filter(|(r, _)| used[r.0 as usize]).count() + code.outputs.len();
+    // The bits waiting across each command: registers with first_def < k < last_use, summed
+    // by a difference array.
+    let m = code.cmds.len();
+    let mut delta = vec![0isize; m + 1];
+    for i in 0..n {
+        if first_def[i] != usize::MAX && first_def[i] + 1 < last_use[i] {
+            delta[first_def[i] + 1] += code.regs[i] as isize;
+            delta[last_use[i]] -= code.regs[i] as isize;
+        }
+    }
+    let mut excess = 0;
+    let mut waiting = 0isize;
+    for (k, c) in code.cmds.iter().enumerate() {
+        waiting += delta[k];
+        let (u, d) = regs_of(c);
+        let mut own: Vec<Reg> = u.iter().chain(&d).map(|v| v.reg).collect();
+        own.sort();
+        own.dedup();
+        let own_bits: usize = own.iter().map(|r| code.regs[r.0 as usize] as usize).sum();
+        let own_waiting: isize = own
+            .iter()
+            .map(|r| r.0 as usize)
+            .filter(|&i| first_def[i] < k && last_use[i] > k)
+            .map(|i| code.regs[i] as isize)
+            .sum();
+        let room = memory_bits.min(MEM_BITS).saturating_sub(own_bits);
+        excess = excess.max(((waiting - own_waiting).max(0) as usize).saturating_sub(room).div_ceil(BLOCK));
+    }
+    mandatory + excess
+}

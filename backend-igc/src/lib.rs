@@ -104,6 +104,8 @@ pub struct Stats {
     /// Registers moved within pixel memory to make room (copies, no transfer).
     pub moves: usize,
     pub commands: usize,
+    /// A lower bound on the transfers of any allocation ([`alloc::transfer_lower_bound`]).
+    pub transfers_bound: usize,
 }
 
 /// A program compiled for the machine.
@@ -172,6 +174,7 @@ pub fn compile_with(
         transfers: alloc.transfers,
         moves: alloc.moves,
         commands: alloc.cmds.len(),
+        transfers_bound: alloc::transfer_lower_bound(&code, options.memory_bits),
     };
     Ok(Compiled { script, source, relocs, alloc: stats, analyzed: a.clone() })
 }

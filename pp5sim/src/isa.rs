@@ -1,4 +1,5 @@
-//! The IGC instruction set, at the level of bit operations.
+//! The pixel processors' micro-instruction set, at the level of bit operations: what the
+//! Image Generation Controller (IGC) expands its commands ([`crate::command`]) into.
 //!
 //! Every pixel processor runs each instruction in lock step. The machine state of one
 //! processor is its 208 bits of pixel memory, a carry bit `C`, an enable bit `E`, and 4096

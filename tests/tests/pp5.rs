@@ -203,3 +203,23 @@ fn stdlib_textures_on_the_flat_surface_frame_are_bit_exact() {
         }
     }
 }
+
+/// The whole listing of the two smallest stdlib textures, each command under its IR
+/// instruction and source line.
+#[test]
+fn listings_of_the_smallest_stdlib_textures_match_their_snapshots() {
+    for name in ["checker", "stripes"] {
+        let mut loader = tcasm::expand::FsLoader::default();
+        let c = tcasm::compile(&mut loader, &format!("../stdlib/{name}.tc"));
+        let Some(p) = c.program else { panic!("{name} does not compile:\n{}", c.rendered()) };
+        let analyzed = Analyzed::optimized(&p);
+        let options = Options { check: true, ..Options::default() };
+        let compiled = backend_igc::compile(&analyzed, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let listing = tcasm::driver::igc::listing(&analyzed, &c.files, &compiled).to_string();
+        assert_eq!(pp5sim::command::parse(&listing).expect("the listing parses").to_string(), listing);
+        // Paths from the repository's root, wherever it is.
+        let root = std::fs::canonicalize("..").expect("the repository");
+        let listing = listing.replace(&format!("{}/", root.display()), "").replace("../", "");
+        insta::assert_snapshot!(format!("igc_stdlib_{name}"), listing);
+    }
+}

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// A model of the Pixel-Planes 5 Renderer: run IGC listings on a simulated machine, show
-/// its bit-serial routines and their costs.
+/// A model of the Pixel-Planes 5 Renderer: run micro-instruction listings on a simulated
+/// machine, show its bit-serial routines and their costs.
 #[derive(Parser, Debug)]
 #[command(name = "pp5sim", version, about, long_about = None)]
 struct Cli {

@@ -76,14 +76,14 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 /// The Pixel-Planes 5 backend's figures: cycles of a pass at -O0 and -O2, the -O2
-/// allocation's peaks and traffic, the simulated frame rate at 640×512 on the paper's 20
+/// allocation's peaks and traffic (with a lower bound on any allocation's), the simulated frame rate at 640×512 on the paper's 20
 /// Renderers (one pass each), and the compiler's time (IR to commands, allocation
 /// included) and a parameter patch's (medians).
 #[cfg(feature = "pp5")]
 fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
     use backend_igc::{compile, Level, Options};
     say!(
-        "{:<10} {:>9} {:>9} {:>7} {:>6} {:>8} {:>6} {:>9} {:>9} {:>9}",
+        "{:<10} {:>9} {:>9} {:>7} {:>6} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
         "pp5",
         "O0 cyc",
         "O2 cyc",
@@ -91,6 +91,7 @@ fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
         "pixel",
         "backing",
         "xfers",
+        "bound",
         "fps@20R",
         "igc ms",
         "patch µs"
@@ -110,7 +111,7 @@ fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
         let s = o2.stats();
         let fps = pp5sim::isa::Timing::default().clock_hz as f64 / s.cycles as f64;
         say!(
-            "{:<10} {:>9} {:>9} {:>6.2}x {:>6} {:>8} {:>6} {:>9.0} {:>9.3} {:>9.1}",
+            "{:<10} {:>9} {:>9} {:>6.2}x {:>6} {:>8} {:>6} {:>6} {:>9.0} {:>9.3} {:>9.1}",
             name,
             o0.stats().cycles,
             s.cycles,
@@ -118,6 +119,7 @@ fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
             s.pixel_bits,
             s.backing_bits,
             s.transfers,
+            s.transfers_bound,
             fps,
             build * 1e3,
             patch * 1e6
