@@ -518,3 +518,19 @@ pub fn transfer_lower_bound(code: &VCode, memory_bits: usize) -> usize {
     }
     mandatory + excess
 }
+
+/// The fewest bits of pixel memory in which each command's own fields fit at once, each
+/// rounded up to whole blocks (as loading it may need): below this nothing can allocate.
+pub fn least_memory(code: &VCode) -> usize {
+    code.cmds
+        .iter()
+        .map(|c| {
+            let (u, d) = regs_of(c);
+            let mut regs: Vec<Reg> = u.iter().chain(&d).map(|v| v.reg).collect();
+            regs.sort();
+            regs.dedup();
+            regs.iter().map(|r| (code.regs[r.0 as usize] as usize).div_ceil(BLOCK) * BLOCK).sum::<usize>()
+        })
+        .max()
+        .unwrap_or(BLOCK)
+}

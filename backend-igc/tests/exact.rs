@@ -154,19 +154,7 @@ fn random_programs_are_bit_exact_at_o0() {
 
 /// The least memory in which every command fits alone: then almost every program swaps.
 fn tight(a: &Analyzed) -> usize {
-    let code = lower::lower(a);
-    let most = code
-        .cmds
-        .iter()
-        .map(|c| {
-            let mut regs: Vec<_> = c.uses().iter().chain(&c.defs()).map(|v| v.reg).collect();
-            regs.sort();
-            regs.dedup();
-            regs.iter().map(|r| (code.regs[r.0 as usize] as usize).div_ceil(32) * 32).sum::<usize>()
-        })
-        .max()
-        .unwrap_or(32);
-    most.clamp(64, 208)
+    alloc::least_memory(&lower::lower(a)).clamp(64, 208)
 }
 
 #[test]

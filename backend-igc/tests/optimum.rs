@@ -146,17 +146,7 @@ fn transfers_are_within_ten_percent_of_the_optimum() {
         let a = Analyzed::optimized(&program);
         let code = lower::lower(&a);
         // The least memory in which each command fits alone, or a block more.
-        let most = code
-            .cmds
-            .iter()
-            .map(|c| {
-                let mut regs: Vec<_> = c.uses().iter().chain(&c.defs()).map(|v| v.reg).collect();
-                regs.sort();
-                regs.dedup();
-                regs.iter().map(|r| (code.regs[r.0 as usize] as usize).div_ceil(32) * 32).sum::<usize>()
-            })
-            .max()
-            .unwrap_or(32);
+        let most = alloc::least_memory(&code);
         let memory = (most + 32 * (tried % 2)).clamp(64, 208);
         let Ok(allocation) = alloc::allocate(&code, memory, false) else { continue };
         let (Some(opt), Some(base)) = (optimum(&code, memory), optimum(&code, 1 << 20)) else { continue };

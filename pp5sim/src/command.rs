@@ -83,42 +83,7 @@ impl Operand<Loc> {
     }
 }
 
-/// A comparison.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Cond {
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Eq,
-    Ne,
-}
-
-impl Cond {
-    pub const ALL: [Cond; 6] = [Cond::Lt, Cond::Le, Cond::Gt, Cond::Ge, Cond::Eq, Cond::Ne];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Cond::Lt => "lt",
-            Cond::Le => "le",
-            Cond::Gt => "gt",
-            Cond::Ge => "ge",
-            Cond::Eq => "eq",
-            Cond::Ne => "ne",
-        }
-    }
-
-    pub fn holds(self, a: i128, b: i128) -> bool {
-        match self {
-            Cond::Lt => a < b,
-            Cond::Le => a <= b,
-            Cond::Gt => a > b,
-            Cond::Ge => a >= b,
-            Cond::Eq => a == b,
-            Cond::Ne => a != b,
-        }
-    }
-}
+pub use crate::routines::Cond;
 
 /// A bitwise or arithmetic command of two operands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -708,14 +673,8 @@ impl fmt::Display for Script {
     }
 }
 
-/// A malformed command listing, with its 1-based line and column.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{line}:{col}: {message}")]
-pub struct ParseError {
-    pub line: usize,
-    pub col: usize,
-    pub message: String,
-}
+/// A malformed command listing: the same error as a malformed micro-instruction listing.
+pub use crate::isa::ParseError;
 
 struct Words<'a> {
     text: &'a str,

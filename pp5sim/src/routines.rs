@@ -65,8 +65,9 @@ pub enum Sign {
     Signed,
 }
 
-/// A comparison that [`Asm::compare`] folds into the enable bit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A comparison: what [`Asm::compare`] folds into the enable bit, and what a comparison
+/// command ([`crate::command::Command::Cmp`]) writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Cond {
     Lt,
     Le,
@@ -74,6 +75,32 @@ pub enum Cond {
     Ge,
     Eq,
     Ne,
+}
+
+impl Cond {
+    pub const ALL: [Cond; 6] = [Cond::Lt, Cond::Le, Cond::Gt, Cond::Ge, Cond::Eq, Cond::Ne];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Cond::Lt => "lt",
+            Cond::Le => "le",
+            Cond::Gt => "gt",
+            Cond::Ge => "ge",
+            Cond::Eq => "eq",
+            Cond::Ne => "ne",
+        }
+    }
+
+    pub fn holds(self, a: i128, b: i128) -> bool {
+        match self {
+            Cond::Lt => a < b,
+            Cond::Le => a <= b,
+            Cond::Gt => a > b,
+            Cond::Ge => a >= b,
+            Cond::Eq => a == b,
+            Cond::Ne => a != b,
+        }
+    }
 }
 
 /// An instruction sequence being built.
