@@ -250,17 +250,19 @@ impl Compiled {
             .map(|(k, o)| {
                 let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
                 (0..width * height)
-                    .map(|i| {
-                        let w = frame.block(i % width, i / width, p.inputs.len() + k);
-                        if signed {
-                            w as i32 as i64
-                        } else {
-                            w as i64
-                        }
-                    })
+                    .map(|i| raw(frame.block(i % width, i / width, p.inputs.len() + k), signed))
                     .collect()
             })
             .collect()
+    }
+}
+
+/// The canonical raw value in a G-buffer block.
+fn raw(block: u32, signed: bool) -> i64 {
+    if signed {
+        block as i32 as i64
+    } else {
+        block as i64
     }
 }
 
@@ -312,14 +314,7 @@ impl Engine for Pp5 {
             for (k, (column, o)) in columns.iter_mut().zip(&p.outputs).enumerate() {
                 let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
                 let block = inputs.len() + k;
-                column.extend((0..n).map(|pe| {
-                    let w = r.block(pe, block);
-                    if signed {
-                        w as i32 as i64
-                    } else {
-                        w as i64
-                    }
-                }));
+                column.extend((0..n).map(|pe| raw(r.block(pe, block), signed)));
             }
             start += n;
         }

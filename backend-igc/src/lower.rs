@@ -524,6 +524,16 @@ impl Lower<'_> {
         }
     }
 
+    /// `c ? −x : x` in a new field of range `r`, `c` one bit.
+    fn negated_where(&mut self, c: V, x: V, r: Range) -> V {
+        let neg = self.fresh(r);
+        self.bin(BinOp::Sub, neg, Val::Lit(0, None), Val::Field(x));
+        let d = self.fresh(r);
+        let cmd = Command::Mux { d, c: Operand::Field(c), a: Operand::Field(neg), b: Operand::Field(x) };
+        self.push(cmd, &[]);
+        d
+    }
+
     /// `floor(sqrt(a · 2^(2 Fr − Fa)))`, zero for `a <= 0`, saturated.
     fn sqrt(&mut self, x: Val, ra: Range, ta: Type, tr: Type) -> Val {
         let r = fixed(tr);
@@ -573,26 +583,8 @@ impl Lower<'_> {
         let ra = if xf.signed { ra } else { Range::new(ra.lo.max(0), ra.hi) };
         let (a1, ra1, b1) = if rb.lo < 0 {
             let ra1 = Range::new(ra.lo.min(-ra.hi), ra.hi.max(-ra.lo));
-            let neg = self.fresh(ra1);
-            self.bin(BinOp::Sub, neg, Val::Lit(0, None), Val::Field(xf));
-            let a1 = self.fresh(ra1);
-            let cmd = Command::Mux {
-                d: a1,
-                c: Operand::Field(yf.sign()),
-                a: Operand::Field(neg),
-                b: Operand::Field(xf),
-            };
-            self.push(cmd, &[]);
-            let nb = self.fresh(mag(rb));
-            self.bin(BinOp::Sub, nb, Val::Lit(0, None), Val::Field(yf));
-            let b1 = self.fresh(mag(rb));
-            let cmd = Command::Mux {
-                d: b1,
-                c: Operand::Field(yf.sign()),
-                a: Operand::Field(nb),
-                b: Operand::Field(yf),
-            };
-            self.push(cmd, &[]);
+            let a1 = self.negated_where(yf.sign(), xf, ra1);
+            let b1 = self.negated_where(yf.sign(), yf, mag(rb));
             (a1, ra1, b1)
         } else {
             (xf, ra, yf)

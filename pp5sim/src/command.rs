@@ -785,19 +785,19 @@ pub fn parse(text: &str) -> Result<Script, ParseError> {
             continue;
         }
         let (at, name) = w.next();
-        let command = if let Some(op) = BinOp::ALL.into_iter().find(|o| o.name() == name) {
+        // `d, a, b`: the form of the arithmetic commands and the comparisons.
+        let three = |w: &mut Words| -> Result<(Loc, Operand, Operand), ParseError> {
             let d = w.loc()?;
             w.comma()?;
             let a = w.operand()?;
             w.comma()?;
-            let b = w.operand()?;
+            Ok((d, a, w.operand()?))
+        };
+        let command = if let Some(op) = BinOp::ALL.into_iter().find(|o| o.name() == name) {
+            let (d, a, b) = three(&mut w)?;
             Command::Bin { op, d, a, b }
         } else if let Some(cond) = Cond::ALL.into_iter().find(|c| c.name() == name) {
-            let d = w.loc()?;
-            w.comma()?;
-            let a = w.operand()?;
-            w.comma()?;
-            let b = w.operand()?;
+            let (d, a, b) = three(&mut w)?;
             Command::Cmp { cond, d, a, b }
         } else {
             match name {

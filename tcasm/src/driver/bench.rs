@@ -108,14 +108,14 @@ fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
         let build = median_secs(args.runs, || compile(&analyzed, &fast).is_ok());
         let params = program.default_params();
         let patch = median_secs(args.runs.max(25), || o2.patch(&params));
-        let s = o2.stats();
+        let (s, o0) = (o2.stats(), o0.stats());
         let fps = pp5sim::isa::Timing::default().clock_hz as f64 / s.cycles as f64;
         say!(
             "{:<10} {:>9} {:>9} {:>6.2}x {:>6} {:>8} {:>6} {:>6} {:>9.0} {:>9.3} {:>9.1}",
             name,
-            o0.stats().cycles,
+            o0.cycles,
             s.cycles,
-            o0.stats().cycles as f64 / s.cycles as f64,
+            o0.cycles as f64 / s.cycles as f64,
             s.pixel_bits,
             s.backing_bits,
             s.transfers,
