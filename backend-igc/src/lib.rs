@@ -186,6 +186,31 @@ impl Compiled {
         Stats { cycles: pp5sim::sim::cycles(&self.expand(), &Timing::default()), ..self.alloc }
     }
 
+    /// The cycles of one pass spent by each command of `script`, in order: its own
+    /// micro-instructions and the stalls it waits on (a read of a field a transfer is still
+    /// filling). They sum to [`Stats::cycles`]; the last command also carries the wait for
+    /// the last transfer to finish.
+    pub fn cycles_by_command(&self) -> Vec<u64> {
+        let timing = Timing::default();
+        let mut clock = pp5sim::sim::Clock::new(&timing);
+        let mut out = Vec::with_capacity(self.source.len());
+        let mut one = pp5sim::isa::Listing::default();
+        let mut before = 0;
+        for c in self.script.commands() {
+            one.lines.clear();
+            c.expand(&mut one);
+            for i in one.instrs() {
+                clock.issue(i);
+            }
+            out.push(clock.now() - before);
+            before = clock.now();
+        }
+        if let Some(last) = out.last_mut() {
+            *last += clock.total() - clock.now();
+        }
+        out
+    }
+
     /// Writes the literals that depend on parameters for these parameter values.
     pub fn patch(&mut self, params: &[i64]) {
         let uniform = lower::uniforms(&self.analyzed, params);

@@ -241,11 +241,33 @@ impl Program {
 /// go on, but a second transfer waits for the port, and an instruction that touches the
 /// pixel-memory bits of a transfer still in flight waits for it to finish.
 pub fn cycles(listing: &Listing, timing: &Timing) -> u64 {
-    let mut now = 0u64;
-    let mut port_free = 0u64;
-    // The memory bits of the transfer in flight and when it completes.
-    let mut in_flight: Option<(usize, u64)> = None;
+    let mut clock = Clock::new(timing);
     for i in listing.instrs() {
+        clock.issue(i);
+    }
+    clock.total()
+}
+
+/// The machine's time as instructions issue, for [`cycles`] and for tools that attribute
+/// cycles to the commands that spend them (the stalls to the instruction that waits).
+#[derive(Clone, Debug)]
+pub struct Clock<'t> {
+    timing: &'t Timing,
+    /// The cycle the next instruction issues at.
+    now: u64,
+    port_free: u64,
+    /// The memory bits of the transfer in flight and when it completes.
+    in_flight: Option<(usize, u64)>,
+}
+
+impl<'t> Clock<'t> {
+    pub fn new(timing: &'t Timing) -> Clock<'t> {
+        Clock { timing, now: 0, port_free: 0, in_flight: None }
+    }
+
+    /// Issues `i`, waiting first where it must.
+    pub fn issue(&mut self, i: &Instr) {
+        let in_flight = self.in_flight;
         let touches = |bit: usize| matches!(in_flight, Some((m, _)) if (m..m + BS_BLOCK_BITS).contains(&bit));
         match *i {
             Instr::Alu { dst, a, b, .. } => {
@@ -259,21 +281,30 @@ pub fn cycles(listing: &Listing, timing: &Timing) -> u64 {
                     }
                 }
                 if bits.iter().any(|&bit| touches(bit)) {
-                    now = now.max(in_flight.map(|(_, done)| done).unwrap_or(0));
-                    in_flight = None;
+                    self.now = self.now.max(in_flight.map(|(_, done)| done).unwrap_or(0));
+                    self.in_flight = None;
                 }
             }
             Instr::Store { mem, .. } | Instr::Load { mem, .. } => {
-                now = now.max(port_free);
-                let done = now + timing.bs_block;
-                port_free = done;
-                in_flight = Some((mem as usize, done));
+                self.now = self.now.max(self.port_free);
+                let done = self.now + self.timing.bs_block;
+                self.port_free = done;
+                self.in_flight = Some((mem as usize, done));
             }
             Instr::Qee(_) => {}
         }
-        now += i.issue_cycles(timing);
+        self.now += i.issue_cycles(self.timing);
     }
-    now.max(port_free)
+
+    /// The cycle the next instruction would issue at.
+    pub fn now(&self) -> u64 {
+        self.now
+    }
+
+    /// The cycles until everything issued so far has finished, transfers included.
+    pub fn total(&self) -> u64 {
+        self.now.max(self.port_free)
+    }
 }
 
 /// One strip's processors: its planes (pixel memory and the extra planes), carry, backing
