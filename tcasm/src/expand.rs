@@ -44,14 +44,22 @@ pub struct FsLoader {
     pub search: Vec<PathBuf>,
 }
 
-impl Loader for FsLoader {
-    fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
+impl FsLoader {
+    /// Where `name`, included from `from`, may be, in the order they are tried.
+    pub fn candidates(&self, from: Option<&str>, name: &str) -> Vec<PathBuf> {
         let mut candidates = Vec::new();
         match from.and_then(|f| Path::new(f).parent()) {
             Some(dir) => candidates.push(dir.join(name)),
             None => candidates.push(PathBuf::from(name)),
         }
         candidates.extend(self.search.iter().map(|d| d.join(name)));
+        candidates
+    }
+}
+
+impl Loader for FsLoader {
+    fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
+        let candidates = self.candidates(from, name);
         // The first candidate's error is the one to report: it is where the file belongs.
         let mut first_error = None;
         for path in candidates {
@@ -183,6 +191,12 @@ pub struct Expander<'l> {
     keys: HashMap<FileId, String>,
     pub items: Vec<Item>,
     expansions: usize,
+    /// Each file's statements as parsed, in the order the files were read: what an editor's
+    /// index walks.
+    pub parsed: Vec<(FileId, Vec<Stmt>)>,
+    /// Each `include` line's path (its file and the string's span) and the file it names,
+    /// where it was found: read there, or earlier (include once).
+    pub includes: Vec<(Loc, Option<FileId>)>,
 }
 
 impl std::fmt::Debug for Expander<'_> {
@@ -224,6 +238,8 @@ impl<'l> Expander<'l> {
             keys: HashMap::new(),
             items: Vec::new(),
             expansions: 0,
+            parsed: Vec::new(),
+            includes: Vec::new(),
         }
     }
 
@@ -286,6 +302,7 @@ impl<'l> Expander<'l> {
         self.included.insert(key.clone());
         self.stack.push(key);
         let stmts = self.parse(id, &text);
+        self.parsed.push((id, stmts.clone()));
         self.top_level(id, stmts);
         self.stack.pop();
         id
@@ -582,9 +599,10 @@ impl<'l> Expander<'l> {
         };
         let path_loc = Loc::new(file, path.span.clone());
         let from = self.keys.get(&file).cloned();
-        match self.loader.load(from.as_deref(), &path.node) {
+        let found = match self.loader.load(from.as_deref(), &path.node) {
             Err(e) => {
                 self.diags.error(&path_loc, e.to_string(), "included here");
+                None
             }
             Ok(f) if self.stack.contains(&f.key) => {
                 self.diags.error(
@@ -592,12 +610,17 @@ impl<'l> Expander<'l> {
                     format!("`{}` includes itself", path.node),
                     "this include is a cycle",
                 );
+                self.file_of(&f.key)
             }
-            Ok(f) if self.included.contains(&f.key) => {}
-            Ok(f) => {
-                self.file(f.key, f.shown, f.text);
-            }
-        }
+            Ok(f) if self.included.contains(&f.key) => self.file_of(&f.key),
+            Ok(f) => Some(self.file(f.key, f.shown, f.text)),
+        };
+        self.includes.push((path_loc, found));
+    }
+
+    /// The file already read under `key`.
+    fn file_of(&self, key: &str) -> Option<FileId> {
+        self.keys.iter().find(|(_, k)| k.as_str() == key).map(|(&id, _)| id)
     }
 
     /// The uniform name of an anonymous literal: its position in the source.
@@ -871,7 +894,7 @@ fn expected_text(expected: &[String]) -> String {
 }
 
 /// Levenshtein distance, for "did you mean".
-fn edit_distance(a: &str, b: &str) -> usize {
+pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
     let mut row: Vec<usize> = (0..=b.len()).collect();
     for (i, ca) in a.chars().enumerate() {

@@ -13,6 +13,7 @@ pub mod ast;
 pub mod diag;
 pub mod driver;
 pub mod expand;
+pub mod ide;
 pub mod lexer;
 pub mod lower;
 pub mod registers;
@@ -35,6 +36,12 @@ pub struct Compilation {
     pub files: Files,
     pub diagnostics: Vec<Diagnostic<FileId>>,
     pub program: Option<tcir::Verified>,
+    /// Every register write lowering made, in program order (also where there were
+    /// errors: up to them), keyed to the values of `program`.
+    pub writes: Vec<lower::Write>,
+    /// Each file's statements and each include's target, for an editor's index.
+    pub parsed: Vec<(FileId, Vec<ast::Stmt>)>,
+    pub includes: Vec<(diag::Loc, Option<FileId>)>,
 }
 
 impl Compilation {
@@ -64,23 +71,26 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
     } else {
         format!("t{name}")
     };
-    let program = match file {
+    let (program, writes) = match file {
         Some(_) => {
             let items = std::mem::take(&mut ex.items);
             let had_errors = ex.diags.has_errors();
             let names: Vec<String> =
                 (0..).map_while(|id| codespan_reporting::files::Files::name(&ex.files, id).ok()).collect();
-            let program = lower::lower(&items, &name, &names, &mut ex.diags);
-            if had_errors {
-                None
-            } else {
-                program
-            }
+            let (program, writes) = lower::lower(&items, &name, &names, &mut ex.diags);
+            (if had_errors { None } else { program }, writes)
         }
-        None => None,
+        None => (None, Vec::new()),
     };
     ex.diags.sort();
-    Compilation { files: ex.files, diagnostics: ex.diags.list, program }
+    Compilation {
+        files: ex.files,
+        diagnostics: ex.diags.list,
+        program,
+        writes,
+        parsed: ex.parsed,
+        includes: ex.includes,
+    }
 }
 
 /// Assembles source text held in memory, named `name` in diagnostics; includes resolve

@@ -34,6 +34,21 @@ struct Lowerer<'d> {
     /// nothing reads (often a misspelt output register).
     read: HashSet<String>,
     scratch: Vec<(String, Loc, Expansion)>,
+    writes: Vec<Write>,
+}
+
+/// A register write, for an editor's hovers and inlay hints: which value of the program a
+/// T-code leaves in a register.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Write {
+    pub register: String,
+    /// The destination operand as written (at the macro call, for a macro's parameter).
+    pub at: Loc,
+    /// The statement: in a macro's body where a macro call produced it.
+    pub item: Loc,
+    /// The macro calls the statement was expanded from, outermost first.
+    pub expansion: Expansion,
+    pub value: Value,
 }
 
 const TY: Type = Type::DEFAULT;
@@ -160,6 +175,13 @@ impl Lowerer<'_> {
         } else if !self.regs.contains_key(&name) {
             self.scratch.push((name.clone(), op.loc.clone(), item.expansion.clone()));
         }
+        self.writes.push(Write {
+            register: name.clone(),
+            at: op.loc.clone(),
+            item: item.loc.clone(),
+            expansion: item.expansion.clone(),
+            value,
+        });
         self.regs.insert(name, value);
     }
 
@@ -502,9 +524,14 @@ fn cmp_op(name: &str) -> Option<CmpOp> {
     }
 }
 
-/// Lowers expanded items to a verified program named `name`. Returns `None` where any
-/// diagnostic was reported.
-pub fn lower(items: &[Item], name: &str, files: &[String], diags: &mut Diags) -> Option<Verified> {
+/// Lowers expanded items to a verified program named `name`, with the register writes it
+/// makes. The program is `None` where any error was reported.
+pub fn lower(
+    items: &[Item],
+    name: &str,
+    files: &[String],
+    diags: &mut Diags,
+) -> (Option<Verified>, Vec<Write>) {
     let mut l = Lowerer {
         b: Builder::new(name),
         diags,
@@ -515,6 +542,7 @@ pub fn lower(items: &[Item], name: &str, files: &[String], diags: &mut Diags) ->
         written: HashSet::new(),
         read: HashSet::new(),
         scratch: Vec::new(),
+        writes: Vec::new(),
     };
     for item in items {
         let before = l.b.program.insts.len();
@@ -558,12 +586,13 @@ pub fn lower(items: &[Item], name: &str, files: &[String], diags: &mut Diags) ->
         let d = l.diags.error(&file_start(file), "the program writes no output register", "nothing to shade");
         d.notes.push("write D_Red, D_Green, D_Blue, Opacity or another output register".to_string());
     }
+    let writes = std::mem::take(&mut l.writes);
     if l.diags.has_errors() {
-        return None;
+        return (None, writes);
     }
     let mut program = l.b.finish();
     program.debug.files = files.to_vec();
-    match Verified::new(program) {
+    let program = match Verified::new(program) {
         Ok(p) => Some(p),
         Err(errors) => {
             let list: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
@@ -574,5 +603,6 @@ pub fn lower(items: &[Item], name: &str, files: &[String], diags: &mut Diags) ->
             );
             None
         }
-    }
+    };
+    (program, writes)
 }

@@ -52,6 +52,10 @@ enum Command {
     Difftest(driver::difftest::Args),
     /// List the built-in T-codes.
     Ops,
+    /// Run the language server on standard input and output, for editors
+    /// (docs/editors.md): diagnostics, hovers, completion, definitions, references,
+    /// symbols, highlighting, formatting, quick fixes and inlay hints.
+    Lsp(driver::lsp::Args),
 }
 
 fn run(command: Command) -> driver::Result<()> {
@@ -69,6 +73,7 @@ fn run(command: Command) -> driver::Result<()> {
         #[cfg(feature = "pp5")]
         Command::Igc(args) => driver::igc::run(&args),
         Command::Ops => driver::ops(),
+        Command::Lsp(args) => driver::lsp::run(&args),
         Command::Difftest(args) => {
             if driver::difftest::run(&args)? {
                 Ok(())

@@ -11,6 +11,7 @@ pub mod gallery;
 #[cfg(feature = "pp5")]
 pub mod igc;
 pub mod ir;
+pub mod lsp;
 pub mod render;
 #[cfg(feature = "wgsl")]
 pub mod wgsl;
