@@ -271,16 +271,15 @@ impl<'t> Clock<'t> {
         let touches = |bit: usize| matches!(in_flight, Some((m, _)) if (m..m + BS_BLOCK_BITS).contains(&bit));
         match *i {
             Instr::Alu { dst, a, b, .. } => {
-                let mut bits = vec![];
-                if let Dst::Mem(m) = dst {
-                    bits.push(m as usize);
-                }
-                for s in [a, b] {
-                    if let Src::Mem(m) = s {
-                        bits.push(m as usize);
-                    }
-                }
-                if bits.iter().any(|&bit| touches(bit)) {
+                let d = match dst {
+                    Dst::Mem(m) => Some(m as usize),
+                    _ => None,
+                };
+                let src = |s: Src| match s {
+                    Src::Mem(m) => Some(m as usize),
+                    _ => None,
+                };
+                if in_flight.is_some() && [d, src(a), src(b)].into_iter().flatten().any(touches) {
                     self.now = self.now.max(in_flight.map(|(_, done)| done).unwrap_or(0));
                     self.in_flight = None;
                 }

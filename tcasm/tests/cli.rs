@@ -344,3 +344,59 @@ fn difftest_runs_random_programs_and_sums_up() {
         "{summary}"
     );
 }
+
+#[test]
+fn diagnostics_into_a_pipe_have_no_colour_unless_asked() {
+    let piped = tcasm(&["check", "tests/errors/many_errors.tc"]);
+    assert!(!piped.stderr.is_empty());
+    assert!(!piped.stderr.contains(&0x1b), "escape codes in a pipe: {}", text(&piped.stderr));
+    let always = tcasm(&["check", "--color", "always", "tests/errors/many_errors.tc"]);
+    assert!(always.stderr.contains(&0x1b));
+    let never = tcasm(&["--color=never", "check", "tests/errors/many_errors.tc"]);
+    assert_eq!(never.stderr, piped.stderr);
+    let out = Command::new(env!("CARGO_BIN_EXE_tcasm"))
+        .args(["check", "tests/errors/many_errors.tc"])
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("tcasm runs");
+    assert_eq!(out.stderr, piped.stderr);
+}
+
+/// Every file of the error corpus, as JSON lines: one object per diagnostic the text
+/// format shows, each at the place the text shows.
+#[test]
+fn json_diagnostics_on_the_error_corpus() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/errors");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.retain(|p| p.extension().is_some_and(|e| e == "tc"));
+    files.sort();
+    assert!(files.len() >= 30);
+    for f in files {
+        let name = format!("tests/errors/{}", f.file_name().unwrap().to_string_lossy());
+        let human = text(&tcasm(&["check", &name]).stderr);
+        let out = tcasm(&["check", "--message-format", "json", &name]);
+        assert_eq!(out.status.code(), Some(1), "{name}");
+        let lines: Vec<serde_json::Value> = text(&out.stderr)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{name}: {e}: {l}")))
+            .collect();
+        let headers = human.lines().filter(|l| l.starts_with("error") || l.starts_with("warning")).count();
+        assert_eq!(lines.len(), headers, "{name}: {human}");
+        assert!(lines.iter().any(|d| d["severity"] == "error"), "{name}");
+        for d in &lines {
+            for key in
+                ["file", "line", "column", "end_line", "end_column", "message", "labels", "notes", "rendered"]
+            {
+                assert!(d.get(key).is_some(), "{name}: no `{key}` in {d}");
+            }
+            assert!(human.contains(d["message"].as_str().unwrap()), "{name}");
+            if let (Some(file), Some(line), Some(col)) =
+                (d["file"].as_str(), d["line"].as_u64(), d["column"].as_u64())
+            {
+                assert!(human.contains(&format!("{file}:{line}:{col}")), "{name}: {d}");
+                assert!(d["labels"].as_array().unwrap().iter().any(|l| l["primary"] == true));
+            }
+        }
+    }
+}

@@ -559,3 +559,24 @@ fn random_edit_sequences() {
     client.sender.send(Message::Notification(Notification::new("exit".into(), Value::Null))).unwrap();
     thread.join().expect("the server thread").expect("the server ends cleanly");
 }
+
+/// The end-to-end tests through pytest-lsp (`tests/client/test_lsp.py`), a client that is
+/// not ours, against this build's binary. They need Python with pytest-lsp
+/// (`python3 -m pip install pytest-lsp`; CI installs it).
+#[test]
+fn pytest_lsp_client() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new("python3")
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/client"])
+        .current_dir(dir)
+        .env("TCASM", env!("CARGO_BIN_EXE_tcasm"))
+        .output()
+        .expect("python3 runs (the end-to-end tests need Python 3 with pytest-lsp)");
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        !text.contains("No module named pytest") && !text.contains("No module named 'pytest_lsp'"),
+        "pytest-lsp is not installed: `python3 -m pip install pytest-lsp`\n{text}"
+    );
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains(" passed"), "{text}");
+}

@@ -23,6 +23,12 @@ fn stdlib_textures_are_bit_exact_on_pp5sim() {
         let half = Pp5::compile(&analyzed, &Options { memory_bits: 176, check: true, ..Options::default() })
             .unwrap_or_else(|e| panic!("{name} in 176 bits: {e}"));
         let (more, less) = (half.compiled().stats().transfers, full.compiled().stats().transfers);
+        // What an editor shows per line adds up to the pass's cycles.
+        for c in [full.compiled(), half.compiled()] {
+            let by_command = c.cycles_by_command();
+            assert_eq!(by_command.len(), c.source.len(), "{name}");
+            assert_eq!(by_command.iter().sum::<u64>(), c.stats().cycles, "{name}");
+        }
         swapped_more += (more > less) as usize;
         for (seed, len) in [(1u64, 1usize), (2, 16 * 1024 + 5)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);

@@ -3,6 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use tcasm::diag::{Color, MessageFormat, Output};
 use tcasm::driver::{self, Error};
 
 /// The T-code toolchain: assemble, inspect and render procedural textures.
@@ -12,6 +13,14 @@ use tcasm::driver::{self, Error};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// When to colour diagnostics: `auto` colours them on a terminal unless `NO_COLOR` is
+    /// set.
+    #[arg(long, global = true, value_enum, default_value_t = Color::Auto, value_name = "WHEN")]
+    color: Color,
+    /// How to write diagnostics: `human`, or `json` (one object a line on standard error:
+    /// file, line, column, severity, message, labels, notes).
+    #[arg(long, global = true, value_enum, default_value_t = MessageFormat::Human, value_name = "FORMAT")]
+    message_format: MessageFormat,
 }
 
 #[derive(Subcommand, Debug)]
@@ -92,7 +101,9 @@ fn run(command: Command) -> driver::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse().command) {
+    let cli = Cli::parse();
+    tcasm::diag::set_output(Output { color: cli.color, format: cli.message_format });
+    match run(cli.command) {
         Ok(()) | Err(Error::ClosedPipe) => ExitCode::SUCCESS,
         // Its diagnostics are on standard error already.
         Err(Error::Diagnosed | Error::Diverged) => ExitCode::FAILURE,

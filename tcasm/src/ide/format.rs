@@ -132,6 +132,38 @@ mod tests {
         assert_eq!(format("include \"a b.tc\"  # c\n"), "include \"a b.tc\"  # c\n");
     }
 
+    /// The stdlib is the canonical layout, but for the checkerboard, which is written as
+    /// the original T-code listing was; formatting it keeps its program.
+    #[test]
+    fn the_stdlib_is_canonical() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
+        let files: Vec<(String, String)> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| {
+                let path = e.unwrap().path();
+                (
+                    path.file_name().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read_to_string(&path).unwrap(),
+                )
+            })
+            .collect();
+        let others: Vec<(&str, &str)> =
+            files.iter().filter(|(n, _)| n == "macros.tc").map(|(n, t)| (n.as_str(), t.as_str())).collect();
+        for (name, text) in &files {
+            let (name, text) = (name.clone(), text.clone());
+            let formatted = format(&text);
+            if name == "checker.tc" {
+                assert_ne!(formatted, text);
+                assert_eq!(format(&formatted), formatted);
+                let before = crate::compile_str(&name, &text, &others).program.expect("compiles");
+                let after = crate::compile_str(&name, &formatted, &others).program.expect("compiles");
+                assert_eq!(before.program().insts, after.program().insts);
+            } else {
+                assert_eq!(formatted, text, "{name} is not laid out canonically");
+            }
+        }
+    }
+
     #[test]
     fn formatting_twice_changes_nothing() {
         let text = "macro   ramp t;r0,g0\n lerp D_Red,t;r0,g0    # x\nendmacro\n\n\nset A;1";

@@ -643,6 +643,32 @@ fn closest(word: &str, candidates: &[String]) -> Option<String> {
 mod tests {
     use super::*;
 
+    /// The editors' TextMate grammar names every T-code and machine register.
+    #[test]
+    fn the_textmate_grammar_knows_every_name() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("editors/tcode.tmLanguage.json");
+        let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let repo = &g["repository"];
+        let words = |pattern: &str| -> Vec<String> {
+            let inner = pattern.split_once('(').map_or("", |(_, r)| r).split(')').next().unwrap_or("");
+            inner.split('|').map(str::to_string).collect()
+        };
+        let tcodes: Vec<String> =
+            [repo["tcode"]["match"].as_str().unwrap(), repo["conditional"]["match"].as_str().unwrap()]
+                .iter()
+                .flat_map(|p| words(p))
+                .collect();
+        for t in tcodes::TCODES {
+            assert!(tcodes.contains(&t.name.to_string()), "the grammar lacks `{}`", t.name);
+        }
+        assert_eq!(tcodes.len(), tcodes::TCODES.len());
+        let regs = repo["register"]["patterns"].as_array().unwrap();
+        let inputs = words(regs[0]["match"].as_str().unwrap());
+        let outputs = words(regs[1]["match"].as_str().unwrap());
+        assert_eq!(inputs, registers::INPUTS.iter().map(|r| r.name.to_string()).collect::<Vec<_>>());
+        assert_eq!(outputs, registers::OUTPUTS.iter().map(|r| r.name.to_string()).collect::<Vec<_>>());
+    }
+
     #[test]
     fn bits_of_ranges() {
         assert_eq!(range_bits(Range::new(0, 0)), 1);

@@ -7,9 +7,9 @@
 //! unsaved texts before the files on disk. A request that would panic answers an error and
 //! the server goes on.
 
-mod convert;
+pub mod convert;
 #[cfg(feature = "pp5")]
-mod cost;
+pub mod cost;
 pub mod text;
 
 use crate::expand::{FsLoader, LoadError, Loaded, Loader};
