@@ -326,6 +326,10 @@ fn diverge_reports_agreement_and_wants_two_engines() {
     let out = tcasm(&["diverge", "stdlib/checker.tc", "--size", "32"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("interp and native agree on every value"), "{}", text(&out.stdout));
+    // Pixel-Planes 5 takes every value of a large texture, a few columns at a time.
+    let out = tcasm(&["diverge", "stdlib/brick.tc", "--engines", "interp,pp5", "--size", "8"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("interp and pp5 agree on every value"), "{}", text(&out.stdout));
     let out = tcasm(&["diverge", "stdlib/checker.tc", "--engines", "interp"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("name two engines"), "{}", text(&out.stderr));

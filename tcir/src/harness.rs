@@ -78,7 +78,9 @@ pub struct Divergence {
 /// Runs `program` with every value exposed on two engines (built by `build_a` and
 /// `build_b` from the exposed program) and returns the first value that differs, at its
 /// first pixel. Values are compared in program order, so the result is where the engines
-/// part, not where the difference shows.
+/// part, not where the difference shows. An engine that takes at most so many outputs
+/// (Pixel-Planes 5's backing store holds 128 columns) is given the values `max_outputs` at
+/// a time, in order.
 pub fn first_divergence<E: std::fmt::Debug>(
     program: &Verified,
     build_a: Build<'_, E>,
@@ -86,18 +88,21 @@ pub fn first_divergence<E: std::fmt::Debug>(
     params: &[i64],
     inputs: &[&[i64]],
     len: usize,
+    max_outputs: usize,
 ) -> Result<Option<Divergence>, DivergeError<E>> {
     let all: Vec<Value> = (0..program.insts.len() as u32).map(Value).collect();
-    let exposed = expose(program, &all);
-    let a = build_a(&exposed).map_err(DivergeError::Build)?;
-    let b = build_b(&exposed).map_err(DivergeError::Build)?;
-    let ra = a.run(params, inputs, len).map_err(DivergeError::Run)?;
-    let rb = b.run(params, inputs, len).map_err(DivergeError::Run)?;
-    for &v in &all {
-        let name = v.to_string();
-        let (Some(ca), Some(cb)) = (ra.get(&name), rb.get(&name)) else { continue };
-        if let Some(pixel) = (0..len).find(|&p| ca[p] != cb[p]) {
-            return Ok(Some(Divergence { value: v, pixel, a: ca[pixel], b: cb[pixel] }));
+    for chunk in all.chunks(max_outputs.max(1)) {
+        let exposed = expose(program, chunk);
+        let a = build_a(&exposed).map_err(DivergeError::Build)?;
+        let b = build_b(&exposed).map_err(DivergeError::Build)?;
+        let ra = a.run(params, inputs, len).map_err(DivergeError::Run)?;
+        let rb = b.run(params, inputs, len).map_err(DivergeError::Run)?;
+        for &v in chunk {
+            let name = v.to_string();
+            let (Some(ca), Some(cb)) = (ra.get(&name), rb.get(&name)) else { continue };
+            if let Some(pixel) = (0..len).find(|&p| ca[p] != cb[p]) {
+                return Ok(Some(Divergence { value: v, pixel, a: ca[pixel], b: cb[pixel] }));
+            }
         }
     }
     Ok(None)
@@ -132,6 +137,53 @@ impl Case {
     /// The columns as the engines take them.
     pub fn columns(&self) -> Vec<&[i64]> {
         self.inputs.iter().map(|c| c.as_slice()).collect()
+    }
+
+    /// The case as a regression file: the program's IR text after comment lines giving
+    /// the raw parameter values (`; params 1 -2`) and each input's column
+    /// (`; input U 0 65536`). [`Case::parse`] reads it back.
+    pub fn to_text(&self) -> String {
+        let list = |v: &[i64]| v.iter().map(|x| format!(" {x}")).collect::<String>();
+        let mut out = format!("; params{}\n", list(&self.params));
+        for (input, col) in self.program.inputs.iter().zip(&self.inputs) {
+            out += &format!("; input {}{}\n", input.name, list(col));
+        }
+        out + &self.program.to_string()
+    }
+
+    /// Reads a case written by [`Case::to_text`]. A file without `; params` or `; input`
+    /// lines gets the default parameters and one pixel of zeros.
+    pub fn parse(text: &str) -> Result<Case, String> {
+        let program = Verified::new(crate::text::parse(text).map_err(|e| e.to_string())?)
+            .map_err(|errors| errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))?;
+        let numbers = |rest: &str| -> Result<Vec<i64>, String> {
+            rest.split_whitespace().map(|w| w.parse::<i64>().map_err(|e| format!("`{w}`: {e}"))).collect()
+        };
+        let mut params = None;
+        let mut columns: Vec<(String, Vec<i64>)> = Vec::new();
+        for line in text.lines().map(str::trim) {
+            if let Some(rest) = line.strip_prefix("; params") {
+                params = Some(numbers(rest)?);
+            } else if let Some(rest) = line.strip_prefix("; input ") {
+                let (name, values) = rest.split_once(' ').unwrap_or((rest, ""));
+                columns.push((name.to_string(), numbers(values)?));
+            }
+        }
+        let params = params.unwrap_or_else(|| program.default_params());
+        if params.len() != program.params.len() {
+            return Err(format!("{} parameters given for {}", params.len(), program.params.len()));
+        }
+        let len = columns.first().map_or(1, |c| c.1.len());
+        let mut inputs = Vec::new();
+        for input in &program.inputs {
+            match columns.iter().find(|(n, _)| *n == input.name) {
+                Some((_, col)) if col.len() == len => inputs.push(col.clone()),
+                Some(_) => return Err(format!("input `{}` has a column of another length", input.name)),
+                None if columns.is_empty() => inputs.push(vec![0; len]),
+                None => return Err(format!("no column for input `{}`", input.name)),
+            }
+        }
+        Ok(Case { program, params, inputs })
     }
 }
 

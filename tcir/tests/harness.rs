@@ -79,9 +79,10 @@ fn a_wrong_engine_is_found_shrunk_and_its_instruction_named() {
         let interp = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(Interp::new(p))) };
         let faulty = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(MinAsMax::new(p))) };
         let cols = case.columns();
-        let d = harness::first_divergence(&case.program, &interp, &faulty, &case.params, &cols, case.len())
-            .expect("runs")
-            .expect("a divergence");
+        let d =
+            harness::first_divergence(&case.program, &interp, &faulty, &case.params, &cols, case.len(), 7)
+                .expect("runs")
+                .expect("a divergence");
         assert!(
             matches!(case.program.insts[d.value.index()].op, Op::Binary(BinaryOp::Min, ..)),
             "seed {seed}"
@@ -102,7 +103,8 @@ fn agreeing_engines_have_no_divergence() {
     let params = random::params(&mut rng, &program);
     let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
     let interp = |p: &Verified| -> Result<Box<dyn Engine>, ()> { Ok(Box::new(Interp::new(p))) };
-    let d = harness::first_divergence(&program, &interp, &interp, &params, &cols, 50).expect("runs");
+    let d =
+        harness::first_divergence(&program, &interp, &interp, &params, &cols, 50, usize::MAX).expect("runs");
     assert_eq!(d, None);
     let e = Interp::new(&program);
     assert_eq!(harness::compare(&e, &e, &params, &cols, 50).expect("runs"), None);
@@ -138,4 +140,22 @@ fn a_batch_verifies_and_computes_each_program() {
         inputs += p.inputs.len();
         first_param += p.params.len();
     }
+}
+
+/// A case written as a regression file reads back as the same case.
+#[test]
+fn cases_round_trip_through_their_text() {
+    for seed in 0..50u64 {
+        let mut rng = Rng::new(seed);
+        let program = random::program(&mut rng, Shape { insts: 12, ..Shape::default() });
+        let case = Case {
+            params: random::params(&mut rng, &program),
+            inputs: random::inputs(&mut rng, &program, 1 + seed as usize % 5),
+            program,
+        };
+        let text = case.to_text();
+        assert_eq!(Case::parse(&text).as_ref(), Ok(&case), "seed {seed}:\n{text}");
+    }
+    assert!(Case::parse("; params 1\nprogram p\nend\n").is_err(), "a parameter too many");
+    assert!(Case::parse("; input U x\nprogram p\n    input U: s15.16\nend\n").is_err());
 }

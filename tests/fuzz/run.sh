@@ -17,4 +17,8 @@ if [ "$target" = front_end ]; then
 fi
 features=()
 [ "$target" = pipeline ] && features=(--features pipeline)
-cargo +nightly fuzz run "${features[@]}" "$target" "corpus/$target" -- -max_total_time="$secs" -print_final_stats=1
+# No sanitizer by default: the product's code has no `unsafe` (the workspace denies it), so
+# a panic is what the fuzzer can find, and without AddressSanitizer it runs about ten times
+# as many inputs. SANITIZER=address (or another of cargo-fuzz's) puts one back.
+cargo +nightly fuzz run -s "${SANITIZER:-none}" "${features[@]}" "$target" "corpus/$target" -- \
+    -max_total_time="$secs" -print_final_stats=1 ${FUZZ_ARGS:-}

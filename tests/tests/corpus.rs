@@ -31,15 +31,23 @@ fn the_hostile_corpus_agrees_on_every_engine() {
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .expect("tests/corpus exists")
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "tc"))
+        .filter(|p| p.extension().is_some_and(|e| e == "tc" || e == "ir"))
         .collect();
     files.sort();
-    assert!(files.len() >= 6, "the corpus has its cases");
+    assert!(files.len() >= 7, "the corpus has its cases");
     for path in files {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
-        let mut loader = tcasm::expand::FsLoader::default();
-        let c = tcasm::compile(&mut loader, &path.to_string_lossy());
-        let p = c.program.clone().unwrap_or_else(|| panic!("{name} does not compile:\n{}", c.rendered()));
+        // A T-code file, or a case `tcasm difftest --save` wrote: IR text with its own
+        // parameters and inputs, run on them first.
+        let (p, own) = if name.ends_with(".ir") {
+            let text = std::fs::read_to_string(&path).expect("readable");
+            let case = tcir::harness::Case::parse(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+            (case.program.clone(), Some(case))
+        } else {
+            let mut loader = tcasm::expand::FsLoader::default();
+            let c = tcasm::compile(&mut loader, &path.to_string_lossy());
+            (c.program.clone().unwrap_or_else(|| panic!("{name} does not compile:\n{}", c.rendered())), None)
+        };
         let kernel = tcasm_tests::native(&p, backend_native::Options::default());
         let quick = tcasm_tests::native(
             &p,
@@ -54,6 +62,9 @@ fn the_hostile_corpus_agrees_on_every_engine() {
         let (k1, kn, q1, p1) =
             (kernel.on(Cores::One), kernel.on(Cores::All), quick.on(Cores::One), plain.on(Cores::One));
         engines.extend([&k1 as &dyn Engine, &kn, &q1, &p1]);
+        if let Some(case) = &own {
+            tcasm_tests::agree_with_interp(&name, &p, &engines, &case.params, &case.inputs);
+        }
         let mut rng = Rng::new(name.len() as u64 * 31);
         for len in [1, 7, 300] {
             let cols = edge_columns(&p, &mut rng, len);

@@ -1,5 +1,5 @@
 //! `tcasm difftest`: random programs on any engines against the interpreter, failures
-//! shrunk to a few instructions and printed as IR text.
+//! shrunk to a few instructions and printed as IR text, a regression case as it stands.
 
 use super::engines::{self, Kind};
 use super::render::parse_engine;
@@ -27,6 +27,11 @@ pub struct Args {
     /// Instructions per program, at most (each program draws its own count up to this).
     #[arg(long, default_value = "60")]
     pub insts: usize,
+    /// Write each shrunk mismatch into this folder as a regression case
+    /// (`seed-N-ENGINE.ir`: its IR text, parameters and inputs); `tests/corpus/` runs every
+    /// case it holds in every test run.
+    #[arg(long, value_name = "DIR")]
+    pub save: Option<std::path::PathBuf>,
 }
 
 /// One seed's case: a random program with random inputs and parameters.
@@ -85,12 +90,18 @@ pub fn run(args: &Args) -> Result<bool> {
             if fails(kind, &c) {
                 mismatches += 1;
                 let small = harness::shrink(c.clone(), &|c| fails(kind, c));
+                let text = small.to_text();
                 bar.suspend(|| -> Result<()> {
                     say!("seed {seed}: {} differs from the interpreter; shrunk:", kind.name());
-                    say!("; params {:?}, inputs {:?}", small.params, small.inputs);
-                    say!("{}", small.program);
+                    say!("{text}");
                     Ok(())
                 })?;
+                if let Some(dir) = &args.save {
+                    let path = dir.join(format!("seed-{seed}-{}.ir", kind.name()));
+                    std::fs::create_dir_all(dir)
+                        .and_then(|()| std::fs::write(&path, &text))
+                        .map_err(|e| Error::Write { path, message: e.to_string() })?;
+                }
             }
         }
         bar.inc(1);

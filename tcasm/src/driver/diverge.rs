@@ -2,9 +2,12 @@
 
 use super::engines::{self, Kind};
 use super::gallery::viewed_surface;
+use super::render::Surface;
 use super::render::{params_with, parse_engine, surface_inputs};
 use super::{compile_file_with_sources, read, Error, Result, Source};
+use crate::diag::Files;
 use crate::say;
+use tcir::harness::Build;
 use tcir::harness::{first_divergence, DivergeError};
 
 #[derive(clap::Args, Debug)]
@@ -31,42 +34,166 @@ pub fn run(args: &Args) -> Result<bool> {
     let (program, files) = compile_file_with_sources(&args.source.file, &args.source.include)?;
     let params = params_with(&program, &args.set)?;
     let surface = viewed_surface(&read(&args.source.file)?, args.size)?;
-    let columns = surface_inputs(&program, &surface);
-    let cols: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
-    let len = (args.size * args.size) as usize;
     let build = |kind: Kind| move |p: &tcir::Verified| engines::build(kind, p);
-    let found =
-        first_divergence(&program, &build(a), &build(b), &params, &cols, len).map_err(|e| match e {
-            DivergeError::Build(e) => Error::Engine(e),
-            DivergeError::Run(e) => Error::Run(e),
-        })?;
-    let Some(d) = found else {
-        say!(
-            "{} and {} agree on every value at every pixel of the {}x{} frame",
-            a.name(),
-            b.name(),
-            args.size,
-            args.size
-        );
-        return Ok(true);
-    };
-    let listing = program.to_string();
-    let prefix = format!("{}: ", d.value);
-    let line = listing.lines().map(str::trim).find(|l| l.starts_with(&prefix)).unwrap_or_default();
-    let ty = program.ty(d.value);
-    let show = |raw: i64| match ty.fixed() {
-        Some(f) => format!("{raw} raw, {}", tcir::types::format_raw(raw, f.frac_bits)),
-        None => format!("{}", raw != 0),
-    };
-    let (x, y) = (d.pixel as u32 % args.size, d.pixel as u32 / args.size);
-    say!("{} and {} part at {}", a.name(), b.name(), line);
-    say!("  from {}", super::ir::origin(&program, &files, d.value));
-    say!("  at pixel ({x}, {y}), where");
-    for (input, col) in program.inputs.iter().zip(&columns) {
-        let f = input.ty.fixed().map_or(0, |f| f.frac_bits);
-        say!("    {} = {}", input.name, tcir::types::format_raw(col[d.pixel], f));
+    let room = a.room_for_outputs(&program).min(b.room_for_outputs(&program));
+    let frame =
+        Frame { program: &program, files: &files, surface: &surface, size: args.size, params: &params, room };
+    let (agree, text) = frame.report((a.name(), &build(a)), (b.name(), &build(b)))?;
+    say!("{text}");
+    Ok(agree)
+}
+
+/// A texture on the frame `tcasm diverge` compares.
+#[derive(Debug)]
+pub struct Frame<'a> {
+    pub program: &'a tcir::Verified,
+    pub files: &'a Files,
+    pub surface: &'a Surface,
+    /// Pixels on a side.
+    pub size: u32,
+    pub params: &'a [i64],
+    /// How many of the program's values the engines can take as outputs at once.
+    pub room: usize,
+}
+
+impl Frame<'_> {
+    /// Runs the two engines (each named, and built from the program with every value
+    /// exposed) and reports where they part: whether they agree, and the report's text.
+    pub fn report<E: Into<Error> + std::fmt::Debug>(
+        &self,
+        (a, build_a): (&str, Build<'_, E>),
+        (b, build_b): (&str, Build<'_, E>),
+    ) -> Result<(bool, String)> {
+        let (program, size) = (self.program, self.size);
+        let columns = surface_inputs(program, self.surface);
+        let cols: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
+        let len = (size * size) as usize;
+        let found =
+            first_divergence(program, build_a, build_b, self.params, &cols, len, self.room).map_err(|e| {
+                match e {
+                    DivergeError::Build(e) => e.into(),
+                    DivergeError::Run(e) => Error::Run(e),
+                }
+            })?;
+        let Some(d) = found else {
+            return Ok((
+                true,
+                format!("{a} and {b} agree on every value at every pixel of the {size}x{size} frame"),
+            ));
+        };
+        let listing = program.to_string();
+        let prefix = format!("{}: ", d.value);
+        let line = listing.lines().map(str::trim).find(|l| l.starts_with(&prefix)).unwrap_or_default();
+        let ty = program.ty(d.value);
+        let show = |raw: i64| match ty.fixed() {
+            Some(f) => format!("{raw} raw, {}", tcir::types::format_raw(raw, f.frac_bits)),
+            None => format!("{}", raw != 0),
+        };
+        let (x, y) = (d.pixel as u32 % size, d.pixel as u32 / size);
+        let mut out = format!("{a} and {b} part at {line}\n");
+        out += &format!("  from {}\n", super::ir::origin(program, self.files, d.value));
+        out += &format!("  at pixel ({x}, {y}), where\n");
+        for (input, col) in program.inputs.iter().zip(&columns) {
+            let f = input.ty.fixed().map_or(0, |f| f.frac_bits);
+            out += &format!("    {} = {}\n", input.name, tcir::types::format_raw(col[d.pixel], f));
+        }
+        out += &format!("  {a}: {}\n", show(d.a));
+        out += &format!("  {b}: {}", show(d.b));
+        Ok((false, out))
     }
-    say!("  {}: {}", a.name(), show(d.a));
-    say!("  {}: {}", b.name(), show(d.b));
-    Ok(false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tcir::engine::{Engine, Interp, RunError};
+    use tcir::interp::Outputs;
+    use tcir::{BinaryOp, Op, Verified};
+
+    /// A test-only engine: the interpreter with every `min` computed as a `max`.
+    #[derive(Debug)]
+    struct MinAsMax {
+        program: Verified,
+        wrong: Interp,
+    }
+
+    impl MinAsMax {
+        fn new(program: &Verified) -> MinAsMax {
+            let mut p = program.program().clone();
+            for inst in &mut p.insts {
+                if let Op::Binary(op @ BinaryOp::Min, ..) = &mut inst.op {
+                    *op = BinaryOp::Max;
+                }
+            }
+            MinAsMax { program: program.clone(), wrong: Interp::new(&Verified::new(p).expect("still valid")) }
+        }
+    }
+
+    impl Engine for MinAsMax {
+        fn name(&self) -> &'static str {
+            "min-as-max"
+        }
+        fn program(&self) -> &Verified {
+            &self.program
+        }
+        fn run(
+            &self,
+            params: &[i64],
+            inputs: &[&[i64]],
+            len: usize,
+        ) -> std::result::Result<Outputs, RunError> {
+            self.wrong.run(params, inputs, len)
+        }
+    }
+
+    /// The report names the `min`, its source line through the macro that holds it, the
+    /// first pixel where the two differ, and both values there.
+    #[test]
+    fn a_wrong_engine_is_named_at_its_instruction_and_pixel() {
+        let lib = "macro darker dst, a, b\n    min dst, a, b\nendmacro\n";
+        let text = "include \"lib.tc\"\nmul X, U; 2\ndarker D_Red, X, V\ncopy D_Green, X\n";
+        let c = crate::compile_str("t.tc", text, &[("lib.tc", lib)]);
+        let program = c.program.expect("compiles");
+        let surface = crate::driver::gallery::viewed_surface(text, 16).expect("a view");
+        let params = program.default_params();
+        let frame = Frame {
+            program: &program,
+            files: &c.files,
+            surface: &surface,
+            size: 16,
+            params: &params,
+            room: 3,
+        };
+        let interp =
+            |p: &Verified| -> std::result::Result<Box<dyn Engine>, Error> { Ok(Box::new(Interp::new(p))) };
+        let wrong =
+            |p: &Verified| -> std::result::Result<Box<dyn Engine>, Error> { Ok(Box::new(MinAsMax::new(p))) };
+        let (agree, report) = frame.report(("interp", &interp), ("min-as-max", &wrong)).expect("runs");
+        assert!(!agree);
+        let lines: Vec<&str> = report.lines().collect();
+        assert!(
+            lines[0].starts_with("interp and min-as-max part at v") && lines[0].contains("min"),
+            "{report}"
+        );
+        assert!(lines[1].contains("lib.tc:2") && lines[1].contains("t.tc:3"), "{report}");
+        // The first pixel, in row order, where min(2U, V) differs from max(2U, V).
+        let cols = surface_inputs(&program, &surface);
+        let (u, v) = (
+            program.inputs.iter().position(|i| i.name == "U").unwrap(),
+            program.inputs.iter().position(|i| i.name == "V").unwrap(),
+        );
+        let first = (0..256)
+            .find(|&p| (cols[u][p] * 2).clamp(i32::MIN as i64, i32::MAX as i64) != cols[v][p])
+            .expect("a pixel");
+        assert!(lines[2].contains(&format!("({}, {})", first % 16, first / 16)), "{report}");
+        let (mine, theirs) = (lines[lines.len() - 2], lines[lines.len() - 1]);
+        assert!(
+            mine.starts_with("  interp: ")
+                && theirs.starts_with("  min-as-max: ")
+                && mine[10..] != theirs[14..],
+            "{report}"
+        );
+        let (same, text) = frame.report(("interp", &interp), ("interp", &interp)).expect("runs");
+        assert!(same && text.contains("agree"), "{text}");
+    }
 }
