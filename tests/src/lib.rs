@@ -1,5 +1,7 @@
 //! Helpers shared by the cross-crate tests.
 
+pub mod front_end;
+
 use std::path::{Path, PathBuf};
 use tcir::{Analyzed, Verified};
 

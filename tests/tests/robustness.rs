@@ -51,6 +51,21 @@ fn check(src: &str) {
     if let Some(p) = c.program {
         tcir::verify::verify(&p).expect("the front end emits verified programs");
     }
+    tcasm_tests::front_end::holds(src);
+}
+
+/// The inputs the front-end fuzzer found, each fixed: they hold now.
+#[test]
+fn inputs_the_fuzzer_found() {
+    let dir = tcasm_tests::root().join("tests/regressions/front_end");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("the regressions folder") {
+        let path = e.expect("an entry").path();
+        let bytes = std::fs::read(&path).expect("readable");
+        tcasm_tests::front_end::holds(&String::from_utf8_lossy(&bytes));
+        n += 1;
+    }
+    assert!(n >= 2);
 }
 
 #[test]

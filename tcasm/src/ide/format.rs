@@ -36,8 +36,9 @@ fn format_line(line: &str, depth: &mut usize) -> String {
         match t {
             Ok((_, Tok::Newline, _)) => {}
             Ok((l, tok, r)) => toks.push((tok, &code[l..r])),
-            // A line that does not lex is the user's to fix: kept as written.
-            Err(_) => return line.trim_end().to_string(),
+            // A line that does not lex is the user's to fix: kept as written, but for the
+            // spaces and tabs at its end (which the lexer skips, so it still does not lex).
+            Err(_) => return line.trim_end_matches([' ', '\t', '\x0c']).to_string(),
         }
     }
     let head = match toks.first() {
@@ -129,6 +130,8 @@ mod tests {
     #[test]
     fn what_does_not_lex_is_kept() {
         assert_eq!(format("mul X, @ Y\r\n"), "mul X, @ Y\r\n");
+        // A vertical tab is no space to the lexer: the line stays as it is.
+        assert_eq!(format("    macro m a\x0b\nU\n"), "    macro m a\x0b\nU\n");
         assert_eq!(format("include \"a b.tc\"  # c\n"), "include \"a b.tc\"  # c\n");
     }
 

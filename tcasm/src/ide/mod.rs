@@ -275,7 +275,10 @@ impl Analysis {
     /// names (from `files`) in an include.
     pub fn completions(&self, file: FileId, offset: usize, files: &[String]) -> Vec<Completion> {
         let text = self.text(file);
-        let offset = offset.min(text.len());
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
         let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
         let before = &text[line_start..offset];
         let code = before.split('#').next().unwrap_or("");
