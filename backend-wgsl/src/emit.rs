@@ -363,6 +363,12 @@ impl Printer<'_> {
                     clamp_to(&e, Repr::I32, exact, ty)
                 } else if exact.within(Repr::U32.range()) && repr == Repr::U32 {
                     clamp_to(&format!("({a} {sym} {b})"), Repr::U32, exact, ty)
+                } else if Range::of_type(ty) == Repr::I32.range()
+                    && repr == Repr::I32
+                    && self.repr(b) == Repr::I32
+                {
+                    let f = if op == BinaryOp::Add { "add_sat" } else { "sub_sat" };
+                    format!("{f}({a}, {b})")
                 } else {
                     let f = if op == BinaryOp::Add { "w_add" } else { "w_sub" };
                     let w = format!("{f}({}, {})", self.widened(a), self.widened(b));
@@ -420,6 +426,13 @@ impl Printer<'_> {
         }
         // The full 64-bit product.
         let (ra, rb) = (self.repr(a), self.repr(b));
+        if saturating
+            && s >= 0
+            && (ra, rb) == (Repr::I32, Repr::I32)
+            && Range::of_type(ty) == Repr::I32.range()
+        {
+            return format!("mul_sat({a}, {b}, {s}u)");
+        }
         let mut shift = s;
         let wide_product = match (ra, rb) {
             (Repr::I32, Repr::I32) => format!("w_mul_ii({a}, {b})"),

@@ -90,6 +90,26 @@ fn w_clamp(a: W, lo: W, hi: W) -> u32 {
     return select(select(a.lo, hi.lo, w_lt(hi, a)), lo.lo, w_lt(a, lo));
 }
 
+// a + b and a - b saturated into i32 (the commonest sums, of full-width signed values,
+// in one call): the words wrap, and a sum overflowed where both operands' signs differ
+// from its sign, a difference where the operands' signs differ and its sign is not a's.
+// Either saturates towards a's sign.
+fn add_sat(a: i32, b: i32) -> i32 {
+    let s = a + b;
+    return select(s, select(0x7fffffffi, bitcast<i32>(0x80000000u), a < 0i), ((a ^ s) & (b ^ s)) < 0i);
+}
+
+fn sub_sat(a: i32, b: i32) -> i32 {
+    let s = a - b;
+    return select(s, select(0x7fffffffi, bitcast<i32>(0x80000000u), a < 0i), ((a ^ b) & (a ^ s)) < 0i);
+}
+
+// floor(a * b / 2^s) of two signed words saturated into i32, for a constant s (the
+// commonest product, of full-width signed values, in one call).
+fn mul_sat(a: i32, b: i32, s: u32) -> i32 {
+    return bitcast<i32>(w_clamp(w_shr(w_mul_ii(a, b), s), W(-1i, 0x80000000u), W(0i, 0x7fffffffu)));
+}
+
 // a * 2^k saturated into a type: lo and hi bound a before the shift (the type's bounds
 // divided by 2^k, rounded inwards), min and max are the type's bounds as bits.
 fn w_shl_sat(a: W, k: u32, lo: W, hi: W, min: u32, max: u32) -> u32 {

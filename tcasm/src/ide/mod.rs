@@ -195,19 +195,30 @@ impl Analysis {
             out.push_str("\n\n");
             out.push_str(doc.lines().next().unwrap_or(""));
         }
-        if matches!(s.kind, Kind::Scratch | Kind::MacroParam | Kind::Local) {
+        if s.kind == Kind::Scratch {
             self.add_range(&mut out, file, o);
         }
         out
     }
 
-    /// The range of the value a destination operand receives, from the facts.
+    /// The range of the value a destination operand receives, or a source operand reads
+    /// (the register's last write before its statement), from the facts.
     fn add_range(&self, out: &mut String, file: FileId, o: &Occurrence) {
-        let (Some(facts), Slot::Operand { dest: true, .. }) = (&self.facts, o.slot) else { return };
-        let at = Loc::new(file, o.span.clone());
-        let Some(w) = self.compilation.writes.iter().rev().find(|w| w.at == at) else { return };
-        let r = facts.ranges[w.value];
-        out.push_str(&format!("\n\nwritten here: {}", describe_range(r)));
+        let (Some(facts), Slot::Operand { dest, .. }) = (&self.facts, o.slot) else { return };
+        let writes = &self.compilation.writes;
+        let found = if dest {
+            let at = Loc::new(file, o.span.clone());
+            writes.iter().rev().find(|w| w.at == at)
+        } else {
+            let name = &self.text(file)[o.span.clone()];
+            writes.iter().rev().find(|w| {
+                let at = w.expansion.first().map_or(&w.item, |(_, call)| call);
+                w.register == name && at.file == file && at.span.start < o.stmt.start
+            })
+        };
+        let Some(w) = found else { return };
+        let what = if dest { "written here" } else { "holds here" };
+        out.push_str(&format!("\n\n{what}: {}", describe_range(facts.ranges[w.value])));
     }
 
     fn number_doc(&self, file: FileId, o: &Occurrence) -> Option<String> {

@@ -208,6 +208,10 @@ fn hovers_completion_and_navigation() {
     let h = c.at("textDocument/hover", &uri, l, col + 4);
     let value = h["contents"]["value"].as_str().unwrap();
     assert!(value.contains("scratch register") && value.contains("written here:"), "{value}");
+    let (l, col) = find(&text, "floor R, Y");
+    let h = c.at("textDocument/hover", &uri, l, col + 9);
+    let value = h["contents"]["value"].as_str().unwrap();
+    assert!(value.contains("holds here:") && value.contains("bits"), "{value}");
 
     let (l, col) = find(&text, "0.02, 1, 0.94");
     let h = c.at("textDocument/hover", &uri, l, col + 1);
