@@ -683,6 +683,46 @@ mod tests {
         assert_eq!(outputs, registers::OUTPUTS.iter().map(|r| r.name.to_string()).collect::<Vec<_>>());
     }
 
+    fn analyse(text: &str) -> Analysis {
+        let mut loader = crate::expand::MemLoader::default();
+        loader.files.insert("t.tc".into(), text.to_string());
+        Analysis::new(&mut loader, "t.tc")
+    }
+
+    /// Each kind of misspelt name gets its fix: a T-code, a parameter, a register read
+    /// before any write, an output register in the wrong case.
+    #[test]
+    fn misspelt_names_are_fixed() {
+        let text = "param courses = 4\nmull A, U; coarses\nmul B, U; coarses\ncopy D_green, B\ncopy D_Red, d_blue\ncopy D_Blue, B\n";
+        let a = analyse(text);
+        let fix = |word: &str| -> Vec<String> {
+            let at = text.find(word).unwrap();
+            a.fixes(ROOT, at..at + word.len()).into_iter().map(|f| f.replacement).collect()
+        };
+        assert_eq!(fix("mull"), ["mul"]);
+        assert_eq!(fix("coarses"), ["courses"]);
+        assert_eq!(fix("D_green"), ["D_Green"]);
+        assert_eq!(fix("d_blue"), ["D_Blue"]);
+        // A name that is right has none.
+        assert_eq!(fix("D_Blue, B"), Vec::<String>::new());
+    }
+
+    /// Definitions, references and hovers answer in a file with errors too.
+    #[test]
+    fn a_file_with_errors_is_still_indexed() {
+        let text = "macro twice d, s\n    add d, s, s\nendmacro\ntwice X, U\nfrob Y\ncopy D_Red, X\n";
+        let a = analyse(text);
+        assert!(a.compilation.has_errors());
+        let use_at = text.rfind("X").unwrap();
+        let def = a.definition(ROOT, use_at).expect("X has a definition");
+        assert_eq!(def.span.start, text.find("X").unwrap());
+        assert_eq!(a.references(ROOT, use_at, true).len(), 2);
+        let call = text.find("twice X").unwrap();
+        assert_eq!(a.definition(ROOT, call).map(|l| l.span.start), Some(6));
+        let (_, hover) = a.hover(ROOT, call).expect("a hover on the call");
+        assert!(hover.contains("macro twice d, s"), "{hover}");
+    }
+
     #[test]
     fn bits_of_ranges() {
         assert_eq!(range_bits(Range::new(0, 0)), 1);
