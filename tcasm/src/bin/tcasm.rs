@@ -63,7 +63,7 @@ enum Command {
     Ops,
     /// Run the language server on standard input and output, for editors
     /// (docs/editors.md): diagnostics, hovers, completion, definitions, references,
-    /// symbols, highlighting, formatting, quick fixes and inlay hints.
+    /// rename, symbols, highlighting, formatting, quick fixes and inlay hints.
     Lsp(driver::lsp::Args),
 }
 

@@ -142,6 +142,49 @@ impl Analysis {
         out
     }
 
+    /// The word at `offset` where it can be renamed: a name this file defines and alone
+    /// uses (a name an included file defines may be used by files this analysis never
+    /// read).
+    pub fn renamable(&self, file: FileId, offset: usize) -> Result<(SymbolId, Span), String> {
+        let o = self.occurrence(file, offset).ok_or("no name here")?;
+        let Role::Symbol(id) = o.role else {
+            return Err("only names the program defines can be renamed".into());
+        };
+        let s = self.index.symbol(id);
+        if s.kind == Kind::File {
+            return Err("an included file is renamed on disk".into());
+        }
+        if s.def.file != file {
+            let shown = self.compilation.files.get(s.def.file).map(|f| f.name().clone()).unwrap_or_default();
+            return Err(format!("`{}` is defined in {shown}, which other files may use", s.name));
+        }
+        Ok((id, o.span.clone()))
+    }
+
+    /// The places to change to rename the name at `offset` to `to`.
+    pub fn rename(&self, file: FileId, offset: usize, to: &str) -> Result<Vec<Loc>, String> {
+        let (id, _) = self.renamable(file, offset)?;
+        let is_name = to.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+            && to.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !is_name {
+            return Err(format!("`{to}` is not a name"));
+        }
+        if tcodes::find(to).is_some() || tcodes::DIRECTIVES.contains(&to) {
+            return Err(format!("`{to}` is a built-in name"));
+        }
+        if registers::input(to).is_some() || registers::output(to).is_some() {
+            return Err(format!("`{to}` is a machine register"));
+        }
+        let scope = self.index.symbol(id).scope;
+        if self.index.in_scope(scope).any(|(other, s)| other != id && s.name == to && s.kind != Kind::File) {
+            return Err(format!("`{to}` is already a name here"));
+        }
+        let mut places = self.index.references(id);
+        places.sort_by_key(|l| (l.file, l.span.start));
+        places.dedup();
+        Ok(places)
+    }
+
     /// The hover text (Markdown) for the word at `offset`, and the word's span.
     pub fn hover(&self, file: FileId, offset: usize) -> Option<(Span, String)> {
         let o = self.occurrence(file, offset)?;

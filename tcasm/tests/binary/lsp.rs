@@ -346,6 +346,48 @@ fn symbols_tokens_formatting_fixes_and_hints() {
 }
 
 #[test]
+fn rename_and_highlights() {
+    let mut c = Client::start();
+    let dir = std::env::temp_dir().join(format!("tcasm-lsp-rename-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(stdlib().join("macros.tc"), dir.join("macros.tc")).unwrap();
+    let uri = url(&dir.join("r.tc"));
+    let text =
+        "include \"macros.tc\"\nparam k = 2\nmul A, U; k\ncxor B, A, V\ncopy D_Red, B\ncopy D_Green, A\n";
+    c.open(&uri, text);
+    assert_eq!(c.diagnostics(&uri), Vec::<Value>::new());
+    let (l, col) = find(text, "mul A");
+    let highlights = c.at("textDocument/documentHighlight", &uri, l, col + 4);
+    assert_eq!(highlights.as_array().unwrap().len(), 3, "{highlights}");
+    let range = c.at("textDocument/prepareRename", &uri, l, col + 4);
+    assert_eq!(range["start"], json!({ "line": 2, "character": 4 }));
+    let edit = c.request(
+        "textDocument/rename",
+        json!({ "textDocument": { "uri": uri }, "position": { "line": l, "character": col + 4 }, "newName": "Mix" }),
+    );
+    let edits = edit["changes"][&uri].as_array().unwrap();
+    assert_eq!(edits.len(), 3, "{edit}");
+    assert!(edits.iter().all(|e| e["newText"] == "Mix"));
+    // A taken name, a register, a macro from another file: refused with a reason.
+    let refused = |c: &mut Client, line: u32, character: u32, name: &str| -> String {
+        c.send(json!({ "jsonrpc": "2.0", "id": 777, "method": "textDocument/rename", "params": {
+            "textDocument": { "uri": uri }, "position": { "line": line, "character": character }, "newName": name } }));
+        loop {
+            let m = c.read();
+            if m.get("id") == Some(&json!(777)) {
+                return m["error"]["message"].as_str().expect("an error").to_string();
+            }
+        }
+    };
+    assert!(refused(&mut c, l, col + 4, "B").contains("already a name"));
+    assert!(refused(&mut c, l, col + 4, "D_Blue").contains("machine register"));
+    let (cl, ccol) = find(text, "cxor");
+    assert!(refused(&mut c, cl, ccol + 1, "xor2").contains("macros.tc"));
+    std::fs::remove_dir_all(&dir).ok();
+    c.stop();
+}
+
+#[test]
 fn garbage_and_unknown_requests_do_not_stop_it() {
     let mut c = Client::start();
     let uri = url(&std::env::temp_dir().join("tcasm-lsp-garbage.tc"));

@@ -206,3 +206,18 @@ async def test_inlay_hints(client: LanguageClient):
     line = position_of(text, "swave MX").line
     hint = next(h for h in hints if h.position.line == line)
     assert hint.label.startswith("17 bits")
+
+
+async def test_rename(client: LanguageClient, tmp_path):
+    uri = uri_of(tmp_path / "rename.tc")
+    text = "mul A, U; 2\ncopy D_Red, A\ncopy D_Green, A\n"
+    open_doc(client, uri, text)
+    edit = await client.text_document_rename_async(
+        types.RenameParams(
+            text_document=types.TextDocumentIdentifier(uri=uri),
+            position=types.Position(line=0, character=4),
+            new_name="Level",
+        )
+    )
+    assert sorted(e.range.start.line for e in edit.changes[uri]) == [0, 1, 2]
+    assert {e.new_text for e in edit.changes[uri]} == {"Level"}

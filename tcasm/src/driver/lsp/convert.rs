@@ -97,6 +97,11 @@ pub fn capabilities(encoding: Encoding) -> lsp::ServerCapabilities {
             ..Default::default()
         })),
         inlay_hint_provider: Some(lsp::OneOf::Left(true)),
+        document_highlight_provider: Some(lsp::OneOf::Left(true)),
+        rename_provider: Some(lsp::OneOf::Right(lsp::RenameOptions {
+            prepare_provider: Some(true),
+            work_done_progress_options: Default::default(),
+        })),
         ..Default::default()
     }
 }
@@ -403,4 +408,50 @@ pub fn inlay_hints(
             data: None,
         })
         .collect()
+}
+
+/// Every place in the file that names what the word at `at` names.
+pub fn document_highlights(
+    a: &Analysis,
+    enc: Encoding,
+    at: lsp::Position,
+) -> Option<Vec<lsp::DocumentHighlight>> {
+    let lines = Lines::new(a.text(ROOT), enc);
+    let places = a.references(ROOT, lines.offset(at), true);
+    Some(
+        places
+            .into_iter()
+            .filter(|l| l.file == ROOT)
+            .map(|l| lsp::DocumentHighlight { range: lines.range(&l.span), kind: None })
+            .collect(),
+    )
+}
+
+pub fn prepare_rename(
+    a: &Analysis,
+    enc: Encoding,
+    at: lsp::Position,
+) -> Result<Option<lsp::PrepareRenameResponse>, String> {
+    let lines = Lines::new(a.text(ROOT), enc);
+    let (_, span) = a.renamable(ROOT, lines.offset(at))?;
+    Ok(Some(lsp::PrepareRenameResponse::Range(lines.range(&span))))
+}
+
+pub fn rename(
+    a: &Analysis,
+    enc: Encoding,
+    url: &Url,
+    at: lsp::Position,
+    to: &str,
+) -> Result<Option<lsp::WorkspaceEdit>, String> {
+    let lines = Lines::new(a.text(ROOT), enc);
+    let places = a.rename(ROOT, lines.offset(at), to)?;
+    let edits = places
+        .iter()
+        .map(|l| lsp::TextEdit { range: lines.range(&l.span), new_text: to.to_string() })
+        .collect();
+    Ok(Some(lsp::WorkspaceEdit {
+        changes: Some([(url.clone(), edits)].into_iter().collect()),
+        ..Default::default()
+    }))
 }

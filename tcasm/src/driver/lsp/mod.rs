@@ -366,6 +366,29 @@ impl<'c> Server<'c> {
                 let cycles = s.cycles_of(&url);
                 s.with(&url, |a, enc| Some(convert::inlay_hints(a, enc, p.range, &cycles)))
             }),
+            req::DocumentHighlightRequest::METHOD => {
+                self.answer::<req::DocumentHighlightRequest>(r, |s, p| {
+                    let at = &p.text_document_position_params;
+                    s.with(&at.text_document.uri, |a, enc| convert::document_highlights(a, enc, at.position))
+                })
+            }
+            req::PrepareRenameRequest::METHOD => {
+                self.answer_or_refuse::<req::PrepareRenameRequest>(r, |s, p| {
+                    match s.analyses.get(&p.text_document.uri) {
+                        Some(a) => convert::prepare_rename(a, s.encoding, p.position),
+                        None => Ok(None),
+                    }
+                })
+            }
+            req::Rename::METHOD => self.answer_or_refuse::<req::Rename>(r, |s, p| {
+                let at = &p.text_document_position;
+                match s.analyses.get(&at.text_document.uri) {
+                    Some(a) => {
+                        convert::rename(a, s.encoding, &at.text_document.uri, at.position, &p.new_name)
+                    }
+                    None => Ok(None),
+                }
+            }),
             _ => Err((ErrorCode::MethodNotFound, format!("unknown request `{}`", r.method))),
         };
         match result {
@@ -386,6 +409,22 @@ impl<'c> Server<'c> {
         let params: R::Params = serde_json::from_value(r.params)
             .map_err(|e| (ErrorCode::InvalidParams, format!("bad parameters for `{}`: {e}", R::METHOD)))?;
         let result = f(self, params);
+        serde_json::to_value(result).map_err(|e| (ErrorCode::InternalError, e.to_string()))
+    }
+
+    /// [`Server::answer`] for a request the server may refuse with a message the editor
+    /// shows (a rename to a name that is taken).
+    fn answer_or_refuse<R: req::Request>(
+        &mut self,
+        r: Request,
+        f: impl FnOnce(&mut Self, R::Params) -> Result<R::Result, String>,
+    ) -> Result<serde_json::Value, (ErrorCode, String)>
+    where
+        R::Result: serde::Serialize,
+    {
+        let params: R::Params = serde_json::from_value(r.params)
+            .map_err(|e| (ErrorCode::InvalidParams, format!("bad parameters for `{}`: {e}", R::METHOD)))?;
+        let result = f(self, params).map_err(|message| (ErrorCode::RequestFailed, message))?;
         serde_json::to_value(result).map_err(|e| (ErrorCode::InternalError, e.to_string()))
     }
 
