@@ -580,7 +580,9 @@ impl Analysis {
     pub fn hints(&self, file: FileId, cycles: &[(SourceSpan, u64)]) -> Vec<Hint> {
         let text = self.text(file);
         let mut lines: std::collections::BTreeMap<usize, (Vec<(String, u32)>, u64)> = Default::default();
-        let line_of = |offset: usize| text[..offset.min(text.len())].matches('\n').count();
+        let starts: Vec<usize> =
+            std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1)).collect();
+        let line_of = |offset: usize| starts.partition_point(|&s| s <= offset) - 1;
         if let Some(facts) = &self.facts {
             for w in &self.compilation.writes {
                 let at = w.expansion.first().map_or(&w.item, |(_, call)| call);
@@ -600,8 +602,6 @@ impl Analysis {
                 lines.entry(line_of(span.start as usize)).or_default().1 += c;
             }
         }
-        let starts: Vec<usize> =
-            std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1)).collect();
         let mut out = Vec::new();
         for (line, (regs, cycles)) in lines {
             let Some(&start) = starts.get(line) else { continue };

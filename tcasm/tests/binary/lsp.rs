@@ -400,6 +400,28 @@ fn garbage_and_unknown_requests_do_not_stop_it() {
     let m = c.read();
     let m = if m.get("id").is_some() { m } else { c.read() };
     assert_eq!(m["error"]["code"], -32601);
+    // A long file answers every request promptly (nothing quadratic in its length).
+    let long_uri = url(&std::env::temp_dir().join("tcasm-lsp-long.tc"));
+    let mut long = String::from("set A; 0.5\n");
+    for i in 0..5000 {
+        long += &format!("add A, A, U   # line {i}\n");
+    }
+    long += "copy D_Red, A\n";
+    let started = std::time::Instant::now();
+    c.open(&long_uri, &long);
+    assert_eq!(c.diagnostics(&long_uri), Vec::<Value>::new());
+    let doc = json!({ "uri": long_uri });
+    let all = json!({ "start": { "line": 0, "character": 0 }, "end": { "line": 6000, "character": 0 } });
+    let hints = c.request("textDocument/inlayHint", json!({ "textDocument": doc, "range": all }));
+    assert!(hints.as_array().unwrap().len() >= 5000);
+    let toks = c.request("textDocument/semanticTokens/full", json!({ "textDocument": doc }));
+    assert!(toks["data"].as_array().unwrap().len() >= 5 * 20_000);
+    c.request(
+        "textDocument/formatting",
+        json!({ "textDocument": doc, "options": { "tabSize": 4, "insertSpaces": true } }),
+    );
+    c.at("textDocument/references", &long_uri, 2500, 4);
+    assert!(started.elapsed().as_secs() < 60, "{:?} for a 5,000-line file", started.elapsed());
     // Requests for a document that is not open answer null.
     let h = c.at("textDocument/hover", "file:///nowhere.tc", 0, 0);
     assert_eq!(h, Value::Null);
