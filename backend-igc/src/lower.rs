@@ -355,113 +355,13 @@ impl Lower<'_> {
     fn inst(&mut self, v: Value) -> Val {
         let p = self.a.program.program();
         let inst = p.insts[v.index()].clone();
-        let ty = inst.ty;
         let rv = self.range(v);
-        let t = |x: Value| p.ty(x);
         match inst.op {
             Op::Input(_) | Op::Param(_) | Op::Const(_) => {
                 unreachable!("inputs, params and constants are operands")
             }
-            Op::Unary(op, a) => {
-                let (x, ra) = (self.val(a), self.range(a));
-                match op {
-                    UnaryOp::Neg => {
-                        let e = self.exact(v);
-                        let d = self.fresh(e);
-                        self.bin(BinOp::Sub, d, Val::Lit(0, None), x);
-                        self.saturate(Val::Field(d), e, ty)
-                    }
-                    UnaryOp::Abs => {
-                        let f = self.field(x, ra);
-                        if ra.lo >= 0 || !f.signed {
-                            return x;
-                        }
-                        let flipped = self.temp(f.width, f.signed);
-                        self.bin(BinOp::Xor, flipped, Val::Field(f), Val::Field(f.sign()));
-                        let e = self.exact(v);
-                        let d = self.fresh(e);
-                        self.bin(BinOp::Sub, d, Val::Field(flipped), Val::Field(f.sign()));
-                        self.saturate(Val::Field(d), e, ty)
-                    }
-                    UnaryOp::Not => {
-                        let d = self.fresh(rv);
-                        match ty {
-                            Type::Bool => self.bin(BinOp::Xor, d, x, Val::Lit(1, None)),
-                            Type::Fixed(f) if !f.signed => {
-                                self.bin(BinOp::Xor, d, x, Val::Lit(f.max_raw(), None))
-                            }
-                            Type::Fixed(_) => {
-                                let f = self.field(x, ra);
-                                self.push(Command::Not { d, a: f }, &[]);
-                            }
-                        }
-                        Val::Field(d)
-                    }
-                    UnaryOp::Sqrt => self.sqrt(x, ra, t(a), ty),
-                }
-            }
-            Op::Binary(op, a, b) => {
-                let (x, y) = (self.val(a), self.val(b));
-                let simple = |op| {
-                    Some(match op {
-                        BinaryOp::Min => BinOp::Min,
-                        BinaryOp::Max => BinOp::Max,
-                        BinaryOp::And => BinOp::And,
-                        BinaryOp::Or => BinOp::Or,
-                        BinaryOp::Xor => BinOp::Xor,
-                        BinaryOp::AddWrap => BinOp::Add,
-                        BinaryOp::SubWrap => BinOp::Sub,
-                        _ => return None,
-                    })
-                };
-                if let Some(op) = simple(op) {
-                    let d = self.fresh(rv);
-                    self.bin(op, d, x, y);
-                    return Val::Field(d);
-                }
-                match op {
-                    BinaryOp::Add | BinaryOp::Sub => {
-                        let e = self.exact(v);
-                        let d = self.fresh(e);
-                        self.bin(if op == BinaryOp::Add { BinOp::Add } else { BinOp::Sub }, d, x, y);
-                        self.saturate(Val::Field(d), e, ty)
-                    }
-                    BinaryOp::Mul | BinaryOp::MulWrap => {
-                        let (ra, rb) = (self.range(a), self.range(b));
-                        let prod = ranges::product(ra, rb, a == b);
-                        let s = frac(t(a)) + frac(t(b)) - frac(ty);
-                        // A literal multiplies best second (its digits are the adds).
-                        let (x, y, rx) = if matches!(x, Val::Lit(..)) { (y, x, rb) } else { (x, y, ra) };
-                        let xf = self.field(x, rx);
-                        if op == BinaryOp::MulWrap {
-                            // Only the low bits of the product that reach the result.
-                            let d = self.fresh(rv);
-                            let keep = (d.width as i32 + s).max(1) as u8;
-                            let (pw, ps) = shape(prod);
-                            let pt = self.temp(pw.min(keep), ps);
-                            self.bin(BinOp::Mul, pt, Val::Field(xf), y);
-                            if s >= 0 {
-                                let view = self.shr(Val::Field(pt), prod, s as u32);
-                                self.copy(d, view);
-                            } else {
-                                self.shl_into(d, Val::Field(pt), (-s) as u32);
-                            }
-                            return Val::Field(d);
-                        }
-                        let pt = self.fresh(prod);
-                        self.bin(BinOp::Mul, pt, Val::Field(xf), y);
-                        let e = self.exact(v);
-                        let scaled = if s >= 0 {
-                            self.shr(Val::Field(pt), prod, s as u32)
-                        } else {
-                            self.shl(Val::Field(pt), prod, (-s) as u32)
-                        };
-                        self.saturate(scaled, e, ty)
-                    }
-                    BinaryOp::Div => self.div(v, a, b),
-                    _ => unreachable!("simple binary operations are handled above"),
-                }
-            }
+            Op::Unary(op, a) => self.unary(v, op, a),
+            Op::Binary(op, a, b) => self.binary(v, op, a, b),
             Op::Shift(ShiftOp::Shl, a, n) => {
                 let d = self.fresh(rv);
                 let x = self.val(a);
@@ -492,34 +392,150 @@ impl Lower<'_> {
                 self.push(Command::Mux { d, c: c.operand(), a: x.operand(), b: y.operand() }, &[c, x, y]);
                 Val::Field(d)
             }
-            Op::Convert(a) => {
-                let x = self.val(a);
-                match (t(a), ty) {
-                    (_, Type::Bool) => {
-                        let d = self.temp(1, false);
-                        let zero = Val::Lit(0, None);
-                        self.push(
-                            Command::Cmp { cond: Cond::Ne, d, a: x.operand(), b: zero.operand() },
-                            &[x, zero],
-                        );
-                        Val::Field(d)
-                    }
-                    (Type::Bool, Type::Fixed(f)) => {
-                        let d = self.fresh(rv);
-                        let (one, zero) = (Val::Lit(f.one_raw(), None), Val::Lit(0, None));
-                        let cmd = Command::Mux { d, c: x.operand(), a: one.operand(), b: zero.operand() };
-                        self.push(cmd, &[x, one, zero]);
-                        Val::Field(d)
-                    }
-                    (Type::Fixed(_), Type::Fixed(_)) => {
-                        let ra = self.range(a);
-                        let s = frac(t(a)) - frac(ty);
-                        let scaled =
-                            if s >= 0 { self.shr(x, ra, s as u32) } else { self.shl(x, ra, (-s) as u32) };
-                        let e = self.exact(v);
-                        self.saturate(scaled, e, ty)
+            Op::Convert(a) => self.convert(v, a),
+        }
+    }
+
+    fn unary(&mut self, v: Value, op: UnaryOp, a: Value) -> Val {
+        let p = self.a.program.program();
+        let ty = p.insts[v.index()].ty;
+        let rv = self.range(v);
+        let t = |x: Value| p.ty(x);
+        let (x, ra) = (self.val(a), self.range(a));
+        match op {
+            UnaryOp::Neg => {
+                let e = self.exact(v);
+                let d = self.fresh(e);
+                self.bin(BinOp::Sub, d, Val::Lit(0, None), x);
+                self.saturate(Val::Field(d), e, ty)
+            }
+            UnaryOp::Abs => {
+                let f = self.field(x, ra);
+                if ra.lo >= 0 || !f.signed {
+                    return x;
+                }
+                let flipped = self.temp(f.width, f.signed);
+                self.bin(BinOp::Xor, flipped, Val::Field(f), Val::Field(f.sign()));
+                let e = self.exact(v);
+                let d = self.fresh(e);
+                self.bin(BinOp::Sub, d, Val::Field(flipped), Val::Field(f.sign()));
+                self.saturate(Val::Field(d), e, ty)
+            }
+            UnaryOp::Not => {
+                let d = self.fresh(rv);
+                match ty {
+                    Type::Bool => self.bin(BinOp::Xor, d, x, Val::Lit(1, None)),
+                    Type::Fixed(f) if !f.signed => self.bin(BinOp::Xor, d, x, Val::Lit(f.max_raw(), None)),
+                    Type::Fixed(_) => {
+                        let f = self.field(x, ra);
+                        self.push(Command::Not { d, a: f }, &[]);
                     }
                 }
+                Val::Field(d)
+            }
+            UnaryOp::Sqrt => self.sqrt(x, ra, t(a), ty),
+        }
+    }
+
+    fn binary(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
+        let rv = self.range(v);
+        let ty = self.a.program.program().insts[v.index()].ty;
+        let (x, y) = (self.val(a), self.val(b));
+        let simple = |op| {
+            Some(match op {
+                BinaryOp::Min => BinOp::Min,
+                BinaryOp::Max => BinOp::Max,
+                BinaryOp::And => BinOp::And,
+                BinaryOp::Or => BinOp::Or,
+                BinaryOp::Xor => BinOp::Xor,
+                BinaryOp::AddWrap => BinOp::Add,
+                BinaryOp::SubWrap => BinOp::Sub,
+                _ => return None,
+            })
+        };
+        if let Some(op) = simple(op) {
+            let d = self.fresh(rv);
+            self.bin(op, d, x, y);
+            return Val::Field(d);
+        }
+        match op {
+            BinaryOp::Add | BinaryOp::Sub => {
+                let e = self.exact(v);
+                let d = self.fresh(e);
+                self.bin(if op == BinaryOp::Add { BinOp::Add } else { BinOp::Sub }, d, x, y);
+                self.saturate(Val::Field(d), e, ty)
+            }
+            BinaryOp::Mul | BinaryOp::MulWrap => self.mul(v, op, a, b),
+            BinaryOp::Div => self.div(v, a, b),
+            _ => unreachable!("simple binary operations are handled above"),
+        }
+    }
+
+    /// A product: its exact bits shifted and saturated, or its low bits where it wraps.
+    fn mul(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
+        let p = self.a.program.program();
+        let ty = p.insts[v.index()].ty;
+        let rv = self.range(v);
+        let t = |x: Value| p.ty(x);
+        let (x, y) = (self.val(a), self.val(b));
+        let (ra, rb) = (self.range(a), self.range(b));
+        let prod = ranges::product(ra, rb, a == b);
+        let s = frac(t(a)) + frac(t(b)) - frac(ty);
+        // A literal multiplies best second (its digits are the adds).
+        let (x, y, rx) = if matches!(x, Val::Lit(..)) { (y, x, rb) } else { (x, y, ra) };
+        let xf = self.field(x, rx);
+        if op == BinaryOp::MulWrap {
+            // Only the low bits of the product that reach the result.
+            let d = self.fresh(rv);
+            let keep = (d.width as i32 + s).max(1) as u8;
+            let (pw, ps) = shape(prod);
+            let pt = self.temp(pw.min(keep), ps);
+            self.bin(BinOp::Mul, pt, Val::Field(xf), y);
+            if s >= 0 {
+                let view = self.shr(Val::Field(pt), prod, s as u32);
+                self.copy(d, view);
+            } else {
+                self.shl_into(d, Val::Field(pt), (-s) as u32);
+            }
+            return Val::Field(d);
+        }
+        let pt = self.fresh(prod);
+        self.bin(BinOp::Mul, pt, Val::Field(xf), y);
+        let e = self.exact(v);
+        let scaled = if s >= 0 {
+            self.shr(Val::Field(pt), prod, s as u32)
+        } else {
+            self.shl(Val::Field(pt), prod, (-s) as u32)
+        };
+        self.saturate(scaled, e, ty)
+    }
+
+    fn convert(&mut self, v: Value, a: Value) -> Val {
+        let p = self.a.program.program();
+        let ty = p.insts[v.index()].ty;
+        let rv = self.range(v);
+        let t = |x: Value| p.ty(x);
+        let x = self.val(a);
+        match (t(a), ty) {
+            (_, Type::Bool) => {
+                let d = self.temp(1, false);
+                let zero = Val::Lit(0, None);
+                self.push(Command::Cmp { cond: Cond::Ne, d, a: x.operand(), b: zero.operand() }, &[x, zero]);
+                Val::Field(d)
+            }
+            (Type::Bool, Type::Fixed(f)) => {
+                let d = self.fresh(rv);
+                let (one, zero) = (Val::Lit(f.one_raw(), None), Val::Lit(0, None));
+                let cmd = Command::Mux { d, c: x.operand(), a: one.operand(), b: zero.operand() };
+                self.push(cmd, &[x, one, zero]);
+                Val::Field(d)
+            }
+            (Type::Fixed(_), Type::Fixed(_)) => {
+                let ra = self.range(a);
+                let s = frac(t(a)) - frac(ty);
+                let scaled = if s >= 0 { self.shr(x, ra, s as u32) } else { self.shl(x, ra, (-s) as u32) };
+                let e = self.exact(v);
+                self.saturate(scaled, e, ty)
             }
         }
     }

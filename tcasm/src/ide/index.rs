@@ -452,10 +452,7 @@ impl Builder<'_> {
                                 self.push(file, w(&span, role, Slot::Definition));
                             }
                             for a in lits.iter().flat_map(|(_, l)| l) {
-                                let role = match (open, name_of(a)) {
-                                    (Some(m), Some(n)) => self.scoped_role(m, n).unwrap_or(Role::Unresolved),
-                                    _ => Role::Unresolved,
-                                };
+                                let role = self.defined(open, a);
                                 self.push(file, w(&a.span, role, Slot::Definition));
                             }
                         }
@@ -466,10 +463,7 @@ impl Builder<'_> {
                         "local" => {
                             self.push(file, w(&head.span, Role::Directive, Slot::Head));
                             for a in args {
-                                let role = match (open, name_of(a)) {
-                                    (Some(m), Some(n)) => self.scoped_role(m, n).unwrap_or(Role::Unresolved),
-                                    _ => Role::Unresolved,
-                                };
+                                let role = self.defined(open, a);
                                 self.push(file, w(&a.span, role, Slot::Definition));
                             }
                         }
@@ -515,6 +509,14 @@ impl Builder<'_> {
         for (index, a) in lits.iter().flat_map(|(_, l)| l).enumerate() {
             let role = self.literal_role(open, a);
             self.push(file, w(&a.span, role, Slot::Lit { index }));
+        }
+    }
+
+    /// What a name a macro's head or `local` line defines is (where the macro is open).
+    fn defined(&self, open: Option<SymbolId>, a: &Spanned<Arg>) -> Role {
+        match (open, name_of(a)) {
+            (Some(m), Some(n)) => self.scoped_role(m, n).unwrap_or(Role::Unresolved),
+            _ => Role::Unresolved,
         }
     }
 
