@@ -1,13 +1,16 @@
-//! The printer: one verified program (with its facts) as one WGSL compute shader.
+//! Instruction selection: one verified program (with its facts) as one compute shader.
 //!
-//! Every value is a `let` of the type that holds its raw value: `i32` for signed formats,
-//! `u32` for unsigned ones (canonical: sign- or zero-extended), `bool` for predicates.
-//! Where the facts prove an operation's exact result fits a 32-bit word, it is computed
-//! there and clamped (or wrapped) into its type; otherwise the prelude's 64-bit
-//! algorithms (`W`, from 32-bit halves) compute it. A conversion never needs them: its
-//! saturation bounds are constants, compared before the shift.
+//! Every value is an expression of the type that holds its raw value: `i32` for signed
+//! formats, `u32` for unsigned ones (canonical: sign- or zero-extended), `bool` for
+//! predicates; in the text, each is a `let` named after the IR value. Where the facts prove
+//! an operation's exact result fits a 32-bit word, it is computed there and clamped (or
+//! wrapped) into its type; otherwise the prelude's 64-bit algorithms (`W`, from 32-bit
+//! halves) compute it. A conversion never needs them: its saturation bounds are
+//! constants, compared before the shift.
 
-use std::fmt::Write;
+use crate::module::{Body, E};
+use crate::InvalidShader;
+use naga::{BinaryOperator as B, MathFunction, UnaryOperator};
 use tcir::ir::{BinaryOp, CmpOp, Op, ShiftOp, UnaryOp};
 use tcir::passes::ranges::{self, Range};
 use tcir::{Analyzed, Fixed, Program, Type, Value};
@@ -37,129 +40,16 @@ impl Repr {
             Repr::Bool => Range::new(0, 1),
         }
     }
-
-    /// `v` as a literal of this word.
-    fn lit(self, v: i128) -> String {
-        match self {
-            Repr::I32 if v == i32::MIN as i128 => "bitcast<i32>(0x80000000u)".to_string(),
-            Repr::I32 => format!("{v}i"),
-            Repr::U32 => format!("{v}u"),
-            Repr::Bool => (v != 0).to_string(),
-        }
-    }
-
-    /// `x`'s 32 bits as a `u32`.
-    fn bits(self, x: &str) -> String {
-        match self {
-            Repr::I32 => format!("bitcast<u32>({x})"),
-            Repr::U32 => x.to_string(),
-            Repr::Bool => format!("select(0u, 1u, {x})"),
-        }
-    }
-}
-
-/// A `W` literal (the prelude's 64-bit integer).
-fn wide(v: i128) -> String {
-    let v = v as i64;
-    format!("W({}, {}u)", Repr::I32.lit((v >> 32) as i128), v as u32)
 }
 
 fn fixed(ty: Type) -> Fixed {
     ty.fixed().unwrap_or(Fixed { signed: false, int_bits: 1, frac_bits: 0 })
 }
 
-/// Bits (a `u32` expression) read as a value of `ty` that they are known to hold.
-fn from_bits(bits: &str, ty: Type) -> String {
-    match Repr::of(ty) {
-        Repr::I32 => format!("bitcast<i32>({bits})"),
-        Repr::U32 => bits.to_string(),
-        Repr::Bool => format!("({bits} != 0u)"),
-    }
-}
-
-/// Bits (a `u32` expression) wrapped into `ty`: the low `width` bits, sign-extended where
-/// signed.
-fn wrap_bits(bits: &str, ty: Type) -> String {
-    let w = ty.width();
-    match Repr::of(ty) {
-        Repr::I32 if w == 32 => format!("bitcast<i32>({bits})"),
-        Repr::I32 => format!("((bitcast<i32>({bits}) << {s}u) >> {s}u)", s = 32 - w),
-        Repr::U32 if w == 32 => bits.to_string(),
-        Repr::U32 => format!("({bits} & {}u)", (1u64 << w) - 1),
-        Repr::Bool => format!("({bits} != 0u)"),
-    }
-}
-
-/// `x`, a word of `repr` whose low bits are the result, wrapped into `ty`.
-fn wrap_word(x: &str, repr: Repr, ty: Type) -> String {
-    if repr == Repr::of(ty) && ty.width() == 32 {
-        x.to_string()
-    } else {
-        wrap_bits(&repr.bits(x), ty)
-    }
-}
-
-/// `x`, held in `repr` with every value in `range`, saturated into `ty`.
-fn clamp_to(x: &str, repr: Repr, range: Range, ty: Type) -> String {
-    let t = Range::of_type(ty);
-    let (lo, hi) = (t.lo.max(repr.range().lo), t.hi.min(repr.range().hi));
-    let mut e = x.to_string();
-    if range.lo < lo {
-        e = format!("max({e}, {})", repr.lit(lo));
-    }
-    if range.hi > hi {
-        e = format!("min({e}, {})", repr.lit(hi));
-    }
-    convert_word(&e, repr, Repr::of(ty))
-}
-
-/// `x` in another word, its value (which both hold) unchanged.
-fn convert_word(x: &str, from: Repr, to: Repr) -> String {
-    match (from, to) {
-        (Repr::I32, Repr::U32) => format!("bitcast<u32>({x})"),
-        (Repr::U32, Repr::I32) => format!("bitcast<i32>({x})"),
-        _ => x.to_string(),
-    }
-}
-
-/// `floor(x / 2^k)` in `x`'s word.
-fn shr(x: &str, repr: Repr, k: u32) -> String {
-    match (repr, k) {
-        (_, 0) => x.to_string(),
-        (Repr::I32, k) => format!("({x} >> {}u)", k.min(31)),
-        (_, k) if k >= 32 => "0u".to_string(),
-        (_, k) => format!("({x} >> {k}u)"),
-    }
-}
-
-/// `x · 2^k` saturated into `ty`, for `x` in `repr` with values in `range`: compared with
-/// the type's bounds divided by `2^k` (rounded inwards) before the shift, so the shifted
-/// value always fits.
-fn shl_sat(x: &str, repr: Repr, range: Range, k: u32, ty: Type) -> String {
-    let t = Range::of_type(ty);
-    let hi = t.hi >> k.min(100);
-    let lo = -((-t.lo) >> k.min(100));
-    let shifted = if k >= 32 || hi == 0 && lo == 0 {
-        Repr::of(ty).lit(0)
-    } else if k == 0 {
-        convert_word(x, repr, Repr::of(ty))
-    } else {
-        convert_word(&format!("({x} << {k}u)"), repr, Repr::of(ty))
-    };
-    let out = Repr::of(ty);
-    let mut e = shifted;
-    if range.lo < lo {
-        e = format!("select({e}, {}, {x} < {})", out.lit(t.lo), repr.lit(lo.max(repr.range().lo)));
-    }
-    if range.hi > hi {
-        e = format!("select({e}, {}, {x} > {})", out.lit(t.hi), repr.lit(hi.min(repr.range().hi)));
-    }
-    e
-}
-
-/// One shader: its text and what the host binds.
+/// One shader: the module wgpu runs, its WGSL text, and what the host binds.
 #[derive(Clone, Debug)]
 pub struct Shader {
+    pub module: naga::Module,
     pub source: String,
     /// Input columns, output columns and parameters, in the program's order.
     pub inputs: usize,
@@ -170,65 +60,56 @@ pub struct Shader {
 /// Pixels a workgroup computes.
 pub const WORKGROUP: u32 = 64;
 
-/// Prints `analyzed`'s program as a WGSL compute shader (docs/wgsl.md: the bindings).
-pub fn emit(analyzed: &Analyzed) -> Shader {
+/// Builds `analyzed`'s program as a compute shader (docs/wgsl.md: the bindings), validates
+/// it with naga, and writes its WGSL text. An error here is this backend's, never the
+/// program's: every verified program has a valid shader.
+pub fn emit(analyzed: &Analyzed) -> Result<Shader, InvalidShader> {
     let program: &Program = &analyzed.program;
-    let mut p = Printer { program, ranges: &analyzed.facts.ranges, body: String::new() };
+    let mut p = Selector {
+        program,
+        ranges: &analyzed.facts.ranges,
+        b: Body::new(program.params.len()),
+        vals: vec![],
+    };
     for i in 0..program.insts.len() {
         let v = Value(i as u32);
         let e = p.inst(v);
-        let _ = writeln!(p.body, "    let {v} = {e};");
+        p.b.name(e, &v.to_string());
+        p.vals.push(e);
     }
     for (k, o) in program.outputs.iter().enumerate() {
-        let bits = Repr::of(program.ty(o.value)).bits(&o.value.to_string());
-        let _ = writeln!(p.body, "    outputs[{k}u * u.len + px] = {bits};");
+        let bits = p.bits(p.repr(o.value), p.vals[o.value.index()]);
+        p.b.output(k, bits);
     }
-    let mut source = String::new();
-    let _ = writeln!(source, "// {}: generated by tcasm's WGSL backend.", program.name);
-    let helpers = crate::prelude::needed(&p.body);
-    if !helpers.is_empty() {
-        source.push('\n');
-        source.push_str(&helpers);
-    }
-    let _ = write!(
-        source,
-        "
-struct Uniforms {{
-    len: u32,
-    stride: u32,
-    params: array<vec4<u32>, {params}>,
-}}
-
-@group(0) @binding(0) var<uniform> u: Uniforms;
-@group(0) @binding(1) var<storage, read> inputs: array<u32>;
-@group(0) @binding(2) var<storage, read_write> outputs: array<u32>;
-
-@compute @workgroup_size({WORKGROUP})
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
-    let px = id.y * u.stride + id.x;
-    if px >= u.len {{
-        return;
-    }}
-{body}}}
-",
-        params = program.params.len().div_ceil(4).max(1),
-        body = p.body,
-    );
-    Shader {
+    let module = p.b.finish(WORKGROUP);
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map_err(|e| InvalidShader(crate::chain(&e.into_inner())))?;
+    let text = naga::back::wgsl::write_string(&module, &info, naga::back::wgsl::WriterFlags::empty())
+        .map_err(|e| InvalidShader(crate::chain(&e)))?;
+    let source = format!("// {}: generated by tcasm's WGSL backend.\n\n{text}", program.name);
+    Ok(Shader {
+        module,
         source,
         inputs: program.inputs.len(),
         outputs: program.outputs.len(),
         params: program.params.len(),
-    }
+    })
 }
 
-struct Printer<'a> {
+/// The expressions of one program's values, chosen from their types and facts.
+struct Selector<'a> {
     program: &'a Program,
     ranges: &'a ranges::Ranges,
-    body: String,
+    b: Body,
+    /// Each value's expression, in the program's order.
+    vals: Vec<E>,
 }
 
-impl Printer<'_> {
+impl Selector<'_> {
     fn ty(&self, v: Value) -> Type {
         self.program.ty(v)
     }
@@ -241,143 +122,313 @@ impl Printer<'_> {
         self.ranges[v]
     }
 
-    /// `v` in the word `to`, where every value of `v` fits it.
-    fn as_word(&self, v: Value, to: Repr) -> String {
-        convert_word(&v.to_string(), self.repr(v), to)
+    fn v(&self, v: Value) -> E {
+        self.vals[v.index()]
     }
 
-    /// `v` as a prelude `W`.
-    fn widened(&self, v: Value) -> String {
-        match self.repr(v) {
-            Repr::I32 => format!("w_i({v})"),
-            _ => format!("w_u({v})"),
+    /// `v` as a literal of the word `repr`.
+    fn lit(&mut self, repr: Repr, v: i128) -> E {
+        match repr {
+            Repr::I32 => self.b.i32(v as i32),
+            Repr::U32 => self.b.u32(v as u32),
+            Repr::Bool => self.b.bool(v != 0),
         }
     }
 
-    fn inst(&mut self, v: Value) -> String {
+    /// A `W` literal (the prelude's 64-bit integer).
+    fn wide(&mut self, v: i128) -> E {
+        let v = v as i64;
+        let (hi, lo) = (self.b.i32((v >> 32) as i32), self.b.u32(v as u32));
+        self.b.wide(hi, lo)
+    }
+
+    /// `x`'s 32 bits as a `u32`.
+    fn bits(&mut self, repr: Repr, x: E) -> E {
+        match repr {
+            Repr::I32 => self.b.as_u32(x),
+            Repr::U32 => x,
+            Repr::Bool => {
+                let (zero, one) = (self.b.u32(0), self.b.u32(1));
+                self.b.select(zero, one, x)
+            }
+        }
+    }
+
+    /// Bits (a `u32`) read as a value of `ty` that they are known to hold.
+    fn read_bits(&mut self, bits: E, ty: Type) -> E {
+        match Repr::of(ty) {
+            Repr::I32 => self.b.as_i32(bits),
+            Repr::U32 => bits,
+            Repr::Bool => {
+                let zero = self.b.u32(0);
+                self.b.bin(B::NotEqual, bits, zero)
+            }
+        }
+    }
+
+    /// Bits (a `u32`) wrapped into `ty`: the low `width` bits, sign-extended where signed.
+    fn wrap_bits(&mut self, bits: E, ty: Type) -> E {
+        let w = ty.width();
+        match Repr::of(ty) {
+            Repr::I32 if w == 32 => self.b.as_i32(bits),
+            Repr::I32 => {
+                let (x, s) = (self.b.as_i32(bits), self.b.u32(32 - w));
+                let up = self.b.bin(B::ShiftLeft, x, s);
+                self.b.bin(B::ShiftRight, up, s)
+            }
+            Repr::U32 if w == 32 => bits,
+            Repr::U32 => {
+                let mask = self.b.u32(((1u64 << w) - 1) as u32);
+                self.b.bin(B::And, bits, mask)
+            }
+            Repr::Bool => self.read_bits(bits, ty),
+        }
+    }
+
+    /// `x`, a word of `repr` whose low bits are the result, wrapped into `ty`.
+    fn wrap_word(&mut self, x: E, repr: Repr, ty: Type) -> E {
+        if repr == Repr::of(ty) && ty.width() == 32 {
+            x
+        } else {
+            let bits = self.bits(repr, x);
+            self.wrap_bits(bits, ty)
+        }
+    }
+
+    /// `x`, held in `repr` with every value in `range`, saturated into `ty`.
+    fn clamp_to(&mut self, x: E, repr: Repr, range: Range, ty: Type) -> E {
+        let t = Range::of_type(ty);
+        let (lo, hi) = (t.lo.max(repr.range().lo), t.hi.min(repr.range().hi));
+        let mut e = x;
+        if range.lo < lo {
+            let l = self.lit(repr, lo);
+            e = self.b.math(MathFunction::Max, e, Some(l));
+        }
+        if range.hi > hi {
+            let h = self.lit(repr, hi);
+            e = self.b.math(MathFunction::Min, e, Some(h));
+        }
+        self.convert_word(e, repr, Repr::of(ty))
+    }
+
+    /// `x` in another word, its value (which both hold) unchanged.
+    fn convert_word(&mut self, x: E, from: Repr, to: Repr) -> E {
+        match (from, to) {
+            (Repr::I32, Repr::U32) => self.b.as_u32(x),
+            (Repr::U32, Repr::I32) => self.b.as_i32(x),
+            _ => x,
+        }
+    }
+
+    /// `floor(x / 2^k)` in `x`'s word.
+    fn shr(&mut self, x: E, repr: Repr, k: u32) -> E {
+        match (repr, k) {
+            (_, 0) => x,
+            (Repr::I32, k) => {
+                let k = self.b.u32(k.min(31));
+                self.b.bin(B::ShiftRight, x, k)
+            }
+            (_, k) if k >= 32 => self.b.u32(0),
+            (_, k) => {
+                let k = self.b.u32(k);
+                self.b.bin(B::ShiftRight, x, k)
+            }
+        }
+    }
+
+    /// `x << k` for a shift count below 32.
+    fn shl(&mut self, x: E, k: u32) -> E {
+        let k = self.b.u32(k);
+        self.b.bin(B::ShiftLeft, x, k)
+    }
+
+    /// `x · 2^k` saturated into `ty`, for `x` in `repr` with values in `range`: compared with
+    /// the type's bounds divided by `2^k` (rounded inwards) before the shift, so the shifted
+    /// value always fits.
+    fn shl_sat(&mut self, x: E, repr: Repr, range: Range, k: u32, ty: Type) -> E {
+        let t = Range::of_type(ty);
+        let hi = t.hi >> k.min(100);
+        let lo = -((-t.lo) >> k.min(100));
+        let out = Repr::of(ty);
+        let mut e = if k >= 32 || hi == 0 && lo == 0 {
+            self.lit(out, 0)
+        } else if k == 0 {
+            self.convert_word(x, repr, out)
+        } else {
+            let s = self.shl(x, k);
+            self.convert_word(s, repr, out)
+        };
+        if range.lo < lo {
+            let (sat, bound) = (self.lit(out, t.lo), self.lit(repr, lo.max(repr.range().lo)));
+            let below = self.b.bin(B::Less, x, bound);
+            e = self.b.select(e, sat, below);
+        }
+        if range.hi > hi {
+            let (sat, bound) = (self.lit(out, t.hi), self.lit(repr, hi.min(repr.range().hi)));
+            let above = self.b.bin(B::Greater, x, bound);
+            e = self.b.select(e, sat, above);
+        }
+        e
+    }
+
+    /// `v` in the word `to`, where every value of `v` fits it.
+    fn as_word(&mut self, v: Value, to: Repr) -> E {
+        self.convert_word(self.v(v), self.repr(v), to)
+    }
+
+    /// `v` as a prelude `W`.
+    fn widened(&mut self, v: Value) -> E {
+        let f = if self.repr(v) == Repr::I32 { "w_i" } else { "w_u" };
+        self.b.call(f, vec![self.v(v)])
+    }
+
+    /// A `W` saturated into `ty`'s bounds, as a value of `ty`.
+    fn clamp_wide(&mut self, w: E, ty: Type) -> E {
+        let t = Range::of_type(ty);
+        let (lo, hi) = (self.wide(t.lo), self.wide(t.hi));
+        let bits = self.b.call("w_clamp", vec![w, lo, hi]);
+        self.read_bits(bits, ty)
+    }
+
+    fn inst(&mut self, v: Value) -> E {
         let inst = &self.program.insts[v.index()];
         let ty = inst.ty;
         match inst.op {
             Op::Input(id) => {
-                let bits = format!("inputs[{}u * u.len + px]", id.index());
-                from_bits(&bits, ty)
+                let bits = self.b.input(id.index());
+                self.read_bits(bits, ty)
             }
             Op::Param(id) => {
-                let k = id.index();
-                from_bits(&format!("u.params[{}][{}]", k / 4, k % 4), ty)
+                let bits = self.b.param(id.index());
+                self.read_bits(bits, ty)
             }
-            Op::Const(raw) => Repr::of(ty).lit(raw as i128),
+            Op::Const(raw) => self.lit(Repr::of(ty), raw as i128),
             Op::Unary(op, a) => self.unary(op, a, ty),
             Op::Binary(op, a, b) => self.binary(&inst.op, op, a, b, ty),
             Op::Shift(ShiftOp::Shl, a, n) => {
-                let bits = format!("({} << {n}u)", self.repr(a).bits(&a.to_string()));
-                wrap_bits(&bits, ty)
+                let bits = self.bits(self.repr(a), self.v(a));
+                let shifted = self.shl(bits, n as u32);
+                self.wrap_bits(shifted, ty)
             }
-            Op::Shift(ShiftOp::Shr, a, n) => shr(&a.to_string(), self.repr(a), n as u32),
+            Op::Shift(ShiftOp::Shr, a, n) => self.shr(self.v(a), self.repr(a), n as u32),
             Op::Cmp(op, a, b) => {
-                let sym = match op {
-                    CmpOp::Lt => "<",
-                    CmpOp::Le => "<=",
-                    CmpOp::Gt => ">",
-                    CmpOp::Ge => ">=",
-                    CmpOp::Eq => "==",
-                    CmpOp::Ne => "!=",
+                let op = match op {
+                    CmpOp::Lt => B::Less,
+                    CmpOp::Le => B::LessEqual,
+                    CmpOp::Gt => B::Greater,
+                    CmpOp::Ge => B::GreaterEqual,
+                    CmpOp::Eq => B::Equal,
+                    CmpOp::Ne => B::NotEqual,
                 };
-                format!("{a} {sym} {b}")
+                self.b.bin(op, self.v(a), self.v(b))
             }
-            Op::Select(c, a, b) => format!("select({b}, {a}, {c})"),
+            Op::Select(c, a, b) => self.b.select(self.v(b), self.v(a), self.v(c)),
             Op::Convert(a) => self.convert(a, ty),
         }
     }
 
-    fn unary(&self, op: UnaryOp, a: Value, ty: Type) -> String {
-        let (repr, r) = (self.repr(a), self.range(a));
+    fn unary(&mut self, op: UnaryOp, a: Value, ty: Type) -> E {
+        let (repr, r, x) = (self.repr(a), self.range(a), self.v(a));
         match (op, repr) {
-            (UnaryOp::Not, Repr::Bool) => format!("!{a}"),
-            (UnaryOp::Not, _) => wrap_bits(&format!("~{}", repr.bits(&a.to_string())), ty),
-            (UnaryOp::Neg, Repr::U32) => "0u".to_string(),
-            (UnaryOp::Abs, Repr::U32) => a.to_string(),
+            (UnaryOp::Not, Repr::Bool) => self.b.unary(UnaryOperator::LogicalNot, x),
+            (UnaryOp::Not, _) => {
+                let bits = self.bits(repr, x);
+                let not = self.b.unary(UnaryOperator::BitwiseNot, bits);
+                self.wrap_bits(not, ty)
+            }
+            (UnaryOp::Neg, Repr::U32) => self.b.u32(0),
+            (UnaryOp::Abs, Repr::U32) => x,
             (UnaryOp::Neg | UnaryOp::Abs, _) => {
                 let (e, exact) = if op == UnaryOp::Neg {
-                    (format!("-{a}"), Range::new(-r.hi, -r.lo))
+                    (self.b.unary(UnaryOperator::Negate, x), Range::new(-r.hi, -r.lo))
                 } else {
-                    (format!("abs({a})"), Range::new(0, r.hi.max(-r.lo).max(0)))
+                    (self.b.math(MathFunction::Abs, x, None), Range::new(0, r.hi.max(-r.lo).max(0)))
                 };
                 if exact.hi > i32::MAX as i128 {
                     // Only -(-2^31) leaves the word; it saturates to 2^31 - 1.
-                    format!("select({e}, 2147483647i, {a} == {})", Repr::I32.lit(i32::MIN as i128))
+                    let (max, min) = (self.b.i32(i32::MAX), self.b.i32(i32::MIN));
+                    let at_min = self.b.bin(B::Equal, x, min);
+                    self.b.select(e, max, at_min)
                 } else {
-                    clamp_to(&e, Repr::I32, exact, ty)
+                    self.clamp_to(e, Repr::I32, exact, ty)
                 }
             }
             (UnaryOp::Sqrt, _) => self.sqrt(a, ty),
         }
     }
 
-    fn sqrt(&self, a: Value, ty: Type) -> String {
+    fn sqrt(&mut self, a: Value, ty: Type) -> E {
         let (fa, fr) = (fixed(self.ty(a)).frac_bits as i32, fixed(ty).frac_bits as i32);
         let d = 2 * fr - fa;
         let (up, down) = if d >= 0 { (d, 0) } else { (0, -d) };
         let max = Range::of_type(ty).hi;
-        let root = format!("sqrt_sat({}, {up}u, {down}u, {max}u)", self.repr(a).bits(&a.to_string()));
-        let zero = Repr::of(ty).lit(0);
-        format!("select({zero}, {}, {a} > {})", from_bits(&root, ty), self.repr(a).lit(0))
+        let (repr, x) = (self.repr(a), self.v(a));
+        let bits = self.bits(repr, x);
+        let args = vec![bits, self.b.u32(up as u32), self.b.u32(down as u32), self.b.u32(max as u32)];
+        let root = self.b.call("sqrt_sat", args);
+        let root = self.read_bits(root, ty);
+        let zero = self.lit(Repr::of(ty), 0);
+        let a_zero = self.lit(repr, 0);
+        let positive = self.b.bin(B::Greater, x, a_zero);
+        self.b.select(zero, root, positive)
     }
 
-    fn binary(&self, whole: &Op, op: BinaryOp, a: Value, b: Value, ty: Type) -> String {
+    fn binary(&mut self, whole: &Op, op: BinaryOp, a: Value, b: Value, ty: Type) -> E {
         let repr = self.repr(a);
+        let (x, y) = (self.v(a), self.v(b));
         if ty == Type::Bool {
             return match op {
-                BinaryOp::And | BinaryOp::Min => format!("({a} & {b})"),
-                BinaryOp::Or | BinaryOp::Max => format!("({a} | {b})"),
-                BinaryOp::Xor => format!("({a} != {b})"),
-                _ => "false".to_string(),
+                BinaryOp::And | BinaryOp::Min => self.b.bin(B::And, x, y),
+                BinaryOp::Or | BinaryOp::Max => self.b.bin(B::InclusiveOr, x, y),
+                BinaryOp::Xor => self.b.bin(B::NotEqual, x, y),
+                _ => self.b.bool(false),
             };
         }
         match op {
-            BinaryOp::And => format!("({a} & {b})"),
-            BinaryOp::Or => format!("({a} | {b})"),
-            BinaryOp::Xor => format!("({a} ^ {b})"),
-            BinaryOp::Min => format!("min({a}, {b})"),
-            BinaryOp::Max => format!("max({a}, {b})"),
+            BinaryOp::And => self.b.bin(B::And, x, y),
+            BinaryOp::Or => self.b.bin(B::InclusiveOr, x, y),
+            BinaryOp::Xor => self.b.bin(B::ExclusiveOr, x, y),
+            BinaryOp::Min => self.b.math(MathFunction::Min, x, Some(y)),
+            BinaryOp::Max => self.b.math(MathFunction::Max, x, Some(y)),
             BinaryOp::AddWrap | BinaryOp::SubWrap => {
                 // Words wrap: their low bits are the exact result's.
-                let sym = if op == BinaryOp::AddWrap { "+" } else { "-" };
-                let sum = format!("({a} {sym} {b})");
+                let sym = if op == BinaryOp::AddWrap { B::Add } else { B::Subtract };
+                let sum = self.b.bin(sym, x, y);
                 if ranges::fits(self.program, self.ranges, whole, ty) {
                     sum
                 } else {
-                    wrap_word(&sum, repr, ty)
+                    self.wrap_word(sum, repr, ty)
                 }
             }
-            BinaryOp::Add | BinaryOp::Sub => {
-                let sym = if op == BinaryOp::Add { "+" } else { "-" };
-                let exact = ranges::exact(self.program, self.ranges, whole, ty).expect("a sum's range");
-                if exact.within(Range::of_type(ty)) {
-                    format!("({a} {sym} {b})")
-                } else if exact.within(Repr::I32.range())
-                    && self.fits_word(a, Repr::I32)
-                    && self.fits_word(b, Repr::I32)
-                {
-                    let e = format!("({} {sym} {})", self.as_word(a, Repr::I32), self.as_word(b, Repr::I32));
-                    clamp_to(&e, Repr::I32, exact, ty)
-                } else if exact.within(Repr::U32.range()) && repr == Repr::U32 {
-                    clamp_to(&format!("({a} {sym} {b})"), Repr::U32, exact, ty)
-                } else if Range::of_type(ty) == Repr::I32.range()
-                    && repr == Repr::I32
-                    && self.repr(b) == Repr::I32
-                {
-                    let f = if op == BinaryOp::Add { "add_sat" } else { "sub_sat" };
-                    format!("{f}({a}, {b})")
-                } else {
-                    let f = if op == BinaryOp::Add { "w_add" } else { "w_sub" };
-                    let w = format!("{f}({}, {})", self.widened(a), self.widened(b));
-                    let t = Range::of_type(ty);
-                    from_bits(&format!("w_clamp({w}, {}, {})", wide(t.lo), wide(t.hi)), ty)
-                }
-            }
+            BinaryOp::Add | BinaryOp::Sub => self.add(whole, op == BinaryOp::Add, a, b, ty),
             BinaryOp::Mul | BinaryOp::MulWrap => self.mul(whole, op == BinaryOp::Mul, a, b, ty),
             BinaryOp::Div => self.div(a, b, ty),
+        }
+    }
+
+    /// A saturating sum or difference.
+    fn add(&mut self, whole: &Op, add: bool, a: Value, b: Value, ty: Type) -> E {
+        let (repr, x, y) = (self.repr(a), self.v(a), self.v(b));
+        let sym = if add { B::Add } else { B::Subtract };
+        let exact = ranges::exact(self.program, self.ranges, whole, ty).expect("a sum's range");
+        if exact.within(Range::of_type(ty)) {
+            self.b.bin(sym, x, y)
+        } else if exact.within(Repr::I32.range())
+            && self.fits_word(a, Repr::I32)
+            && self.fits_word(b, Repr::I32)
+        {
+            let (x, y) = (self.as_word(a, Repr::I32), self.as_word(b, Repr::I32));
+            let e = self.b.bin(sym, x, y);
+            self.clamp_to(e, Repr::I32, exact, ty)
+        } else if exact.within(Repr::U32.range()) && repr == Repr::U32 {
+            let e = self.b.bin(sym, x, y);
+            self.clamp_to(e, Repr::U32, exact, ty)
+        } else if Range::of_type(ty) == Repr::I32.range() && repr == Repr::I32 && self.repr(b) == Repr::I32 {
+            self.b.call(if add { "add_sat" } else { "sub_sat" }, vec![x, y])
+        } else {
+            let (wa, wb) = (self.widened(a), self.widened(b));
+            let w = self.b.call(if add { "w_add" } else { "w_sub" }, vec![wa, wb]);
+            self.clamp_wide(w, ty)
         }
     }
 
@@ -386,23 +437,26 @@ impl Printer<'_> {
         self.range(v).within(w.range())
     }
 
-    fn mul(&self, whole: &Op, saturating: bool, a: Value, b: Value, ty: Type) -> String {
+    fn mul(&mut self, whole: &Op, saturating: bool, a: Value, b: Value, ty: Type) -> E {
         let s = fixed(self.ty(a)).frac_bits as i32 + fixed(self.ty(b)).frac_bits as i32
             - fixed(ty).frac_bits as i32;
+        let (ra, rb, x, y) = (self.repr(a), self.repr(b), self.v(a), self.v(b));
         if !saturating && s <= 0 {
             // Only the product's low word reaches a wrapped result: a word's multiply.
             let k = (-s) as u32;
-            let (ra, rb) = (self.repr(a), self.repr(b));
-            let p = if ra == rb {
-                format!("({a} * {b})")
+            let (p, p_repr) = if ra == rb {
+                (self.b.bin(B::Multiply, x, y), ra)
             } else {
-                format!("({} * {})", ra.bits(&a.to_string()), rb.bits(&b.to_string()))
+                let (bx, by) = (self.bits(ra, x), self.bits(rb, y));
+                (self.b.bin(B::Multiply, bx, by), Repr::U32)
             };
-            let p_repr = if ra == rb { ra } else { Repr::U32 };
             return match k {
-                0 => wrap_word(&p, p_repr, ty),
-                k if k >= 32 => Repr::of(ty).lit(0),
-                k => wrap_word(&format!("({p} << {k}u)"), p_repr, ty),
+                0 => self.wrap_word(p, p_repr, ty),
+                k if k >= 32 => self.lit(Repr::of(ty), 0),
+                k => {
+                    let shifted = self.shl(p, k);
+                    self.wrap_word(shifted, p_repr, ty)
+                }
             };
         }
         let product = ranges::product(self.range(a), self.range(b), a == b);
@@ -412,115 +466,144 @@ impl Printer<'_> {
             .into_iter()
             .find(|&w| product.within(w.range()) && self.fits_word(a, w) && self.fits_word(b, w));
         if let Some(w) = word {
-            let p = format!("({} * {})", self.as_word(a, w), self.as_word(b, w));
+            let (wx, wy) = (self.as_word(a, w), self.as_word(b, w));
+            let p = self.b.bin(B::Multiply, wx, wy);
             return if s >= 0 {
-                let q = shr(&p, w, s as u32);
+                let q = self.shr(p, w, s as u32);
                 if saturating {
-                    clamp_to(&q, w, exact, ty)
+                    self.clamp_to(q, w, exact, ty)
                 } else {
-                    wrap_word(&q, w, ty)
+                    self.wrap_word(q, w, ty)
                 }
             } else {
-                shl_sat(&p, w, product, (-s) as u32, ty)
+                self.shl_sat(p, w, product, (-s) as u32, ty)
             };
         }
         // The full 64-bit product.
-        let (ra, rb) = (self.repr(a), self.repr(b));
         if saturating
             && s >= 0
             && (ra, rb) == (Repr::I32, Repr::I32)
             && Range::of_type(ty) == Repr::I32.range()
         {
-            return format!("mul_sat({a}, {b}, {s}u)");
+            let s = self.b.u32(s as u32);
+            return self.b.call("mul_sat", vec![x, y, s]);
         }
         let mut shift = s;
         let wide_product = match (ra, rb) {
-            (Repr::I32, Repr::I32) => format!("w_mul_ii({a}, {b})"),
-            (Repr::I32, _) => format!("w_mul_iu({a}, {b})"),
-            (_, Repr::I32) => format!("w_mul_iu({b}, {a})"),
+            (Repr::I32, Repr::I32) => self.b.call("w_mul_ii", vec![x, y]),
+            (Repr::I32, _) => self.b.call("w_mul_iu", vec![x, y]),
+            (_, Repr::I32) => self.b.call("w_mul_iu", vec![y, x]),
             _ if s >= 1 => {
                 shift -= 1;
-                format!("w_mul_uu_half({a}, {b})")
+                self.b.call("w_mul_uu_half", vec![x, y])
             }
-            _ if saturating => format!("w_mul_uu_sat({a}, {b})"),
-            _ => format!("w_mul_uu_bits({a}, {b})"),
+            _ if saturating => self.b.call("w_mul_uu_sat", vec![x, y]),
+            _ => self.b.call("w_mul_uu_bits", vec![x, y]),
         };
         let t = Range::of_type(ty);
         if shift >= 0 {
-            let q = if shift > 0 { format!("w_shr({wide_product}, {shift}u)") } else { wide_product };
-            if saturating {
-                from_bits(&format!("w_clamp({q}, {}, {})", wide(t.lo), wide(t.hi)), ty)
+            let q = if shift > 0 {
+                let k = self.b.u32(shift as u32);
+                self.b.call("w_shr", vec![wide_product, k])
             } else {
-                wrap_bits(&format!("{q}.lo"), ty)
+                wide_product
+            };
+            if saturating {
+                self.clamp_wide(q, ty)
+            } else {
+                let lo = self.b.field(q, 1);
+                self.wrap_bits(lo, ty)
             }
         } else {
             // Saturating (a wrapped result with a left shift took a word's multiply).
             let k = (-shift) as u32;
-            let hi = t.hi >> k;
-            let lo = -((-t.lo) >> k);
-            let bits = format!(
-                "w_shl_sat({wide_product}, {}u, {}, {}, {}u, {}u)",
-                k.min(31),
-                wide(lo),
-                wide(hi),
-                t.lo as i64 as u32,
-                t.hi as u32
-            );
-            from_bits(&bits, ty)
+            let (hi, lo) = (t.hi >> k, -((-t.lo) >> k));
+            let args = vec![
+                wide_product,
+                self.b.u32(k.min(31)),
+                self.wide(lo),
+                self.wide(hi),
+                self.b.u32(t.lo as i64 as u32),
+                self.b.u32(t.hi as u32),
+            ];
+            let bits = self.b.call("w_shl_sat", args);
+            self.read_bits(bits, ty)
         }
     }
 
-    fn div(&self, a: Value, b: Value, ty: Type) -> String {
+    fn div(&mut self, a: Value, b: Value, ty: Type) -> E {
         let e = fixed(self.ty(b)).frac_bits as i32 + fixed(ty).frac_bits as i32
             - fixed(self.ty(a)).frac_bits as i32;
         let (up, down) = if e >= 0 { (e, 0) } else { (0, -e) };
-        let magnitude = |v: Value| match self.repr(v) {
-            Repr::I32 => format!("select(bitcast<u32>({v}), 0u - bitcast<u32>({v}), {v} < 0i)"),
-            _ => v.to_string(),
-        };
-        let negative = |v: Value| match self.repr(v) {
-            Repr::I32 => format!("({v} < 0i)"),
-            _ => "false".to_string(),
-        };
         let t = Range::of_type(ty);
         let out = Repr::of(ty);
-        let quotient = format!(
-            "div_sat({} != {}, {}, max({}, 1u), {up}u, {down}u, {}u, {}u)",
-            negative(a),
-            negative(b),
-            magnitude(a),
-            magnitude(b),
-            (-t.lo) as u32,
-            t.hi as u32
-        );
-        let zero_lit = self.repr(b).lit(0);
-        let by_zero = format!(
-            "select(select({}, {}, {a} < {za}), {}, {a} > {za})",
-            out.lit(0),
-            out.lit(t.lo),
-            out.lit(t.hi),
-            za = self.repr(a).lit(0)
-        );
-        format!("select({}, {by_zero}, {b} == {zero_lit})", from_bits(&quotient, ty))
+        let (na, ma) = self.sign_and_magnitude(a);
+        let (nb, mb) = self.sign_and_magnitude(b);
+        let negative = self.b.bin(B::NotEqual, na, nb);
+        let one = self.b.u32(1);
+        let divisor = self.b.math(MathFunction::Max, mb, Some(one));
+        let args = vec![
+            negative,
+            ma,
+            divisor,
+            self.b.u32(up as u32),
+            self.b.u32(down as u32),
+            self.b.u32((-t.lo) as u32),
+            self.b.u32(t.hi as u32),
+        ];
+        let quotient = self.b.call("div_sat", args);
+        let quotient = self.read_bits(quotient, ty);
+        // x ÷ 0: the type's bound on x's side, or 0 for 0.
+        let (x, y) = (self.v(a), self.v(b));
+        let (zero, lo, hi) = (self.lit(out, 0), self.lit(out, t.lo), self.lit(out, t.hi));
+        let za = self.lit(self.repr(a), 0);
+        let below = self.b.bin(B::Less, x, za);
+        let above = self.b.bin(B::Greater, x, za);
+        let under = self.b.select(zero, lo, below);
+        let by_zero = self.b.select(under, hi, above);
+        let zb = self.lit(self.repr(b), 0);
+        let is_zero = self.b.bin(B::Equal, y, zb);
+        self.b.select(quotient, by_zero, is_zero)
     }
 
-    fn convert(&self, a: Value, ty: Type) -> String {
-        let ta = self.ty(a);
+    /// Whether `v` is negative, and its magnitude as a `u32`.
+    fn sign_and_magnitude(&mut self, v: Value) -> (E, E) {
+        let x = self.v(v);
+        match self.repr(v) {
+            Repr::I32 => {
+                let zero = self.b.i32(0);
+                let negative = self.b.bin(B::Less, x, zero);
+                let bits = self.b.as_u32(x);
+                let uzero = self.b.u32(0);
+                let minus = self.b.bin(B::Subtract, uzero, bits);
+                (negative, self.b.select(bits, minus, negative))
+            }
+            _ => (self.b.bool(false), x),
+        }
+    }
+
+    fn convert(&mut self, a: Value, ty: Type) -> E {
+        let (ta, x) = (self.ty(a), self.v(a));
         match (ta, ty) {
-            (Type::Bool, Type::Bool) => a.to_string(),
-            (_, Type::Bool) => format!("{a} != {}", self.repr(a).lit(0)),
+            (Type::Bool, Type::Bool) => x,
+            (_, Type::Bool) => {
+                let zero = self.lit(self.repr(a), 0);
+                self.b.bin(B::NotEqual, x, zero)
+            }
             (Type::Bool, Type::Fixed(r)) => {
-                format!("select({}, {}, {a})", Repr::of(ty).lit(0), Repr::of(ty).lit(r.one_raw() as i128))
+                let (zero, one) = (self.lit(Repr::of(ty), 0), self.lit(Repr::of(ty), r.one_raw() as i128));
+                self.b.select(zero, one, x)
             }
             (Type::Fixed(fa), Type::Fixed(fr)) => {
                 let d = fr.frac_bits as i32 - fa.frac_bits as i32;
                 let (repr, r) = (self.repr(a), self.range(a));
                 if d >= 0 {
-                    shl_sat(&a.to_string(), repr, r, d as u32, ty)
+                    self.shl_sat(x, repr, r, d as u32, ty)
                 } else {
                     let k = (-d) as u32;
                     let shifted = Range::new(r.lo >> k, r.hi >> k);
-                    clamp_to(&shr(&a.to_string(), repr, k), repr, shifted, ty)
+                    let q = self.shr(x, repr, k);
+                    self.clamp_to(q, repr, shifted, ty)
                 }
             }
         }

@@ -147,17 +147,36 @@ impl Kernel {
         Kernel::compile_on(Gpu::shared()?, analyzed)
     }
 
-    /// Compiles `analyzed` on `gpu`: prints the shader, validates it with naga, and builds
-    /// its pipeline.
+    /// Compiles `analyzed` on `gpu`: builds the shader, validates it with naga, and builds
+    /// its pipeline from the module.
     pub fn compile_on(gpu: Arc<Gpu>, analyzed: &Analyzed) -> Result<Kernel, GpuError> {
         let start = Instant::now();
-        let shader = emit(analyzed);
-        crate::validate(&shader.source)?;
+        let shader = emit(analyzed)?;
+        let module = shader.module.clone();
+        Kernel::build(gpu, analyzed, shader, module, start)
+    }
+
+    /// Compiles `analyzed` from its shader's WGSL text as naga reads it back: what another
+    /// engine that takes the text runs.
+    pub fn compile_text(analyzed: &Analyzed) -> Result<Kernel, GpuError> {
+        let start = Instant::now();
+        let shader = emit(analyzed)?;
+        let module = crate::validate(&shader.source)?;
+        Kernel::build(Gpu::shared()?, analyzed, shader, module, start)
+    }
+
+    fn build(
+        gpu: Arc<Gpu>,
+        analyzed: &Analyzed,
+        shader: Shader,
+        module: naga::Module,
+        start: Instant,
+    ) -> Result<Kernel, GpuError> {
         let pipeline = gpu
             .scoped(|| {
                 let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(&analyzed.program.name),
-                    source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
+                    source: wgpu::ShaderSource::Naga(std::borrow::Cow::Owned(module)),
                 });
                 gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(&analyzed.program.name),
@@ -177,7 +196,7 @@ impl Kernel {
         &self.shader
     }
 
-    /// How long printing, validating and building the pipeline took.
+    /// How long building and validating the shader and building the pipeline took.
     pub fn build_time(&self) -> Duration {
         self.build_time
     }

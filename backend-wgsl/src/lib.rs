@@ -1,7 +1,7 @@
 //! `backend-wgsl`: T-code programs as WGSL compute shaders.
 //!
-//! [`emit`] prints a verified program (with its facts) as one compute shader whose
-//! bindings are the same for every program (docs/wgsl.md): a uniform buffer with the
+//! [`emit`] builds a verified program (with its facts) as one compute shader, a naga
+//! module validated by naga and written as WGSL text by naga's writer, whose bindings are the same for every program (docs/wgsl.md): a uniform buffer with the
 //! pixel count and the parameters, so a literal edit is a buffer write and not a new
 //! shader, and two storage buffers of canonical 32-bit raw values, the input columns one
 //! after another and the output columns likewise. WGSL has no 64-bit integers: the
@@ -9,13 +9,13 @@
 //! division, the square root) are computed by the prelude's 32-bit algorithms, and only
 //! where the facts do not prove that one word holds them.
 //!
-//! [`validate`] checks a shader with naga, without a device. [`Kernel`] runs one through
+//! [`validate`] parses and checks WGSL text with naga, without a device. [`Kernel`] runs one through
 //! wgpu on whatever adapter it finds (a GPU, or Mesa's lavapipe on the CPU) and is a
 //! [`tcir::engine::Engine`]: its outputs are the interpreter's, bit for bit.
 
 mod emit;
 mod gpu;
-mod prelude;
+mod module;
 
 pub use emit::{emit, Shader, WORKGROUP};
 pub use gpu::{Gpu, GpuError, Kernel};
@@ -32,4 +32,15 @@ pub fn validate(source: &str) -> Result<naga::Module, InvalidShader> {
         .validate(&module)
         .map_err(|e| InvalidShader(e.emit_to_string(source)))?;
     Ok(module)
+}
+
+/// An error and its sources, one line each.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        out.push_str(&format!("\n  because: {s}"));
+        source = s.source();
+    }
+    out
 }

@@ -16,7 +16,8 @@ fn stdlib_shaders_validate_and_match_their_snapshots() {
     for path in tcasm_tests::stdlib_textures() {
         let name = path.file_stem().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&format!("{name}.tc"));
-        let shader = backend_wgsl::emit(&Analyzed::optimized(&p));
+        let shader = backend_wgsl::emit(&Analyzed::optimized(&p)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // The text naga writes is WGSL that naga reads back and validates.
         backend_wgsl::validate(&shader.source).unwrap_or_else(|e| panic!("{name}: {e}"));
         insta::assert_snapshot!(format!("wgsl_{name}"), shader.source);
     }
@@ -29,11 +30,13 @@ fn stdlib_textures_are_bit_exact_through_wgpu() {
         let p = tcasm_tests::compile_stdlib(&name);
         let optimized = kernel(&Analyzed::optimized(&p));
         let plain = kernel(&Analyzed::new(p.clone()));
+        // The shader's WGSL text, read back by naga, runs as the module does.
+        let text = Kernel::compile_text(&Analyzed::optimized(&p)).unwrap_or_else(|e| panic!("{name}: {e}"));
         for (seed, len) in [(1u64, 1usize), (2, 1000), (3, 16 * 1024 + 5)] {
             let mut rng = Rng::new(seed * 7919 + name.len() as u64);
             let cols = tcasm_tests::texture_inputs(&mut rng, &p, len);
             let params = if seed == 3 { random::params(&mut rng, &p) } else { p.default_params() };
-            let engines: [&dyn Engine; 2] = [&optimized, &plain];
+            let engines: [&dyn Engine; 3] = [&optimized, &plain, &text];
             tcasm_tests::agree_with_interp(&name, &p, &engines, &params, &cols);
         }
     }
@@ -41,8 +44,9 @@ fn stdlib_textures_are_bit_exact_through_wgpu() {
 
 /// `count` random programs from `seed`, many to a shader (up to 1,500 instructions, which
 /// a CPU driver compiles in about a second), checked against the interpreter: every other
-/// shader optimized, the others as written (which isolates the backend); every tenth
-/// program built of the library's generators and operators as well as primitives.
+/// shader optimized, the others as written (which isolates the backend), every third run
+/// from its WGSL text; every tenth program built of the library's generators and operators
+/// as well as primitives.
 fn random_programs_agree(seed: u64, count: usize, len: usize) {
     let mut rng = Rng::new(seed);
     let mut programs: Vec<Verified> = Vec::new();
@@ -61,7 +65,12 @@ fn random_programs_agree(seed: u64, count: usize, len: usize) {
         let analyzed =
             if shaders % 2 == 0 { Analyzed::optimized(&batch) } else { Analyzed::new(batch.clone()) };
         shaders += 1;
-        let engine = kernel(&analyzed);
+        // Every third shader runs from its WGSL text as naga reads it back.
+        let engine = if shaders % 3 == 0 {
+            Kernel::compile_text(&analyzed).unwrap_or_else(|e| panic!("seed {seed}, shader {shaders}: {e}"))
+        } else {
+            kernel(&analyzed)
+        };
         let cols = random::inputs(&mut rng, &batch, len);
         let params = random::params(&mut rng, &batch);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
@@ -98,7 +107,8 @@ fn random_shaders_validate_without_a_device() {
             random::program(&mut rng, Shape::default())
         };
         for analyzed in [Analyzed::optimized(&p), Analyzed::new(p.clone())] {
-            let shader = backend_wgsl::emit(&analyzed);
+            let shader = backend_wgsl::emit(&analyzed)
+                .unwrap_or_else(|e| panic!("program {n}: {e}\n{}", analyzed.program));
             if let Err(e) = backend_wgsl::validate(&shader.source) {
                 panic!("program {n}: {e}\n{}\n{}", analyzed.program, shader.source);
             }

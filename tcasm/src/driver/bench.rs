@@ -295,7 +295,7 @@ struct WgslEngine {
 /// where there is no adapter.
 #[cfg(feature = "wgsl")]
 fn wgsl_engine(analyzed: &Analyzed, runs: usize) -> Result<Option<WgslEngine>> {
-    let emit = median_secs(runs, || backend_wgsl::validate(&backend_wgsl::emit(analyzed).source).is_ok());
+    let emit = median_secs(runs, || backend_wgsl::emit(analyzed).is_ok());
     let start = Instant::now();
     let built = backend_wgsl::Kernel::compile(analyzed).and_then(|k| {
         let one: Vec<Vec<i64>> = analyzed.program.inputs.iter().map(|_| vec![0]).collect();

@@ -15,8 +15,7 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let program = compile_file(&args.source.file, &args.source.include)?;
     let analyzed = if args.no_optimize { Analyzed::new(program) } else { Analyzed::optimized(&program) };
-    let shader = backend_wgsl::emit(&analyzed);
-    backend_wgsl::validate(&shader.source)
+    let shader = backend_wgsl::emit(&analyzed)
         .map_err(|e| super::engines::EngineError::from(backend_wgsl::GpuError::from(e)))?;
     to_stdout(format_args!("{}", shader.source))
 }
