@@ -1,6 +1,8 @@
 //! A structured program (built from the fuzzer's bytes by `tcir::random`, with or without
-//! the T-code library) on every engine: the native kernels at both tiers, on one core and
-//! on all, give the interpreter's bits.
+//! the T-code library) on one native kernel the bytes choose (optimized or as written, quick
+//! or optimized tier, one core or all), which must give the interpreter's bits. One kernel
+//! an input, not four: Cranelift's compile is most of an execution, and the fuzzer's
+//! mutations reach every choice.
 #![no_main]
 
 use backend_native::{Cores, Options, Tier};
@@ -28,15 +30,12 @@ fuzz_target!(|data: &[u8]| {
     let params = random::params(&mut rng, &program);
     let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
     let reference = Interp::new(&program);
-    for analyzed in [Analyzed::optimized(&program), Analyzed::new(program.clone())] {
-        for tier in [Tier::Quick, Tier::Optimized] {
-            let kernel = backend_native::compile_with(&analyzed, Options { tier, ..Default::default() })
-                .expect("every verified program compiles");
-            for cores in [Cores::One, Cores::All] {
-                if let Err(e) = tcir::harness::agree(&reference, &kernel.on(cores), &params, &cols, len) {
-                    panic!("seed {seed}: {e}");
-                }
-            }
-        }
+    let analyzed = if seed >> 32 & 1 == 0 { Analyzed::optimized(&program) } else { Analyzed::new(program.clone()) };
+    let tier = if seed >> 33 & 1 == 0 { Tier::Quick } else { Tier::Optimized };
+    let cores = if seed >> 34 & 1 == 0 { Cores::One } else { Cores::All };
+    let kernel = backend_native::compile_with(&analyzed, Options { tier, ..Default::default() })
+        .expect("every verified program compiles");
+    if let Err(e) = tcir::harness::agree(&reference, &kernel.on(cores), &params, &cols, len) {
+        panic!("seed {seed}, {tier:?} tier, {cores:?}: {e}");
     }
 });
