@@ -129,3 +129,28 @@ fn parameters_change_without_a_new_shader() {
         tcasm_tests::agree_with_interp("stripes", &p, &[&engine], &params, &cols);
     }
 }
+
+/// A left shift of constants whose set bits leave the word, on a path a select discards:
+/// naga's WGSL reader evaluates such an expression as it reads and rejects it, so the text
+/// must not hold one (the module takes the count from a variable there).
+#[test]
+fn the_text_holds_no_constant_shift_that_overflows() {
+    let text = "program shifts
+    input x: s15.16
+    v0: s15.16 = input x
+    v1: u14.18 = const 635.82479095458984375
+    v2: s8.23 = convert v1
+    v3: s15.16 = convert v2
+    v4: s15.16 = add v0, v3
+    output D_Red = v4
+end
+";
+    let program = Verified::new(tcir::text::parse(text).expect("IR text")).expect("a valid program");
+    let analyzed = Analyzed::new(program.clone());
+    let shader = backend_wgsl::emit(&analyzed).expect("the module validates");
+    backend_wgsl::validate(&shader.source).unwrap_or_else(|e| panic!("{e}\n{}", shader.source));
+    let from_text = Kernel::compile_text(&analyzed).unwrap_or_else(|e| panic!("{e}"));
+    let x: Vec<i64> = vec![i32::MIN as i64, -1, 0, 1, 65536, i32::MAX as i64];
+    let engines: [&dyn Engine; 1] = [&from_text];
+    tcasm_tests::agree_with_interp("shifts", &program, &engines, &program.default_params(), &[x]);
+}
