@@ -15,10 +15,12 @@ if [ "$target" = front_end ]; then
     # Seeds: every stdlib texture and every case of the error corpus.
     cp ../../stdlib/*.tc ../errors/*.tc "corpus/$target/"
 fi
-features=()
-[ "$target" = pipeline ] && features=(--features pipeline)
+flags=()
+# The pipeline target hashes its bytes into a seed, so comparison tracing (most of an
+# execution's time under Cranelift's compile) cannot steer it; it runs without.
+[ "$target" = pipeline ] && flags=(--features pipeline --no-trace-compares)
 # No sanitizer by default: the product's code has no `unsafe` (the workspace denies it), so
 # a panic is what the fuzzer can find, and without AddressSanitizer it runs about ten times
 # as many inputs. SANITIZER=address (or another of cargo-fuzz's) puts one back.
-cargo +nightly fuzz run -s "${SANITIZER:-none}" "${features[@]}" "$target" "corpus/$target" -- \
+cargo +nightly fuzz run -s "${SANITIZER:-none}" "${flags[@]}" "$target" "corpus/$target" -- \
     -max_total_time="$secs" -print_final_stats=1 ${FUZZ_ARGS:-}
