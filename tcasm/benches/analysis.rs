@@ -6,30 +6,13 @@
 //! `cargo bench -p tcasm --bench analysis` (add `--no-default-features --features pp5`
 //! to build without Cranelift and wgpu).
 
-use std::time::Instant;
 use tcasm::driver::lsp::convert;
 use tcasm::driver::lsp::text::Encoding;
 use tcasm::expand::MemLoader;
 use tcasm::ide::{Analysis, ROOT};
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// Milliseconds per call of `f`, the median of `runs`.
-fn time(runs: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    median(
-        (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
-    )
-}
+mod timing;
+use timing::time;
 
 /// A 40-line texture of the stdlib's kind: generators, arithmetic, a colour table.
 fn forty_lines() -> String {

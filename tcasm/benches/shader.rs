@@ -6,27 +6,10 @@
 //! `cargo bench -p tcasm --bench shader`
 
 use std::path::Path;
-use std::time::Instant;
 use tcir::Analyzed;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// Milliseconds per call of `f`, the median of `runs`.
-fn time(runs: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    median(
-        (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
-    )
-}
+mod timing;
+use timing::time;
 
 fn main() {
     let stdlib = Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
