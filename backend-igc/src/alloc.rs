@@ -13,6 +13,7 @@
 use crate::lower::{Reg, VCode, V};
 use pp5sim::command::{Command, Loc, Operand};
 use pp5sim::isa::{BS_BLOCKS, BS_BLOCK_BITS, MEM_BITS};
+use tcir::SecondaryMap;
 
 /// The allocation: the commands over pixel memory, transfers included.
 #[derive(Clone, Debug)]
@@ -54,16 +55,20 @@ struct State<'a> {
     limit: usize,
     /// Each bit's register.
     owner: Vec<Option<Reg>>,
-    at: Vec<Option<usize>>,
+    /// Where each register is in pixel memory, if it is there.
+    at: SecondaryMap<Reg, Option<usize>>,
     /// The blocks holding a good copy of each register.
-    copy: Vec<Option<Vec<u8>>>,
+    copy: SecondaryMap<Reg, Option<Vec<u8>>>,
     /// The register's own block (inputs and outputs), never freed.
-    home: Vec<Option<u8>>,
-    written: Vec<bool>,
+    home: SecondaryMap<Reg, Option<u8>>,
+    written: SecondaryMap<Reg, bool>,
     free_blocks: Vec<u8>,
     blocks_used: usize,
-    uses: Vec<Vec<usize>>,
-    last: Vec<usize>,
+    /// The commands that read each register, in order.
+    uses: SecondaryMap<Reg, Vec<usize>>,
+    /// The last command that reads or writes each register (the command count for an
+    /// output).
+    last: SecondaryMap<Reg, usize>,
     out: Vec<Command>,
     pixel_bits: usize,
     backing_bits: usize,
@@ -79,41 +84,40 @@ fn regs_of(c: &Command<V>) -> (Vec<V>, Vec<V>) {
 
 /// Allocates `code` into `memory_bits` bits of pixel memory (at most [`MEM_BITS`]). With
 /// `homes`, every register that outlives the command writing it is stored to the backing
-/// store at once and loaded for each use (the 1992 way: registers live in memory).
+/// store at once and loaded for each use (`-O0`: every value homed).
 pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocation, AllocError> {
     let limit = memory_bits.min(MEM_BITS);
-    let n = code.regs.len();
     let end = code.cmds.len();
-    let mut uses = vec![Vec::new(); n];
-    let mut last = vec![0usize; n];
+    let mut uses: SecondaryMap<Reg, Vec<usize>> = SecondaryMap::default();
+    let mut last: SecondaryMap<Reg, usize> = SecondaryMap::default();
     for (k, c) in code.cmds.iter().enumerate() {
         let (u, d) = regs_of(c);
         for v in u.iter().chain(&d) {
-            last[v.reg.0 as usize] = k;
+            last[v.reg] = k;
         }
         for v in u {
-            uses[v.reg.0 as usize].push(k);
+            uses[v.reg].push(k);
         }
     }
-    let mut home = vec![None; n];
-    let mut copy = vec![None; n];
+    let mut home = SecondaryMap::default();
+    let mut copy = SecondaryMap::default();
     let gbuffer = code.inputs.len() + code.outputs.len();
     for &(r, b) in &code.inputs {
-        home[r.0 as usize] = Some(b);
-        copy[r.0 as usize] = Some(vec![b]);
+        home[r] = Some(b);
+        copy[r] = Some(vec![b]);
     }
     for &(r, b) in &code.outputs {
-        home[r.0 as usize] = Some(b);
-        last[r.0 as usize] = end;
+        home[r] = Some(b);
+        last[r] = end;
     }
     let mut s = State {
         code,
         limit,
         owner: vec![None; limit],
-        at: vec![None; n],
+        at: SecondaryMap::default(),
         copy,
         home,
-        written: vec![false; n],
+        written: SecondaryMap::default(),
         free_blocks: (gbuffer..BS_BLOCKS).rev().map(|b| b as u8).collect(),
         blocks_used: gbuffer,
         uses,
@@ -126,9 +130,10 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         moves: 0,
     };
     let mut dying = vec![Vec::new(); end];
-    for (r, &l) in s.last.iter().enumerate() {
+    for r in code.regs.keys() {
+        let l = s.last[r];
         if l < end {
-            dying[l].push(Reg(r as u32));
+            dying[l].push(r);
         }
     }
     let mut at = Vec::with_capacity(end);
@@ -151,26 +156,24 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         // within pixel memory, no transfer) and the rest is placed above them, loads first.
         if s.place_all(&pinned, &pinned, k, false).is_err() {
             for &r in &pinned {
-                if s.at[r.0 as usize].is_some() && s.copy[r.0 as usize].is_none() && !s.written[r.0 as usize]
-                {
+                if s.at[r].is_some() && s.copy[r].is_none() && !s.written[r] {
                     s.drop_bits(r);
                 }
             }
             s.compact(&pinned, k)?;
-            let mut order: Vec<Reg> =
-                pinned.iter().copied().filter(|r| s.at[r.0 as usize].is_none()).collect();
-            order.sort_by_key(|&r| (s.copy[r.0 as usize].is_none(), std::cmp::Reverse(s.width(r))));
+            let mut order: Vec<Reg> = pinned.iter().copied().filter(|&r| s.at[r].is_none()).collect();
+            order.sort_by_key(|&r| (s.copy[r].is_none(), std::cmp::Reverse(s.width(r))));
             s.place_all(&order, &pinned, k, true)?;
         }
         for v in &d {
-            s.written[v.reg.0 as usize] = true;
+            s.written[v.reg] = true;
             // A good copy elsewhere is stale once written (an output's home is written last).
-            if let Some(blocks) = s.copy[v.reg.0 as usize].take() {
+            if let Some(blocks) = s.copy[v.reg].take() {
                 s.release_blocks(v.reg, blocks);
             }
         }
         let phys = c.map(|v| {
-            let base = s.at[v.reg.0 as usize].expect("pinned registers are placed");
+            let base = s.at[v.reg].expect("pinned registers are placed");
             Loc::new((base + v.from as usize) as u8, v.width, v.signed)
         });
         at.push(s.out.len());
@@ -179,7 +182,7 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
             let mut done: Vec<Reg> = Vec::new();
             for v in &d {
                 let r = v.reg;
-                if s.last[r.0 as usize] > k && !done.contains(&r) && s.at[r.0 as usize].is_some() {
+                if s.last[r] > k && !done.contains(&r) && s.at[r].is_some() {
                     s.evict(r, k)?;
                     done.push(r);
                 }
@@ -188,7 +191,7 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
         s.pixel_bits = s.pixel_bits.max(s.used);
     }
     for &(r, b) in &code.outputs {
-        if let Some(off) = s.at[r.0 as usize] {
+        if let Some(off) = s.at[r] {
             s.out.push(Command::Store { block: b, mem: off as u8 });
             s.transfers += 1;
         }
@@ -209,7 +212,7 @@ impl State<'_> {
     /// what else is there.
     fn compact(&mut self, pinned: &[Reg], k: usize) -> Result<(), AllocError> {
         let mut present: Vec<(usize, Reg)> =
-            pinned.iter().filter_map(|&r| self.at[r.0 as usize].map(|off| (off, r))).collect();
+            pinned.iter().filter_map(|&r| self.at[r].map(|off| (off, r))).collect();
         present.sort();
         let mut next = 0;
         for (off, r) in present {
@@ -235,7 +238,7 @@ impl State<'_> {
                     *bit = Some(r);
                 }
                 self.used += w;
-                self.at[r.0 as usize] = Some(next);
+                self.at[r] = Some(next);
             }
             next += w;
         }
@@ -250,8 +253,8 @@ impl State<'_> {
         last_try: bool,
     ) -> Result<(), AllocError> {
         for &r in regs {
-            if self.at[r.0 as usize].is_none() {
-                let has_value = self.copy[r.0 as usize].is_some();
+            if self.at[r].is_none() {
+                let has_value = self.copy[r].is_some();
                 match self.place(r, k, pinned, has_value, last_try) {
                     Ok(()) => {}
                     Err(AllocError::Pixels { .. }) if !last_try => {
@@ -269,21 +272,21 @@ impl State<'_> {
     }
 
     fn width(&self, r: Reg) -> usize {
-        self.code.regs[r.0 as usize] as usize
+        self.code.regs[r] as usize
     }
 
     /// Frees the registers whose last use was command `k`.
     fn free_dead(&mut self, dying: &[Reg]) {
         for &reg in dying {
             self.drop_bits(reg);
-            if let Some(blocks) = self.copy[reg.0 as usize].take() {
+            if let Some(blocks) = self.copy[reg].take() {
                 self.release_blocks(reg, blocks);
             }
         }
     }
 
     fn release_blocks(&mut self, r: Reg, blocks: Vec<u8>) {
-        if self.home[r.0 as usize].is_some() {
+        if self.home[r].is_some() {
             return;
         }
         for b in blocks {
@@ -293,7 +296,7 @@ impl State<'_> {
     }
 
     fn drop_bits(&mut self, r: Reg) {
-        if let Some(off) = self.at[r.0 as usize].take() {
+        if let Some(off) = self.at[r].take() {
             let w = self.width(r);
             for bit in &mut self.owner[off..off + w] {
                 *bit = None;
@@ -303,9 +306,9 @@ impl State<'_> {
     }
 
     fn next_use(&self, r: Reg, k: usize) -> usize {
-        let u = &self.uses[r.0 as usize];
+        let u = &self.uses[r];
         let i = u.partition_point(|&x| x < k);
-        u.get(i).copied().unwrap_or(if self.last[r.0 as usize] >= self.code.cmds.len() {
+        u.get(i).copied().unwrap_or(if self.last[r] >= self.code.cmds.len() {
             usize::MAX - 1
         } else {
             usize::MAX
@@ -319,7 +322,7 @@ impl State<'_> {
         // A load writes 32 bits; a register narrower than a block that outlives this
         // command may be stored later, which reads 32.
         let len = if load { w.max(BLOCK) } else { w };
-        let lives_on = self.last[r.0 as usize] > k;
+        let lives_on = self.last[r] > k;
         let top = if !load && lives_on && w < BLOCK { MEM_BITS - BLOCK + w } else { MEM_BITS };
         let top = top.min(self.limit);
         if len > top {
@@ -337,7 +340,7 @@ impl State<'_> {
             self.evict(v, k)?;
         }
         if load {
-            let blocks = self.copy[r.0 as usize].clone().expect("a register to load has a copy");
+            let blocks = self.copy[r].clone().expect("a register to load has a copy");
             for (&b, at) in blocks.iter().zip(block_offsets(w)) {
                 self.out.push(Command::Load { mem: (off + at) as u8, block: b });
                 self.transfers += 1;
@@ -347,7 +350,7 @@ impl State<'_> {
             *bit = Some(r);
         }
         self.used += w;
-        self.at[r.0 as usize] = Some(off);
+        self.at[r] = Some(off);
         Ok(())
     }
 
@@ -412,10 +415,10 @@ impl State<'_> {
                     }
                     Some(o) => {
                         soonest = soonest.min(self.next_use(o, k));
-                        if self.copy[o.0 as usize].is_none() && self.written[o.0 as usize] {
+                        if self.copy[o].is_none() && self.written[o] {
                             cost += self.width(o).div_ceil(BLOCK);
                         }
-                        bit = self.at[o.0 as usize].expect("an owner is placed") + self.width(o);
+                        bit = self.at[o].expect("an owner is placed") + self.width(o);
                     }
                     None => bit += 1,
                 }
@@ -439,7 +442,7 @@ impl State<'_> {
 
     /// Moves `r` out of pixel memory, storing it unless a good copy exists.
     fn evict(&mut self, r: Reg, k: usize) -> Result<(), AllocError> {
-        let i = r.0 as usize;
+        let i = r;
         let off = self.at[i].expect("an evicted register is present");
         // A register not yet written holds nothing to keep.
         if self.copy[i].is_none() && self.written[i] {
@@ -472,30 +475,27 @@ impl State<'_> {
 /// are defined before a command and needed after it exceed what memory holds beside that
 /// command's own fields, the excess has been stored, a block per 32 bits at least.
 pub fn transfer_lower_bound(code: &VCode, memory_bits: usize) -> usize {
-    let n = code.regs.len();
-    let mut first_def = vec![usize::MAX; n];
-    let mut last_use = vec![0usize; n];
-    let mut used = vec![false; n];
+    let mut first_def: SecondaryMap<Reg, usize> = SecondaryMap::with_default(usize::MAX);
+    let mut last_use: SecondaryMap<Reg, usize> = SecondaryMap::with_default(0);
+    let mut used: SecondaryMap<Reg, bool> = SecondaryMap::with_default(false);
     for (k, c) in code.cmds.iter().enumerate() {
         for v in c.defs() {
-            let i = v.reg.0 as usize;
-            first_def[i] = first_def[i].min(k);
+            first_def[v.reg] = first_def[v.reg].min(k);
         }
         for v in c.uses() {
-            let i = v.reg.0 as usize;
-            last_use[i] = k;
-            used[i] = true;
+            last_use[v.reg] = k;
+            used[v.reg] = true;
         }
     }
-    let mandatory = code.inputs.iter().filter(|(r, _)| used[r.0 as usize]).count() + code.outputs.len();
+    let mandatory = code.inputs.iter().filter(|&&(r, _)| used[r]).count() + code.outputs.len();
     // The bits waiting across each command: registers with first_def < k < last_use, summed
     // by a difference array.
     let m = code.cmds.len();
     let mut delta = vec![0isize; m + 1];
-    for i in 0..n {
+    for (i, &width) in code.regs.iter() {
         if first_def[i] != usize::MAX && first_def[i] + 1 < last_use[i] {
-            delta[first_def[i] + 1] += code.regs[i] as isize;
-            delta[last_use[i]] -= code.regs[i] as isize;
+            delta[first_def[i] + 1] += width as isize;
+            delta[last_use[i]] -= width as isize;
         }
     }
     let mut excess = 0;
@@ -506,12 +506,11 @@ pub fn transfer_lower_bound(code: &VCode, memory_bits: usize) -> usize {
         let mut own: Vec<Reg> = u.iter().chain(&d).map(|v| v.reg).collect();
         own.sort();
         own.dedup();
-        let own_bits: usize = own.iter().map(|r| code.regs[r.0 as usize] as usize).sum();
+        let own_bits: usize = own.iter().map(|&r| code.regs[r] as usize).sum();
         let own_waiting: isize = own
             .iter()
-            .map(|r| r.0 as usize)
-            .filter(|&i| first_def[i] < k && last_use[i] > k)
-            .map(|i| code.regs[i] as isize)
+            .filter(|&&i| first_def[i] < k && last_use[i] > k)
+            .map(|&i| code.regs[i] as isize)
             .sum();
         let room = memory_bits.min(MEM_BITS).saturating_sub(own_bits);
         excess = excess.max(((waiting - own_waiting).max(0) as usize).saturating_sub(room).div_ceil(BLOCK));
@@ -529,7 +528,7 @@ pub fn least_memory(code: &VCode) -> usize {
             let mut regs: Vec<Reg> = u.iter().chain(&d).map(|v| v.reg).collect();
             regs.sort();
             regs.dedup();
-            regs.iter().map(|r| (code.regs[r.0 as usize] as usize).div_ceil(BLOCK) * BLOCK).sum::<usize>()
+            regs.iter().map(|&r| (code.regs[r] as usize).div_ceil(BLOCK) * BLOCK).sum::<usize>()
         })
         .max()
         .unwrap_or(BLOCK)

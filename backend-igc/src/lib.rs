@@ -20,7 +20,7 @@ pub mod lower;
 use pp5sim::command::{Script, ScriptLine};
 use pp5sim::isa::{Listing, Timing, MEM_BITS};
 use pp5sim::sim::{Program, Renderer, PES};
-use tcir::engine::{Engine, RunError};
+use tcir::engine::{to_word, Capacity, Engine, Report, RunError};
 use tcir::interp::Outputs;
 use tcir::ir::Value;
 use tcir::{Analyzed, Verified};
@@ -28,8 +28,10 @@ use tcir::{Analyzed, Verified};
 /// How much the compiler does.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Level {
-    /// The 1992 way: every instruction alone at its type's full width, every value in a home
-    /// in the backing store (stored when written, loaded for each use).
+    /// Each T-code alone: every instruction of the program as written at its type's full
+    /// width, every value in a home in the backing store (stored when written, loaded for
+    /// each use). A baseline for the optimizer, not the 1992 method: the paper's memory
+    /// manager moved and swapped variables to make scratch space.
     O0,
     /// Fields as wide as the facts say, values kept in pixel memory while they fit.
     #[default]
@@ -56,8 +58,7 @@ impl Default for Options {
 fn unnarrowed(a: &Analyzed) -> Analyzed {
     let p = a.program.program();
     let mut facts = a.facts.clone();
-    for (i, inst) in p.insts.iter().enumerate() {
-        let v = Value(i as u32);
+    for (v, inst) in p.insts.iter() {
         let r = facts.ranges[v];
         // Constants keep their one value; everything else may be anything of its type.
         if r.lo != r.hi || !matches!(inst.op, tcir::Op::Const(_)) {
@@ -71,9 +72,11 @@ fn unnarrowed(a: &Analyzed) -> Analyzed {
 /// Why a program cannot run on the machine.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum CompileError {
-    /// One instruction needs more pixel memory at once than there is.
-    #[error("{need} bits of pixel memory are live at once here; the machine has {have}")]
-    TooBig { at: Option<Value>, need: usize, have: usize },
+    /// One instruction needs more pixel memory at once than the allocator was given:
+    /// `need` bits live at once there, `have` given, and `fits` the least memory the whole
+    /// program allocates into (`None`: not even the machine's 208 bits).
+    #[error("{need} bits of pixel memory are live at once here, more than the {have} given; {}", fits.map_or_else(|| "the program does not fit the machine's 208 bits".to_string(), |f| format!("the least it fits is {f} bits")))]
+    TooBig { at: Option<Value>, need: usize, have: usize, fits: Option<usize> },
     #[error("the backing store (4096 bits) is full here")]
     BackingFull { at: Option<Value> },
     #[error("a program has at most {max} inputs and outputs together on this machine; this one has {has}")]
@@ -152,7 +155,10 @@ pub fn compile_with(
     let homes = options.level == Level::O0;
     let alloc = alloc::allocate(&code, options.memory_bits, homes).map_err(|e| match e {
         alloc::AllocError::Pixels { cmd, need, have } => {
-            CompileError::TooBig { at: code.source.get(cmd).copied().flatten(), need, have }
+            // Memory that fits one command alone need not fit the program (a register
+            // loaded back takes whole blocks): the least that does, by trying.
+            let fits = (have + 1..=MEM_BITS).find(|&m| alloc::allocate(&code, m, homes).is_ok());
+            CompileError::TooBig { at: code.source.get(cmd).copied().flatten(), need, have, fits }
         }
         alloc::AllocError::Backing { cmd } => {
             CompileError::BackingFull { at: code.source.get(cmd).copied().flatten() }
@@ -216,7 +222,7 @@ impl Compiled {
         let uniform = lower::uniforms(&self.analyzed, params);
         let mut commands: Vec<&mut pp5sim::command::Command> = self.script.commands_mut().collect();
         for &(cmd, lit, value) in &self.relocs {
-            if let (Some(c), Some(k)) = (commands.get_mut(cmd), uniform[value.index()]) {
+            if let (Some(c), Some(k)) = (commands.get_mut(cmd), uniform[value]) {
                 if let Some(slot) = c.lits_mut().into_iter().nth(lit) {
                     *slot = k;
                 }
@@ -265,30 +271,22 @@ impl Compiled {
         let p = self.analyzed.program.program();
         for (k, column) in gbuffer.iter().enumerate() {
             for (i, &raw) in column.iter().enumerate().take(width * height) {
-                frame.set_block(i % width, i / width, k, raw as u32);
+                frame.set_block(i % width, i / width, k, to_word(raw));
             }
         }
         frame.run(&program);
-        p.outputs
-            .iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
-                (0..width * height)
-                    .map(|i| raw(frame.block(i % width, i / width, p.inputs.len() + k), signed))
-                    .collect()
-            })
-            .collect()
+        let pixels = width * height;
+        let (frame, inputs) = (&frame, p.inputs.len());
+        Outputs::from_words(p, |k| (0..pixels).map(move |i| frame.block(i % width, i / width, inputs + k)))
+            .columns
     }
 }
 
-/// The canonical raw value in a G-buffer block.
-fn raw(block: u32, signed: bool) -> i64 {
-    if signed {
-        block as i32 as i64
-    } else {
-        block as i64
-    }
+/// How many outputs a program compiled for pp5sim can have beside `program`'s own: the
+/// input and output columns live in the backing store's blocks, which also take its
+/// swapped registers, and a quarter of the blocks left go to outputs.
+pub fn room_for_outputs(program: &tcir::Program) -> usize {
+    (pp5sim::isa::BS_BLOCKS.saturating_sub(program.inputs.len() + program.outputs.len()) / 4).max(1)
 }
 
 /// A program compiled for pp5sim, as an engine: each run patches the parameters, expands
@@ -325,24 +323,34 @@ impl Engine for Pp5 {
         let mut compiled = self.compiled.clone();
         compiled.patch(params);
         let program = Program::new(&compiled.expand(), &Timing::default());
-        let mut columns: Vec<Vec<i64>> = p.outputs.iter().map(|_| Vec::with_capacity(len)).collect();
+        let mut out = Outputs::empty(p, len);
         let mut start = 0;
         while start < len {
             let n = PES.min(len - start);
             let mut r = Renderer::new((0, 0));
             for (k, column) in inputs.iter().enumerate() {
                 for (pe, &raw) in column[start..start + n].iter().enumerate() {
-                    r.set_block(pe, k, raw as u32);
+                    r.set_block(pe, k, to_word(raw));
                 }
             }
             r.run(&program);
-            for (k, (column, o)) in columns.iter_mut().zip(&p.outputs).enumerate() {
-                let signed = p.ty(o.value).fixed().is_some_and(|f| f.signed);
-                let block = inputs.len() + k;
-                column.extend((0..n).map(|pe| raw(r.block(pe, block), signed)));
+            for k in 0..p.outputs.len() {
+                out.extend_words(p, k, (0..n).map(|pe| r.block(pe, inputs.len() + k)));
             }
             start += n;
         }
-        Ok(Outputs { names: p.outputs.iter().map(|o| o.name.clone()).collect(), columns })
+        Ok(out)
+    }
+
+    fn capacity(&self) -> Capacity {
+        Capacity { extra_outputs: room_for_outputs(self.program.program()), pixels_per_pass: PES }
+    }
+
+    /// Cycles of one pass on a Renderer, from the commands already compiled.
+    fn report(&self) -> Report {
+        Report {
+            cycles_per_pass: Some(self.compiled.stats().cycles),
+            clock_hz: Some(Timing::default().clock_hz),
+        }
     }
 }

@@ -15,11 +15,12 @@ use tcir::ir::{BinaryOp, CmpOp, Op, ShiftOp, UnaryOp, Value};
 use tcir::passes::ranges::{self, Range};
 use tcir::semantics::isqrt;
 use tcir::types::{Fixed, Type};
-use tcir::Analyzed;
+use tcir::{Analyzed, EntityRef, PrimaryMap, SecondaryMap};
 
 /// A virtual register: storage the allocator places, of `width` bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Reg(pub u32);
+pub struct Reg(u32);
+tcir::entity_impl!(Reg, "r");
 
 /// A field of a virtual register: `width` bits from bit `from`, signed or not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -57,7 +58,7 @@ pub struct Reloc {
 #[derive(Clone, Debug, Default)]
 pub struct VCode {
     /// Each register's width.
-    pub regs: Vec<u8>,
+    pub regs: PrimaryMap<Reg, u8>,
     pub cmds: Vec<Command<V>>,
     /// The IR instruction each command was selected for (`None`: the outputs' stores).
     pub source: Vec<Option<Value>>,
@@ -117,13 +118,12 @@ fn frac(ty: Type) -> i32 {
 
 /// The raw value of every uniform instruction for these parameters (`None` where an
 /// instruction varies per pixel).
-pub fn uniforms(a: &Analyzed, params: &[i64]) -> Vec<Option<i64>> {
+pub fn uniforms(a: &Analyzed, params: &[i64]) -> SecondaryMap<Value, Option<i64>> {
     let p = a.program.program();
-    let mut out: Vec<Option<i64>> = vec![None; p.insts.len()];
-    for i in 0..p.insts.len() {
-        let v = Value(i as u32);
+    let mut out: SecondaryMap<Value, Option<i64>> = SecondaryMap::with_default(None);
+    for v in p.insts.keys() {
         if !a.facts.varying[v] {
-            out[i] = Some(tcir::semantics::eval(p, v, |x| out[x.index()].unwrap_or(0), &[], params));
+            out[v] = Some(tcir::semantics::eval(p, v, |x| out[x].unwrap_or(0), &[], params));
         }
     }
     out
@@ -132,7 +132,7 @@ pub fn uniforms(a: &Analyzed, params: &[i64]) -> Vec<Option<i64>> {
 struct Lower<'a> {
     a: &'a Analyzed,
     code: VCode,
-    vals: Vec<Option<Val>>,
+    vals: SecondaryMap<Value, Option<Val>>,
     now: Option<Value>,
 }
 
@@ -144,43 +144,42 @@ pub fn lower(a: &Analyzed) -> VCode {
 /// Selects commands for the program, input `k` coming from `sources[k]`.
 pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
     let p = a.program.program();
-    let defaults: Vec<i64> = p.params.iter().map(|q| q.default).collect();
+    let defaults: Vec<i64> = p.params.values().map(|q| q.default).collect();
     let uniform = uniforms(a, &defaults);
-    let mut l = Lower { a, code: VCode::default(), vals: vec![None; p.insts.len()], now: None };
+    let mut l = Lower { a, code: VCode::default(), vals: SecondaryMap::with_default(None), now: None };
     // Every input keeps its G-buffer block (the layout is fixed); only those read from it
     // start there.
-    let mut input_regs = Vec::new();
-    for (k, input) in p.inputs.iter().enumerate() {
+    let mut input_regs = SecondaryMap::with_default(None);
+    for (k, input) in p.inputs.iter() {
         let reg = l.reg(input.ty.width() as u8);
-        input_regs.push(reg);
-        if sources.get(k).copied().unwrap_or(Source::GBuffer) == Source::GBuffer {
-            l.code.inputs.push((reg, k as u8));
+        input_regs[k] = Some(reg);
+        if sources.get(k.index()).copied().unwrap_or(Source::GBuffer) == Source::GBuffer {
+            l.code.inputs.push((reg, k.index() as u8));
         }
     }
     let live = live_values(a);
     // Each output is copied into its 32-bit register as soon as its value exists, so the
     // value need not live to the end.
-    let mut outputs_of: Vec<Vec<usize>> = vec![Vec::new(); p.insts.len()];
+    let mut outputs_of: SecondaryMap<Value, Vec<usize>> = SecondaryMap::default();
     for (k, o) in p.outputs.iter().enumerate() {
-        outputs_of[o.value.index()].push(k);
+        outputs_of[o.value].push(k);
     }
     let mut out_regs = vec![None; p.outputs.len()];
-    for (i, inst) in p.insts.iter().enumerate() {
-        let v = Value(i as u32);
-        if !live[i] {
+    for (v, inst) in p.insts.iter() {
+        if !live[v] {
             continue;
         }
         let r = a.facts.ranges[v];
         l.now = Some(v);
         let val = if r.lo == r.hi {
             Val::Lit(r.lo as i64, None)
-        } else if let Some(k) = uniform[i] {
+        } else if let Some(k) = uniform[v] {
             Val::Lit(k, Some(v))
         } else if let Op::Input(id) = inst.op {
             let t = fixed(inst.ty);
             let field = |reg| V { reg, from: 0, width: inst.ty.width() as u8, signed: t.signed };
             match sources.get(id.index()).copied().unwrap_or(Source::GBuffer) {
-                Source::GBuffer => Val::Field(field(input_regs[id.index()])),
+                Source::GBuffer => Val::Field(field(input_regs[id].expect("every input has a register"))),
                 Source::Broadcast(k) => Val::Lit(k, None),
                 Source::Linear(q) => {
                     let d = field(l.reg(inst.ty.width() as u8));
@@ -191,8 +190,8 @@ pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
         } else {
             l.inst(v)
         };
-        l.vals[i] = Some(val);
-        for &k in &outputs_of[i] {
+        l.vals[v] = Some(val);
+        for &k in &outputs_of[v] {
             let reg = l.reg(32);
             l.copy(V { reg, from: 0, width: 32, signed: true }, val);
             out_regs[k] = Some(reg);
@@ -206,16 +205,16 @@ pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
 }
 
 /// Which instructions an output needs.
-fn live_values(a: &Analyzed) -> Vec<bool> {
+fn live_values(a: &Analyzed) -> SecondaryMap<Value, bool> {
     let p = a.program.program();
-    let mut live = vec![false; p.insts.len()];
+    let mut live = SecondaryMap::with_default(false);
     for o in &p.outputs {
-        live[o.value.index()] = true;
+        live[o.value] = true;
     }
-    for i in (0..p.insts.len()).rev() {
-        if live[i] && a.facts.varying[Value(i as u32)] {
-            for x in p.insts[i].op.args() {
-                live[x.index()] = true;
+    for (v, inst) in p.insts.iter().rev() {
+        if live[v] && a.facts.varying[v] {
+            for x in inst.op.args() {
+                live[x] = true;
             }
         }
     }
@@ -224,8 +223,7 @@ fn live_values(a: &Analyzed) -> Vec<bool> {
 
 impl Lower<'_> {
     fn reg(&mut self, width: u8) -> Reg {
-        self.code.regs.push(width);
-        Reg(self.code.regs.len() as u32 - 1)
+        self.code.regs.push(width)
     }
 
     fn temp(&mut self, width: u8, signed: bool) -> V {
@@ -238,7 +236,7 @@ impl Lower<'_> {
     }
 
     fn val(&self, v: Value) -> Val {
-        self.vals[v.index()].expect("operands are lowered before their users")
+        self.vals[v].expect("operands are lowered before their users")
     }
 
     fn range(&self, v: Value) -> Range {
@@ -348,13 +346,13 @@ impl Lower<'_> {
 
     fn exact(&self, v: Value) -> Range {
         let p = self.a.program.program();
-        let inst = &p.insts[v.index()];
+        let inst = &p.insts[v];
         ranges::exact(p, &self.a.facts.ranges, &inst.op, inst.ty).expect("an operation with an exact range")
     }
 
     fn inst(&mut self, v: Value) -> Val {
         let p = self.a.program.program();
-        let inst = p.insts[v.index()].clone();
+        let inst = p.insts[v].clone();
         let rv = self.range(v);
         match inst.op {
             Op::Input(_) | Op::Param(_) | Op::Const(_) => {
@@ -398,7 +396,7 @@ impl Lower<'_> {
 
     fn unary(&mut self, v: Value, op: UnaryOp, a: Value) -> Val {
         let p = self.a.program.program();
-        let ty = p.insts[v.index()].ty;
+        let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
         let (x, ra) = (self.val(a), self.range(a));
@@ -439,7 +437,7 @@ impl Lower<'_> {
 
     fn binary(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
         let rv = self.range(v);
-        let ty = self.a.program.program().insts[v.index()].ty;
+        let ty = self.a.program.program().insts[v].ty;
         let (x, y) = (self.val(a), self.val(b));
         let simple = |op| {
             Some(match op {
@@ -474,7 +472,7 @@ impl Lower<'_> {
     /// A product: its exact bits shifted and saturated, or its low bits where it wraps.
     fn mul(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
         let p = self.a.program.program();
-        let ty = p.insts[v.index()].ty;
+        let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
         let (x, y) = (self.val(a), self.val(b));
@@ -512,7 +510,7 @@ impl Lower<'_> {
 
     fn convert(&mut self, v: Value, a: Value) -> Val {
         let p = self.a.program.program();
-        let ty = p.insts[v.index()].ty;
+        let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
         let x = self.val(a);

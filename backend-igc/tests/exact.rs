@@ -3,6 +3,7 @@
 //! checker on), random programs in a pixel memory small enough that most must swap, and a
 //! checker that catches a broken allocation.
 
+use backend_igc::check::CheckError;
 use backend_igc::{alloc, check, compile, lower, CompileError, Level, Options, Pp5};
 use pp5sim::command::Command;
 use tcir::cases::{every_op, pairs, values};
@@ -36,7 +37,7 @@ fn agree_on(
 }
 
 fn exhaustive(program: &Verified) {
-    let (ta, tb) = (program.inputs[0].ty, program.inputs[1].ty);
+    let (ta, tb) = (program.inputs.as_slice()[0].ty, program.inputs.as_slice()[1].ty);
     let (a, b) = pairs(&values(ta), &values(tb));
     let len = a.len();
     agree_on(program, &Analyzed::new(program.clone()), &checked(208), &[], &[a, b], len);
@@ -167,6 +168,7 @@ fn random_programs_swap_in_a_small_memory_and_stay_exact() {
 fn the_checker_catches_a_broken_allocation() {
     let mut rng = Rng::new(3);
     let mut caught = 0;
+    let mut kinds = std::collections::HashSet::new();
     for _ in 0..50 {
         let program = random::program(&mut rng, Shape { insts: 30, ..Shape::default() });
         let a = Analyzed::optimized(&program);
@@ -178,13 +180,18 @@ fn the_checker_catches_a_broken_allocation() {
         // makes some command read bits that are not its operand's.
         let mut bad = good.clone();
         let k = rng.below(bad.cmds.len() as u64) as usize;
-        match bad.cmds[k] {
+        let mutation = match bad.cmds[k] {
             Command::Store { .. } | Command::Load { .. } => {
                 bad.cmds.remove(k);
                 for p in &mut bad.at {
                     if *p > k {
                         *p -= 1;
                     }
+                }
+                if matches!(good.cmds[k], Command::Store { .. }) {
+                    Mutation::DroppedStore
+                } else {
+                    Mutation::DroppedLoad
                 }
             }
             c => {
@@ -196,20 +203,52 @@ fn the_checker_catches_a_broken_allocation() {
                     }
                     l
                 });
+                Mutation::ShiftedRead
             }
-        }
+        };
         if bad.cmds == good.cmds {
             continue;
         }
-        assert!(
-            check::check(&code, &bad.cmds, &bad.at, memory).is_err(),
-            "a broken allocation passed: command {k} `{}` became `{}`",
-            good.cmds[k],
-            bad.cmds.get(k).map_or(String::new(), |c| c.to_string())
-        );
+        let error = check::check(&code, &bad.cmds, &bad.at, memory).err().unwrap_or_else(|| {
+            panic!(
+                "a broken allocation passed: command {k} `{}` became `{}`",
+                good.cmds[k],
+                bad.cmds.get(k).map_or(String::new(), |c| c.to_string())
+            )
+        });
+        // Each mutation breaks the allocation in its own way, and the checker says which.
+        let expected = match mutation {
+            // The register's only copy is then overwritten, or never reaches its output
+            // block, or is loaded from a block that never received it.
+            Mutation::DroppedStore => matches!(
+                error,
+                CheckError::ClobberedLastCopy { .. }
+                    | CheckError::OutputMissing { .. }
+                    | CheckError::LostBit { .. }
+            ),
+            // The next reader finds other bits where its operand should be.
+            Mutation::DroppedLoad => {
+                matches!(error, CheckError::WrongField { .. } | CheckError::LostBit { .. })
+            }
+            // The command reads a field one bit off its operand's (or past the memory).
+            Mutation::ShiftedRead => {
+                matches!(error, CheckError::WrongField { at, .. } | CheckError::OutOfBounds { at, .. } if at == k)
+            }
+        };
+        assert!(expected, "{mutation:?} of command {k} `{}` raised {error:?}", good.cmds[k]);
+        kinds.insert(std::mem::discriminant(&error));
         caught += 1;
     }
     assert!(caught >= 30, "only {caught} mutations tried");
+    assert!(kinds.len() >= 2, "the mutations raised only {kinds:?}");
+}
+
+/// How [`the_checker_catches_a_broken_allocation`] breaks an allocation.
+#[derive(Clone, Copy, Debug)]
+enum Mutation {
+    DroppedStore,
+    DroppedLoad,
+    ShiftedRead,
 }
 
 #[test]

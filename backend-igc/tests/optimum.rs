@@ -30,17 +30,17 @@ impl Model {
         if code.regs.len() > 64 {
             return None;
         }
-        let set = |vs: &[lower::V]| vs.iter().fold(0u64, |m, v| m | 1 << v.reg.0);
+        let set = |vs: &[lower::V]| vs.iter().fold(0u64, |m, v| m | 1 << v.reg.as_u32());
         let need: Vec<u64> = code.cmds.iter().map(|c| set(&c.uses()) | set(&c.defs())).collect();
         let defs: Vec<u64> = code.cmds.iter().map(|c| set(&c.defs())).collect();
-        let outputs = code.outputs.iter().fold(0, |m, &(r, _)| m | 1 << r.0);
+        let outputs = code.outputs.iter().fold(0, |m, &(r, _)| m | 1 << r.as_u32());
         let mut live_after = vec![0u64; code.cmds.len()];
         let mut later = outputs;
         for k in (0..code.cmds.len()).rev() {
             live_after[k] = later;
             later |= need[k];
         }
-        let width: Vec<usize> = code.regs.iter().map(|&w| w as usize).collect();
+        let width: Vec<usize> = code.regs.values().map(|&w| w as usize).collect();
         let blocks = width.iter().map(|w| w.div_ceil(32)).collect();
         let model = Model { width, blocks, need, defs, live_after, outputs, memory };
         model.need.iter().all(|&m| model.bits(m) <= memory).then_some(model)
@@ -129,7 +129,7 @@ impl Search<'_> {
 /// The fewest transfers for `code` in `memory` bits, if the search finishes.
 fn optimum(code: &lower::VCode, memory: usize) -> Option<usize> {
     let model = Model::of(code, memory)?;
-    let inputs = code.inputs.iter().fold(0u64, |m, &(r, _)| m | 1 << r.0);
+    let inputs = code.inputs.iter().fold(0u64, |m, &(r, _)| m | 1 << r.as_u32());
     Search { m: &model, memo: HashMap::new(), budget: 200_000 }.best(0, 0, 0, inputs)
 }
 

@@ -30,6 +30,10 @@ pub(crate) struct Code {
 pub(crate) struct Entry {
     func: KernelFn,
     pub(crate) step: usize,
+    /// The columns and parameters the kernel's program has: one pointer each it reads.
+    inputs: usize,
+    outputs: usize,
+    params: usize,
 }
 
 impl std::fmt::Debug for Code {
@@ -205,7 +209,13 @@ fn compile_groups(
     Ok((
         Code {
             module: std::sync::Mutex::new(Some(module)),
-            entry: Entry { func, step: 4 * groups },
+            entry: Entry {
+                func,
+                step: 4 * groups,
+                inputs: program.program.inputs.len(),
+                outputs: program.program.outputs.len(),
+                params: program.program.params.len(),
+            },
             shortcuts,
         },
         listing,
@@ -213,17 +223,23 @@ fn compile_groups(
     ))
 }
 
-/// Runs a kernel over `count` pixels (whole iterations) of checked buffers.
+/// Runs a kernel over `count` pixels (whole iterations) of buffers that its caller has
+/// checked; panics (and runs nothing) where they do not fit the kernel after all.
 pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], count: usize) {
     assert!(count % code.step == 0, "kernels run whole iterations");
+    assert!(
+        inputs.len() == code.inputs && outputs.len() == code.outputs && params.len() == code.params,
+        "one column per input and output, one value per parameter"
+    );
     assert!(inputs.iter().all(|c| c.len() >= count) && outputs.iter().all(|c| c.len() >= count));
     let ins: Vec<*const i32> = inputs.iter().map(|c| c.as_ptr()).collect();
     let outs: Vec<*mut i32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
     // SAFETY: the kernel's loop runs whole iterations of `step` pixels up to `count` (a
     // multiple of `step`, asserted above), so it reads `count` i32 values from each input
     // pointer and writes `count` to each output pointer, one pointer per program input and
-    // output (the caller passes exactly those), and reads one i32 per parameter; every slice
-    // was just checked to hold `count` values, and the output slices are exclusively
+    // output (exactly those were just checked to be passed), and reads one i32 per parameter
+    // (as many as were checked); every slice was just checked to hold `count` values, and
+    // the output slices are exclusively
     // borrowed. It touches no other memory but its own stack frame: its only other effects
     // are calls to `helpers`, which are pure functions of their arguments.
     unsafe { (code.func)(ins.as_ptr(), outs.as_ptr(), params.as_ptr(), count as i64) }

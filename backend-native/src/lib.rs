@@ -29,7 +29,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use tcir::interp::Outputs;
-use tcir::{Analyzed, Program, Type, Verified};
+use tcir::{Analyzed, Program, Verified};
 
 /// Why a program cannot be compiled.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -166,17 +166,9 @@ pub fn compile_with(program: &Analyzed, options: Options) -> Result<Kernel, Comp
     Ok(Kernel { code, bounded, program: p.clone(), disassembly, compile_time: start.elapsed() })
 }
 
-/// A raw value as a buffer holds it.
+/// A raw value as a buffer holds it: [`tcir::engine::to_word`]'s bits, as a lane.
 pub fn to_lane(raw: i64) -> i32 {
-    raw as i32
-}
-
-/// A buffer's `i32` as the canonical raw value of `ty` (as `tcir::interp` holds it).
-pub fn from_lane(v: i32, ty: Type) -> i64 {
-    match ty {
-        Type::Fixed(f) if !f.signed && f.width() == 32 => v as u32 as i64,
-        _ => v as i64,
-    }
+    tcir::engine::to_word(raw) as i32
 }
 
 impl Kernel {
@@ -250,7 +242,7 @@ impl Kernel {
             return Err(RunError::OutputCount { expected: p.outputs.len(), given: outputs.len() });
         }
         let len = outputs.first().map(|c| c.len()).or_else(|| inputs.first().map(|c| c.len())).unwrap_or(0);
-        for (input, c) in p.inputs.iter().zip(inputs) {
+        for (input, c) in p.inputs.values().zip(inputs) {
             if c.len() != len {
                 return Err(RunError::InputLength {
                     name: input.name.clone(),
@@ -377,15 +369,7 @@ impl Kernel {
         let cols: Vec<Vec<i32>> = inputs.iter().map(|c| c.iter().map(|&r| to_lane(r)).collect()).collect();
         let refs: Vec<&[i32]> = cols.iter().map(|c| c.as_slice()).collect();
         let outs = run(&refs)?;
-        let p = &self.program;
-        Ok(tcir::interp::Outputs {
-            names: p.outputs.iter().map(|o| o.name.clone()).collect(),
-            columns: outs
-                .iter()
-                .zip(&p.outputs)
-                .map(|(c, o)| c.iter().map(|&v| from_lane(v, p.ty(o.value))).collect())
-                .collect(),
-        })
+        Ok(tcir::interp::Outputs::from_words(&self.program, |k| outs[k].iter().map(|&v| v as u32)))
     }
 }
 
@@ -420,7 +404,7 @@ impl From<RunError> for tcir::engine::RunError {
     fn from(e: RunError) -> tcir::engine::RunError {
         match e {
             RunError::Params(e) => tcir::engine::RunError::Columns(e),
-            other => tcir::engine::RunError::Engine { engine: "native", message: other.to_string() },
+            other => tcir::engine::RunError::engine("native", other),
         }
     }
 }
@@ -436,6 +420,9 @@ impl tcir::engine::Engine for Kernel {
     }
 
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
+        // Columns that do not fit the program are the interpreter's errors, as on every
+        // engine; what the kernel's own checks find after that is its own.
+        tcir::interp::check(&self.program, params, inputs, len)?;
         Ok(self.run_canonical_parallel(params, inputs, len)?)
     }
 }
@@ -476,6 +463,7 @@ impl tcir::engine::Engine for OnCores<'_> {
     }
 
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
+        tcir::interp::check(&self.kernel.program, params, inputs, len)?;
         Ok(match self.cores {
             Cores::One => self.kernel.run_canonical(params, inputs, len)?,
             Cores::All => self.kernel.run_canonical_parallel(params, inputs, len)?,

@@ -44,7 +44,7 @@ fn compile(p: &Program) -> Result<Kernel, backend_native::CompileError> {
 
 /// `len` random raw values (edge-heavy) for each of `prog`'s inputs.
 fn raw_columns(rng: &mut Rng, prog: &tcir::Program, len: usize) -> Vec<Vec<i64>> {
-    prog.inputs.iter().map(|i| (0..len).map(|_| random::raw(rng, i.ty)).collect()).collect()
+    prog.inputs.values().map(|i| (0..len).map(|_| random::raw(rng, i.ty)).collect()).collect()
 }
 
 /// Compiles a random program with the seed's [`options`] and checks its kernel against the
@@ -203,7 +203,7 @@ fn programs_reusing_values_of_repeating_inputs_agree_with_the_interpreter() {
         reusing += 1;
         let len = 32 * 9 + 7;
         let mut cols = random::inputs(&mut rng, &p, len);
-        for (c, input) in cols.iter_mut().zip(&p.inputs) {
+        for (c, input) in cols.iter_mut().zip(p.inputs.values()) {
             match rng.below(4) {
                 0 => {}
                 1 => {

@@ -51,9 +51,12 @@ fn a_program_that_does_not_verify_fails_at_once() {
     let mut rng = Rng::new(5);
     let mut p = random::program(&mut rng, shape(10)).into_program();
     // An output naming a value past the program's end.
-    p.outputs[0].value = tcir::Value(p.insts.len() as u32 + 7);
+    p.outputs[0].value = tcir::Value::from_u32(p.insts.len() as u32 + 7);
     let errors = tcir::Verified::new(p).expect_err("rejected");
-    assert!(errors.iter().any(|e| matches!(e.location, tcir::verify::Location::Output(0))), "{errors:?}");
+    assert!(
+        errors.iter().any(|e| matches!(e, tcir::verify::VerifyError::NoSuchValue { output: 0, .. })),
+        "{errors:?}"
+    );
 }
 
 #[test]

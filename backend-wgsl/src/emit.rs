@@ -13,7 +13,7 @@ use crate::InvalidShader;
 use naga::{BinaryOperator as B, MathFunction, UnaryOperator};
 use tcir::ir::{BinaryOp, CmpOp, Op, ShiftOp, UnaryOp};
 use tcir::passes::ranges::{self, Range};
-use tcir::{Analyzed, Fixed, Program, Type, Value};
+use tcir::{Analyzed, EntityRef, Fixed, PrimaryMap, Program, Type, Value};
 
 /// The word a value lives in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,16 +69,15 @@ pub fn emit(analyzed: &Analyzed) -> Result<Shader, InvalidShader> {
         program,
         ranges: &analyzed.facts.ranges,
         b: Body::new(program.params.len()),
-        vals: vec![],
+        vals: PrimaryMap::with_capacity(program.insts.len()),
     };
-    for i in 0..program.insts.len() {
-        let v = Value(i as u32);
+    for v in program.insts.keys() {
         let e = p.inst(v);
         p.b.name(e, &v.to_string());
         p.vals.push(e);
     }
     for (k, o) in program.outputs.iter().enumerate() {
-        let bits = p.bits(p.repr(o.value), p.vals[o.value.index()]);
+        let bits = p.bits(p.repr(o.value), p.vals[o.value]);
         p.b.output(k, bits);
     }
     let module = p.b.finish(WORKGROUP);
@@ -106,7 +105,8 @@ struct Selector<'a> {
     ranges: &'a ranges::Ranges,
     b: Body,
     /// Each value's expression, in the program's order.
-    vals: Vec<E>,
+    /// The expression of each value selected so far.
+    vals: PrimaryMap<Value, E>,
 }
 
 impl Selector<'_> {
@@ -123,7 +123,7 @@ impl Selector<'_> {
     }
 
     fn v(&self, v: Value) -> E {
-        self.vals[v.index()]
+        self.vals[v]
     }
 
     /// `v` as a literal of the word `repr`.
@@ -291,7 +291,7 @@ impl Selector<'_> {
     }
 
     fn inst(&mut self, v: Value) -> E {
-        let inst = &self.program.insts[v.index()];
+        let inst = &self.program.insts[v];
         let ty = inst.ty;
         match inst.op {
             Op::Input(id) => {

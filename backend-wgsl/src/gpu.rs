@@ -3,9 +3,9 @@
 use crate::emit::{emit, Shader, WORKGROUP};
 use std::sync::{mpsc, Arc, OnceLock};
 use std::time::{Duration, Instant};
-use tcir::engine::{Engine, RunError};
+use tcir::engine::{to_word, Engine, RunError};
 use tcir::interp::Outputs;
-use tcir::{Analyzed, Type, Verified};
+use tcir::{Analyzed, Verified};
 
 /// Why no device could be had, or a shader not built on it.
 #[derive(Clone, Debug, thiserror::Error)]
@@ -114,13 +114,13 @@ impl Gpu {
     }
 
     /// Runs `f` with the device's validation and memory errors caught.
-    fn scoped<T>(&self, f: impl FnOnce() -> T) -> Result<T, String> {
+    fn scoped<T>(&self, f: impl FnOnce() -> T) -> Result<T, wgpu::Error> {
         let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let out = f();
         let errors = [pollster::block_on(validation.pop()), pollster::block_on(memory.pop())];
         match errors.into_iter().flatten().next() {
-            Some(e) => Err(e.to_string()),
+            Some(e) => Err(e),
             None => Ok(out),
         }
     }
@@ -187,7 +187,7 @@ impl Kernel {
                     cache: None,
                 })
             })
-            .map_err(GpuError::Rejected)?;
+            .map_err(|e| GpuError::Rejected(e.to_string()))?;
         Ok(Kernel { gpu, pipeline, program: analyzed.program.clone(), shader, build_time: start.elapsed() })
     }
 
@@ -208,7 +208,7 @@ impl Kernel {
 
     /// Runs one dispatch over `len` pixels of 32-bit columns (the input columns one after
     /// another in `inputs`); returns the output columns likewise.
-    fn dispatch(&self, uniforms: &[u32], inputs: &[u32], len: usize) -> Result<Vec<u32>, String> {
+    fn dispatch(&self, uniforms: &[u32], inputs: &[u32], len: usize) -> Result<Vec<u32>, DeviceError> {
         use wgpu::util::DeviceExt;
         let gpu = &*self.gpu;
         let device = &gpu.device;
@@ -262,9 +262,9 @@ impl Kernel {
             });
             readback
         })?;
-        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| e.to_string())?;
-        receiver.recv().map_err(|e| e.to_string())?.map_err(|e| e.to_string())?;
-        let view = readback.slice(..).get_mapped_range().map_err(|e| e.to_string())?;
+        device.poll(wgpu::PollType::wait_indefinitely())?;
+        receiver.recv().map_err(|_| DeviceError::Lost)??;
+        let view = readback.slice(..).get_mapped_range()?;
         let words = view.chunks_exact(4).take(self.shader.outputs * len);
         Ok(words.map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
     }
@@ -285,17 +285,21 @@ fn grid(len: usize) -> (u32, u32) {
     (x as u32, groups.div_ceil(x) as u32)
 }
 
-/// A canonical raw value's 32 bits.
-fn to_word(raw: i64) -> u32 {
-    raw as u32
-}
-
-/// 32 bits read back as the canonical raw value of `ty`.
-fn from_word(word: u32, ty: Type) -> i64 {
-    match ty {
-        Type::Fixed(f) if f.signed => word as i32 as i64,
-        _ => word as i64,
-    }
+/// Why the device could not run a dispatch.
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceError {
+    /// The device refused a buffer or the dispatch (validation, memory).
+    #[error(transparent)]
+    Refused(#[from] wgpu::Error),
+    #[error("waiting for the device: {0}")]
+    Poll(#[from] wgpu::PollError),
+    #[error("reading the results back: {0}")]
+    Map(#[from] wgpu::BufferAsyncError),
+    #[error("reading the results back: {0}")]
+    View(#[from] wgpu::MapRangeError),
+    /// The device dropped the read-back before answering.
+    #[error("the device was lost before the results were read")]
+    Lost,
 }
 
 impl Engine for Kernel {
@@ -310,8 +314,7 @@ impl Engine for Kernel {
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
         let p = &self.program;
         tcir::interp::check(p, params, inputs, len)?;
-        let failed = |message: String| RunError::Engine { engine: "wgsl", message };
-        let mut columns: Vec<Vec<i64>> = p.outputs.iter().map(|_| Vec::with_capacity(len)).collect();
+        let mut out = Outputs::empty(p, len);
         let chunk = self.chunk();
         let mut start = 0;
         while start < len {
@@ -322,13 +325,12 @@ impl Engine for Kernel {
             uniforms.resize(4 + 4 * p.params.len().div_ceil(4).max(1), 0);
             let words: Vec<u32> =
                 inputs.iter().flat_map(|c| c[start..start + n].iter().map(|&r| to_word(r))).collect();
-            let out = self.dispatch(&uniforms, &words, n).map_err(failed)?;
-            for (k, (column, o)) in columns.iter_mut().zip(&p.outputs).enumerate() {
-                let ty = p.ty(o.value);
-                column.extend(out[k * n..(k + 1) * n].iter().map(|&w| from_word(w, ty)));
+            let words = self.dispatch(&uniforms, &words, n).map_err(|e| RunError::engine("wgsl", e))?;
+            for k in 0..p.outputs.len() {
+                out.extend_words(p, k, words[k * n..(k + 1) * n].iter().copied());
             }
             start += n;
         }
-        Ok(Outputs { names: p.outputs.iter().map(|o| o.name.clone()).collect(), columns })
+        Ok(out)
     }
 }

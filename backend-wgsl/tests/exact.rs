@@ -14,7 +14,7 @@ fn t(s: &str) -> Type {
 
 /// Runs `program` on every pair of `values` through wgpu and the interpreter.
 fn check(program: &Verified) {
-    let (ta, tb) = (program.inputs[0].ty, program.inputs[1].ty);
+    let (ta, tb) = (program.inputs.as_slice()[0].ty, program.inputs.as_slice()[1].ty);
     let (a, b) = pairs(&values(ta), &values(tb));
     let kernel = Kernel::compile(&Analyzed::new(program.clone())).unwrap_or_else(|e| panic!("{e}"));
     let result = harness::agree(&Interp::new(program), &kernel, &[], &[&a, &b], a.len());

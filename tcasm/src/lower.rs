@@ -282,7 +282,7 @@ impl Lowerer<'_> {
     }
 
     fn srcs<const N: usize>(&mut self, item: &Item, first: usize) -> Option<[Value; N]> {
-        let mut out = [Value(0); N];
+        let mut out = [Value::from_u32(0); N];
         let mut ok = true;
         for (k, slot) in out.iter_mut().enumerate() {
             match self.src(item, first + k) {
@@ -545,7 +545,7 @@ pub fn lower(
         writes: Vec::new(),
     };
     for item in items {
-        let before = l.b.program.insts.len();
+        let before = l.b.program.insts.next_key();
         l.item(item);
         let origin = Origin {
             tcode: item.op.clone(),
@@ -553,7 +553,8 @@ pub fn lower(
             expansion: item.expansion.iter().map(|(name, at)| (name.clone(), source_span(at))).collect(),
         };
         let id = l.b.program.debug.add_origin(origin);
-        l.b.program.debug.inherit(Some(id), before..l.b.program.insts.len());
+        let made = tcir::entity::range(before, l.b.program.insts.next_key());
+        l.b.program.debug.inherit(Some(id), made);
     }
     for c in std::mem::take(&mut l.conds) {
         l.diags.error(&c.loc, "unterminated conditional", "this `if` has no `endif`");

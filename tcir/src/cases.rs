@@ -2,7 +2,7 @@
 //! backends' exhaustive tests, so each holds its arithmetic to the same cases.
 
 use crate::ir::{Input, Inst, Output};
-use crate::{BinaryOp, CmpOp, Op, Program, ShiftOp, Type, UnaryOp, Value, Verified};
+use crate::{BinaryOp, CmpOp, Op, Program, ShiftOp, Type, UnaryOp, Verified};
 
 /// The operand pairs of two value lists, as two columns: every `a` with every `b`.
 pub fn pairs(va: &[i64], vb: &[i64]) -> (Vec<i64>, Vec<i64>) {
@@ -15,17 +15,14 @@ pub fn pairs(va: &[i64], vb: &[i64]) -> (Vec<i64>, Vec<i64>) {
 /// takes them, into each of `results` where the primitive changes format.
 pub fn every_op(ta: Type, tb: Type, results: &[Type]) -> Verified {
     let mut p = Program::new(format!("ops on {ta} and {tb}"));
-    p.inputs = vec![Input { name: "a".into(), ty: ta }, Input { name: "b".into(), ty: tb }];
+    let ia = p.inputs.push(Input { name: "a".into(), ty: ta });
+    let ib = p.inputs.push(Input { name: "b".into(), ty: tb });
     let push = |p: &mut Program, op: Op, ty: Type| {
-        p.insts.push(Inst { op, ty });
-        let v = Value(p.insts.len() as u32 - 1);
-        p.outputs.push(Output { name: format!("o{}", v.0), value: v });
+        let v = p.insts.push(Inst { op, ty });
+        p.outputs.push(Output { name: format!("o{}", v.as_u32()), value: v });
         v
     };
-    let (a, b) = (
-        push(&mut p, Op::Input(crate::ir::InputId(0)), ta),
-        push(&mut p, Op::Input(crate::ir::InputId(1)), tb),
-    );
+    let (a, b) = (push(&mut p, Op::Input(ia), ta), push(&mut p, Op::Input(ib), tb));
     for &r in results {
         for op in [BinaryOp::Mul, BinaryOp::MulWrap, BinaryOp::Div] {
             push(&mut p, Op::Binary(op, a, b), r);

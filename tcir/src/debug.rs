@@ -5,7 +5,8 @@
 //! any value. Locations are byte ranges in files the table names; turning them into lines
 //! is the front end's business (it holds the texts).
 
-use crate::entity::SecondaryMap;
+use crate::entity::{PrimaryMap, SecondaryMap};
+use crate::entity_impl;
 use crate::ir::{ParamId, Value};
 
 /// A byte range `start..end` of file `file` (an index into [`DebugInfo::files`]).
@@ -28,9 +29,10 @@ pub struct Origin {
     pub expansion: Vec<(String, SourceSpan)>,
 }
 
-/// An index into [`DebugInfo::origins`].
+/// A key of [`DebugInfo::origins`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct OriginId(pub u32);
+pub struct OriginId(u32);
+entity_impl!(OriginId);
 
 /// A program's source tables. Empty for a program built without a source (the text form,
 /// random programs): every lookup then answers `None`.
@@ -38,7 +40,7 @@ pub struct OriginId(pub u32);
 pub struct DebugInfo {
     /// The source files' names, as diagnostics show them.
     pub files: Vec<String>,
-    pub origins: Vec<Origin>,
+    pub origins: PrimaryMap<OriginId, Origin>,
     /// Each instruction's origin.
     pub insts: SecondaryMap<Value, Option<OriginId>>,
     /// Each parameter's literals: every place in the source that writes its value.
@@ -48,13 +50,12 @@ pub struct DebugInfo {
 impl DebugInfo {
     /// The origin of instruction `v`, where known.
     pub fn origin(&self, v: Value) -> Option<&Origin> {
-        self.insts[v].map(|id| &self.origins[id.0 as usize])
+        self.insts[v].map(|id| &self.origins[id])
     }
 
     /// Records an origin and returns its id.
     pub fn add_origin(&mut self, origin: Origin) -> OriginId {
-        self.origins.push(origin);
-        OriginId(self.origins.len() as u32 - 1)
+        self.origins.push(origin)
     }
 
     /// The tables of a program rebuilt from this one: `map` gives, for each old value, the
@@ -77,14 +78,14 @@ impl DebugInfo {
         }
     }
 
-    /// Gives instructions `range` of a program being rebuilt (those made while rebuilding
-    /// one old instruction, whose origin is `from`) that origin, where they have none yet.
-    pub fn inherit(&mut self, from: Option<OriginId>, range: std::ops::Range<usize>) {
+    /// Gives the instructions `new` of a program being rebuilt (those made while
+    /// rebuilding one old instruction, whose origin is `from`) that origin, where they have
+    /// none yet.
+    pub fn inherit(&mut self, from: Option<OriginId>, new: impl Iterator<Item = Value>) {
         if from.is_none() {
             return;
         }
-        for i in range {
-            let v = Value(i as u32);
+        for v in new {
             if self.insts[v].is_none() {
                 self.insts[v] = from;
             }

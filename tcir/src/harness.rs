@@ -7,7 +7,8 @@
 //! still fails, ready to be a regression case.
 
 use crate::engine::{Engine, RunError};
-use crate::ir::{Input, Op, Output, Param, Program, Value};
+use crate::entity::EntityRef;
+use crate::ir::{Input, InputId, Op, Output, Param, ParamId, Program, Value};
 use crate::passes::dead_code;
 use crate::verify::Verified;
 
@@ -90,7 +91,7 @@ pub fn first_divergence<E: std::fmt::Debug>(
     len: usize,
     max_outputs: usize,
 ) -> Result<Option<Divergence>, DivergeError<E>> {
-    let all: Vec<Value> = (0..program.insts.len() as u32).map(Value).collect();
+    let all: Vec<Value> = program.insts.keys().collect();
     for chunk in all.chunks(max_outputs.max(1)) {
         let exposed = expose(program, chunk);
         let a = build_a(&exposed).map_err(DivergeError::Build)?;
@@ -145,7 +146,7 @@ impl Case {
     pub fn to_text(&self) -> String {
         let list = |v: &[i64]| v.iter().map(|x| format!(" {x}")).collect::<String>();
         let mut out = format!("; params{}\n", list(&self.params));
-        for (input, col) in self.program.inputs.iter().zip(&self.inputs) {
+        for (input, col) in self.program.inputs.values().zip(&self.inputs) {
             out += &format!("; input {}{}\n", input.name, list(col));
         }
         out + &self.program.to_string()
@@ -175,7 +176,7 @@ impl Case {
         }
         let len = columns.first().map_or(1, |c| c.1.len());
         let mut inputs = Vec::new();
-        for input in &program.inputs {
+        for input in program.inputs.values() {
             match columns.iter().find(|(n, _)| *n == input.name) {
                 Some((_, col)) if col.len() == len => inputs.push(col.clone()),
                 Some(_) => return Err(format!("input `{}` has a column of another length", input.name)),
@@ -218,7 +219,7 @@ pub fn shrink(case: Case, fails: &dyn Fn(&Case) -> bool) -> Case {
             if k >= best.program.insts.len() {
                 continue;
             }
-            if let Some(c) = simpler_insts(&best, Value(k as u32)).into_iter().find(|c| fails(c)) {
+            if let Some(c) = simpler_insts(&best, Value::new(k)).into_iter().find(|c| fails(c)) {
                 best = c;
                 changed = true;
             }
@@ -245,7 +246,7 @@ fn with_outputs(case: &Case, outputs: Vec<Output>) -> Case {
 /// the constant zero, then (for a constant) half of it.
 fn simpler_insts(case: &Case, v: Value) -> Vec<Case> {
     let p = &case.program;
-    let inst = &p.insts[v.index()];
+    let inst = &p.insts[v];
     let mut ops: Vec<Op> = Vec::new();
     match inst.op {
         Op::Input(_) | Op::Param(_) => ops.push(Op::Const(0)),
@@ -279,7 +280,7 @@ fn replaced(case: &Case, v: Value, with: Replacement) -> Case {
     let mut p = case.program.program().clone();
     match with {
         Replacement::Value(a) => {
-            for inst in &mut p.insts[v.index() + 1..] {
+            for (_, inst) in p.insts.iter_mut().filter(|&(w, _)| w > v) {
                 inst.op.map_args(|x| if x == v { a } else { x });
             }
             for o in &mut p.outputs {
@@ -288,7 +289,7 @@ fn replaced(case: &Case, v: Value, with: Replacement) -> Case {
                 }
             }
         }
-        Replacement::Op(op) => p.insts[v.index()].op = op,
+        Replacement::Op(op) => p.insts[v].op = op,
     }
     Case { program: Verified::by_pass(dead_code(p)), ..case.clone() }
 }
@@ -352,24 +353,60 @@ pub fn agree(
 pub fn batch(programs: &[Verified]) -> Verified {
     let mut out = Program::new(format!("batch of {}", programs.len()));
     for (k, p) in programs.iter().enumerate() {
-        let (values, inputs, params) =
-            (out.insts.len() as u32, out.inputs.len() as u32, out.params.len() as u32);
+        let (values, inputs, params) = (out.insts.len(), out.inputs.len(), out.params.len());
         let name = |n: &str| format!("p{k}.{n}");
-        out.inputs.extend(p.inputs.iter().map(|i| Input { name: name(&i.name), ..i.clone() }));
-        out.params.extend(p.params.iter().map(|q| Param { name: name(&q.name), ..q.clone() }));
-        for inst in &p.insts {
+        out.inputs.extend(p.inputs.values().map(|i| Input { name: name(&i.name), ..i.clone() }));
+        out.params.extend(p.params.values().map(|q| Param { name: name(&q.name), ..q.clone() }));
+        for inst in p.insts.values() {
             let mut inst = inst.clone();
-            inst.op.map_args(|v| Value(v.0 + values));
+            inst.op.map_args(|v| Value::new(v.index() + values));
             match &mut inst.op {
-                Op::Input(id) => id.0 += inputs,
-                Op::Param(id) => id.0 += params,
+                Op::Input(id) => *id = InputId::new(id.index() + inputs),
+                Op::Param(id) => *id = ParamId::new(id.index() + params),
                 _ => {}
             }
             out.insts.push(inst);
         }
         out.outputs.extend(
-            p.outputs.iter().map(|o| Output { name: name(&o.name), value: Value(o.value.0 + values) }),
+            p.outputs
+                .iter()
+                .map(|o| Output { name: name(&o.name), value: Value::new(o.value.index() + values) }),
         );
     }
     Verified::by_pass(out)
+}
+
+/// A deliberately wrong engine, for testing the tools that find wrong engines (a
+/// comparison, a divergence search, shrinking): the interpreter over the program with every
+/// `min` computed as a `max`.
+#[derive(Debug)]
+pub struct MinAsMax {
+    program: Verified,
+    wrong: crate::engine::Interp,
+}
+
+impl MinAsMax {
+    pub fn new(program: &Verified) -> MinAsMax {
+        let mut p = program.program().clone();
+        for inst in p.insts.values_mut() {
+            if let Op::Binary(op @ crate::ir::BinaryOp::Min, ..) = &mut inst.op {
+                *op = crate::ir::BinaryOp::Max;
+            }
+        }
+        MinAsMax { program: program.clone(), wrong: crate::engine::Interp::new(&Verified::by_pass(p)) }
+    }
+}
+
+impl Engine for MinAsMax {
+    fn name(&self) -> &'static str {
+        "min-as-max"
+    }
+
+    fn program(&self) -> &Verified {
+        &self.program
+    }
+
+    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<crate::interp::Outputs, RunError> {
+        self.wrong.run(params, inputs, len)
+    }
 }

@@ -5,6 +5,7 @@
 //! pixels at a time, and every pixel's bits come from [`crate::semantics`], so the
 //! interpreter is exactly the definition, only arranged for speed.
 
+use crate::entity::EntityRef;
 use crate::ir::{Op, Program};
 use crate::semantics;
 use std::fmt;
@@ -35,6 +36,34 @@ pub struct Outputs {
 }
 
 impl Outputs {
+    /// Empty columns for `program`'s outputs, with room for `len` pixels each.
+    pub fn empty(program: &Program, len: usize) -> Outputs {
+        Outputs {
+            names: program.outputs.iter().map(|o| o.name.clone()).collect(),
+            columns: program.outputs.iter().map(|_| Vec::with_capacity(len)).collect(),
+        }
+    }
+
+    /// `program`'s output columns from an engine's 32-bit words (see
+    /// [`crate::engine::from_word`]): `words(k)` gives output `k`'s, pixel by pixel.
+    pub fn from_words<W: IntoIterator<Item = u32>>(
+        program: &Program,
+        mut words: impl FnMut(usize) -> W,
+    ) -> Outputs {
+        let mut out = Outputs::empty(program, 0);
+        for k in 0..program.outputs.len() {
+            out.extend_words(program, k, words(k));
+        }
+        out
+    }
+
+    /// Appends 32-bit words an engine computed to output `k`'s column, as the canonical
+    /// raw values of its type.
+    pub fn extend_words(&mut self, program: &Program, k: usize, words: impl IntoIterator<Item = u32>) {
+        let ty = program.ty(program.outputs[k].value);
+        self.columns[k].extend(words.into_iter().map(|w| crate::engine::from_word(w, ty)));
+    }
+
     pub fn get(&self, name: &str) -> Option<&[i64]> {
         self.names.iter().position(|n| n == name).map(|i| self.columns[i].as_slice())
     }
@@ -60,8 +89,8 @@ pub fn run(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> 
     let mut start = 0;
     while start < len {
         let m = CHUNK.min(len - start);
-        for (i, inst) in program.insts.iter().enumerate() {
-            let (done, rest) = vals.split_at_mut(i * CHUNK);
+        for (v, inst) in program.insts.iter() {
+            let (done, rest) = vals.split_at_mut(v.index() * CHUNK);
             let out = &mut rest[..m];
             let col = |v: crate::ir::Value| &done[v.index() * CHUNK..v.index() * CHUNK + m];
             let ty = inst.ty;
@@ -119,7 +148,7 @@ pub fn check_params(program: &Program, params: &[i64]) -> Result<(), InterpError
     if params.len() != program.params.len() {
         return Err(InterpError::ParamCount { expected: program.params.len(), given: params.len() });
     }
-    for (p, &raw) in program.params.iter().zip(params) {
+    for (p, &raw) in program.params.values().zip(params) {
         if !p.ty.contains(raw) {
             return Err(InterpError::ParamRange { name: p.name.clone(), raw, ty: p.ty.to_string() });
         }
@@ -133,7 +162,7 @@ pub fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -
     if inputs.len() != program.inputs.len() {
         return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
     }
-    for (input, column) in program.inputs.iter().zip(inputs) {
+    for (input, column) in program.inputs.values().zip(inputs) {
         if column.len() != len {
             return Err(InterpError::InputLength {
                 name: input.name.clone(),

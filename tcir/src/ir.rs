@@ -1,44 +1,24 @@
 //! The program representation: one straight-line block of SSA values.
 
 use crate::debug::DebugInfo;
+use crate::entity::PrimaryMap;
+use crate::entity_impl;
 use crate::types::{Fixed, Type};
-use std::fmt;
 
-/// An SSA value: the result of the instruction at this index of [`Program::insts`].
+/// An SSA value: the result of the instruction with this key in [`Program::insts`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Value(pub u32);
+pub struct Value(u32);
+entity_impl!(Value, "v");
 
-impl Value {
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
-
-impl fmt::Display for Value {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "v{}", self.0)
-    }
-}
-
-/// An index into [`Program::inputs`].
+/// A key of [`Program::inputs`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct InputId(pub u32);
+pub struct InputId(u32);
+entity_impl!(InputId);
 
-impl InputId {
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
-
-/// An index into [`Program::params`].
+/// A key of [`Program::params`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct ParamId(pub u32);
-
-impl ParamId {
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
+pub struct ParamId(u32);
+entity_impl!(ParamId);
 
 /// A per-pixel input register.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -180,9 +160,9 @@ pub struct Inst {
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Program {
     pub name: String,
-    pub inputs: Vec<Input>,
-    pub params: Vec<Param>,
-    pub insts: Vec<Inst>,
+    pub inputs: PrimaryMap<InputId, Input>,
+    pub params: PrimaryMap<ParamId, Param>,
+    pub insts: PrimaryMap<Value, Inst>,
     pub outputs: Vec<Output>,
     /// Where each instruction and parameter came from in the source (empty where there was
     /// no source). Passes carry it; nothing in the program's meaning depends on it.
@@ -196,15 +176,15 @@ impl Program {
 
     /// The type of a value.
     pub fn ty(&self, v: Value) -> Type {
-        self.insts[v.index()].ty
+        self.insts[v].ty
     }
 
     pub fn input_id(&self, name: &str) -> Option<InputId> {
-        self.inputs.iter().position(|i| i.name == name).map(|i| InputId(i as u32))
+        self.inputs.iter().find(|(_, i)| i.name == name).map(|(id, _)| id)
     }
 
     pub fn param_id(&self, name: &str) -> Option<ParamId> {
-        self.params.iter().position(|p| p.name == name).map(|i| ParamId(i as u32))
+        self.params.iter().find(|(_, p)| p.name == name).map(|(id, _)| id)
     }
 
     pub fn output(&self, name: &str) -> Option<&Output> {
@@ -213,7 +193,7 @@ impl Program {
 
     /// The parameters' default raw values, in order.
     pub fn default_params(&self) -> Vec<i64> {
-        self.params.iter().map(|p| p.default).collect()
+        self.params.values().map(|p| p.default).collect()
     }
 }
 
@@ -236,9 +216,7 @@ impl Builder {
     }
 
     pub fn push(&mut self, op: Op, ty: Type) -> Value {
-        let v = Value(self.program.insts.len() as u32);
-        self.program.insts.push(Inst { op, ty });
-        v
+        self.program.insts.push(Inst { op, ty })
     }
 
     pub fn ty(&self, v: Value) -> Type {
@@ -250,8 +228,7 @@ impl Builder {
         if let Some(id) = self.program.input_id(name) {
             return id;
         }
-        self.program.inputs.push(Input { name: name.to_string(), ty });
-        InputId(self.program.inputs.len() as u32 - 1)
+        self.program.inputs.push(Input { name: name.to_string(), ty })
     }
 
     /// Declares a uniform parameter (once per name) and returns its id.
@@ -259,17 +236,16 @@ impl Builder {
         if let Some(id) = self.program.param_id(name) {
             return id;
         }
-        self.program.params.push(Param { name: name.to_string(), ty, default });
-        ParamId(self.program.params.len() as u32 - 1)
+        self.program.params.push(Param { name: name.to_string(), ty, default })
     }
 
     pub fn input(&mut self, id: InputId) -> Value {
-        let ty = self.program.inputs[id.index()].ty;
+        let ty = self.program.inputs[id].ty;
         self.push(Op::Input(id), ty)
     }
 
     pub fn param(&mut self, id: ParamId) -> Value {
-        let ty = self.program.params[id.index()].ty;
+        let ty = self.program.params[id].ty;
         self.push(Op::Param(id), Type::Fixed(ty))
     }
 

@@ -34,7 +34,7 @@ pub mod text;
 pub mod types;
 pub mod verify;
 
-pub use entity::{EntityRef, SecondaryMap};
+pub use entity::{EntityRef, PrimaryMap, SecondaryMap};
 pub use facts::{Analyzed, Facts};
 pub use ir::{BinaryOp, Builder, CmpOp, Inst, Op, Program, ShiftOp, UnaryOp, Value};
 pub use types::{Fixed, Type};

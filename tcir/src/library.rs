@@ -293,7 +293,7 @@ impl Builder {
         let ints1: Vec<Value> = ints.iter().map(|&i| self.binary(BinaryOp::AddWrap, i, one_i)).collect();
         let fr0: Vec<Value> = [x, y, z].iter().map(|&v| self.frac(v)).collect();
         let fr1: Vec<Value> = fr0.iter().map(|&v| self.binary(BinaryOp::Sub, v, one)).collect();
-        let mut n = [Value(0); 8];
+        let mut n = [Value::from_u32(0); 8];
         for (corner, slot) in n.iter_mut().enumerate() {
             let pick = |k: usize| corner >> k & 1 != 0;
             let c: Vec<Value> = (0..3).map(|k| if pick(k) { ints1[k] } else { ints[k] }).collect();

@@ -68,12 +68,12 @@ pub fn raw(rng: &mut Rng, ty: Type) -> i64 {
 
 /// Columns of random input values for `program`, `len` pixels each.
 pub fn inputs(rng: &mut Rng, program: &Program, len: usize) -> Vec<Vec<i64>> {
-    program.inputs.iter().map(|i| (0..len).map(|_| raw(rng, i.ty)).collect()).collect()
+    program.inputs.values().map(|i| (0..len).map(|_| raw(rng, i.ty)).collect()).collect()
 }
 
 /// Random parameter values for `program`.
 pub fn params(rng: &mut Rng, program: &Program) -> Vec<i64> {
-    program.params.iter().map(|p| raw(rng, Type::Fixed(p.ty))).collect()
+    program.params.values().map(|p| raw(rng, Type::Fixed(p.ty))).collect()
 }
 
 /// How large a generated program is.
@@ -100,8 +100,7 @@ struct Gen<'a> {
 
 impl Gen<'_> {
     fn pick(&mut self, pred: impl Fn(Type) -> bool) -> Option<Value> {
-        let found: Vec<Value> =
-            (0..self.b.program.insts.len() as u32).map(Value).filter(|&v| pred(self.b.ty(v))).collect();
+        let found: Vec<Value> = self.b.program.insts.keys().filter(|&v| pred(self.b.ty(v))).collect();
         (!found.is_empty()).then(|| found[self.rng.below(found.len() as u64) as usize])
     }
 
@@ -320,8 +319,9 @@ fn generate(rng: &mut Rng, shape: Shape, library: bool) -> Verified {
     let n = g.b.program.insts.len() as u64;
     for i in 0..shape.outputs.max(1) {
         // Favour late values, which depend on more of the program.
-        let v = n - 1 - g.rng.below(n.min(8));
-        g.b.output(&format!("out{i}"), Value(v as u32));
+        let back = g.rng.below(n.min(8)) as usize;
+        let v = g.b.program.insts.keys().nth_back(back).expect("a program has instructions");
+        g.b.output(&format!("out{i}"), v);
     }
     let p = g.b.finish();
     Verified::new(p).unwrap_or_else(|e| panic!("the generator built an invalid program: {e:?}"))

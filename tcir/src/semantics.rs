@@ -6,6 +6,7 @@
 //! into the result type. No intermediate is observable: a backend may compute the same bits
 //! any way it likes, for example 32-bit halves where it has no 64-bit integers.
 
+use crate::entity::EntityRef;
 use crate::ir::{BinaryOp, CmpOp, Op, Program, ShiftOp, UnaryOp, Value};
 use crate::types::{Fixed, Type};
 
@@ -61,7 +62,7 @@ fn fixed(ty: Type) -> Fixed {
 /// values (`arg`), the pixel's inputs and the parameters: the definition one instruction at
 /// a time, for evaluators that go pixel by pixel.
 pub fn eval(program: &Program, v: Value, arg: impl Fn(Value) -> i64, inputs: &[i64], params: &[i64]) -> i64 {
-    let inst = &program.insts[v.index()];
+    let inst = &program.insts[v];
     let t = |x: Value| program.ty(x);
     match inst.op {
         Op::Input(id) => inputs[id.index()],

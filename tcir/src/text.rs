@@ -106,17 +106,17 @@ fn raw_text(raw: i64, ty: Type) -> String {
 impl fmt::Display for Program {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "program {}", self.name)?;
-        for i in &self.inputs {
+        for i in self.inputs.values() {
             writeln!(f, "    input {}: {}", i.name, i.ty)?;
         }
-        for p in &self.params {
+        for p in self.params.values() {
             writeln!(f, "    param {}: {} = {}", p.name, p.ty, format_raw(p.default, p.ty.frac_bits))?;
         }
-        for (i, inst) in self.insts.iter().enumerate() {
-            write!(f, "    {}: {} = ", Value(i as u32), inst.ty)?;
+        for (i, inst) in self.insts.iter() {
+            write!(f, "    {i}: {} = ", inst.ty)?;
             match inst.op {
-                Op::Input(id) => write!(f, "input {}", self.inputs[id.index()].name)?,
-                Op::Param(id) => write!(f, "param {}", self.params[id.index()].name)?,
+                Op::Input(id) => write!(f, "input {}", self.inputs[id].name)?,
+                Op::Param(id) => write!(f, "param {}", self.params[id].name)?,
                 Op::Const(raw) => write!(f, "const {}", raw_text(raw, inst.ty))?,
                 Op::Unary(op, a) => write!(f, "{} {a}", op.name())?,
                 Op::Binary(op, a, b) => write!(f, "{} {a}, {b}", op.name())?,
@@ -265,7 +265,7 @@ impl<'a> Line<'a> {
         let w = self.take_word("a value")?;
         let n = w.strip_prefix('v').and_then(|d| d.parse::<u32>().ok()).filter(|_| !w[1..].starts_with('+'));
         match n {
-            Some(n) if (n as usize) < defined => Ok(Value(n)),
+            Some(n) if (n as usize) < defined => Ok(Value::from_u32(n)),
             Some(_) => {
                 self.pos = start;
                 self.err(format!("{w} is not defined before this line"))

@@ -2,41 +2,98 @@
 //!
 //! Passes and backends trust a verified program; they never re-check it.
 
-use crate::ir::{BinaryOp, Op, Program, UnaryOp, Value};
-use crate::types::Type;
+use crate::ir::{BinaryOp, InputId, Inst, Op, ParamId, Program, UnaryOp, Value};
+use crate::types::{Fixed, Type};
 use std::collections::HashSet;
 use std::fmt;
 
-/// Where in a program a verifier error lies.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Location {
-    Program,
-    Input(usize),
-    Param(usize),
-    Inst(Value),
-    Output(usize),
+/// One broken invariant, with where it lies and what the program says there.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum VerifyError {
+    #[error("input {}: input `{name}` is declared twice", input.as_u32())]
+    DuplicateInput { input: InputId, name: String },
+    #[error("param {}: param `{name}` is declared twice", param.as_u32())]
+    DuplicateParam { param: ParamId, name: String },
+    #[error("param {}: default {default} is out of range for {ty}", param.as_u32())]
+    DefaultOutOfRange { param: ParamId, default: i64, ty: Fixed },
+    #[error("{inst}: operand {operand} is not defined before its use")]
+    UndefinedOperand { inst: Value, operand: Value },
+    #[error("{inst}: input #{} does not exist", input.as_u32())]
+    NoSuchInput { inst: Value, input: InputId },
+    #[error("{inst}: param #{} does not exist", param.as_u32())]
+    NoSuchParam { inst: Value, param: ParamId },
+    #[error("{inst}: input `{name}` has type {declared}, not {ty}")]
+    InputType { inst: Value, name: String, declared: Type, ty: Type },
+    #[error("{inst}: param `{name}` has type {declared}, not {ty}")]
+    ParamType { inst: Value, name: String, declared: Fixed, ty: Type },
+    #[error("{inst}: constant {raw} is out of range for {ty}")]
+    ConstOutOfRange { inst: Value, raw: i64, ty: Type },
+    /// An operation's operands or result break its typing rule (`found` is the operands'
+    /// types, then the result's).
+    #[error("{inst}: {}", rule.describe(found))]
+    Types { inst: Value, rule: TypeRule, found: Vec<Type> },
+    #[error("{inst}: shift by {amount} is not below the width {width}")]
+    ShiftTooFar { inst: Value, amount: u8, width: u32 },
+    #[error("output {output}: output `{name}` is given twice")]
+    DuplicateOutput { output: usize, name: String },
+    #[error("output {output}: value {value} does not exist")]
+    NoSuchValue { output: usize, value: Value },
+    #[error("program: a program has at least one output")]
+    NoOutputs,
 }
 
-/// One broken invariant.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct VerifyError {
-    pub location: Location,
-    pub message: String,
+/// The typing rule of an operation (the list in [`crate`]'s documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TypeRule {
+    /// `sqrt` takes and gives fixed-point values.
+    SqrtFixed,
+    /// `neg`, `abs` and `not` keep their operand's type.
+    UnarySameType(UnaryOp),
+    /// `neg` and `abs` need fixed-point values.
+    NegAbsFixed,
+    /// `mul` and `div` take and give fixed-point values.
+    MulDivFixed,
+    /// The other binary operations keep one type for operands and result.
+    BinarySameType,
+    /// Only `and`, `or` and `xor` take `bool`s.
+    BoolLogic,
+    /// A shift keeps its operand's fixed-point type.
+    ShiftFixed,
+    /// A comparison gives a `bool`.
+    CmpGivesBool,
+    /// Compared values share one fixed-point type.
+    CmpSameFixed,
+    /// A select's condition is a `bool`.
+    SelectCondition,
+    /// A select's arms have its type.
+    SelectArms,
 }
 
-impl fmt::Display for VerifyError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.location {
-            Location::Program => write!(f, "program: {}", self.message),
-            Location::Input(i) => write!(f, "input {i}: {}", self.message),
-            Location::Param(i) => write!(f, "param {i}: {}", self.message),
-            Location::Inst(v) => write!(f, "{v}: {}", self.message),
-            Location::Output(i) => write!(f, "output {i}: {}", self.message),
+impl TypeRule {
+    /// What broke, given the operands' types then the result's.
+    fn describe(self, found: &[Type]) -> String {
+        let t = |i: usize| found.get(i).map_or_else(|| "?".to_string(), |t| t.to_string());
+        match self {
+            TypeRule::SqrtFixed => "sqrt takes and gives fixed-point values".to_string(),
+            TypeRule::UnarySameType(op) => format!("{op:?} of {} cannot give {}", t(0), t(1)).to_lowercase(),
+            TypeRule::NegAbsFixed => "negation and absolute value need fixed-point values".to_string(),
+            TypeRule::MulDivFixed => "mul and div take and give fixed-point values".to_string(),
+            TypeRule::BinarySameType => {
+                format!("operands {} and {} must both have the result type {}", t(0), t(1), t(2))
+            }
+            TypeRule::BoolLogic => "only and, or and xor take bool operands".to_string(),
+            TypeRule::ShiftFixed => "a shift keeps its operand's fixed-point type".to_string(),
+            TypeRule::CmpGivesBool => "a comparison gives bool".to_string(),
+            TypeRule::CmpSameFixed => {
+                format!("compared values must share one fixed-point type, not {} and {}", t(0), t(1))
+            }
+            TypeRule::SelectCondition => format!("select's condition must be bool, not {}", t(0)),
+            TypeRule::SelectArms => {
+                format!("select's arms {} and {} must have its type {}", t(1), t(2), t(3))
+            }
         }
     }
 }
-
-impl std::error::Error for VerifyError {}
 
 /// A program that has passed [`verify`]. Only the verifier makes one from a plain
 /// [`Program`], and the passes make one from another, so a function that takes a
@@ -83,139 +140,132 @@ impl std::ops::Deref for Verified {
 /// Checks `program`, returning every error found.
 pub fn verify(program: &Program) -> Result<(), Vec<VerifyError>> {
     let mut errors = Vec::new();
-    let mut err = |location: Location, message: String| errors.push(VerifyError { location, message });
-
     let mut names = HashSet::new();
-    for (i, input) in program.inputs.iter().enumerate() {
-        if !names.insert(&input.name) {
-            err(Location::Input(i), format!("input `{}` is declared twice", input.name));
+    for (input, i) in program.inputs.iter() {
+        if !names.insert(&i.name) {
+            errors.push(VerifyError::DuplicateInput { input, name: i.name.clone() });
         }
     }
     let mut names = HashSet::new();
-    for (i, p) in program.params.iter().enumerate() {
+    for (param, p) in program.params.iter() {
         if !names.insert(&p.name) {
-            err(Location::Param(i), format!("param `{}` is declared twice", p.name));
+            errors.push(VerifyError::DuplicateParam { param, name: p.name.clone() });
         }
         if !p.ty.contains(p.default) {
-            err(Location::Param(i), format!("default {} is out of range for {}", p.default, p.ty));
+            errors.push(VerifyError::DefaultOutOfRange { param, default: p.default, ty: p.ty });
         }
     }
-
-    for (i, inst) in program.insts.iter().enumerate() {
-        let here = Value(i as u32);
-        let loc = || Location::Inst(here);
-        let args = inst.op.args();
-        if let Some(a) = args.iter().find(|a| a.index() >= i) {
-            err(loc(), format!("operand {a} is not defined before its use"));
-            continue;
-        }
-        let ty = |v: Value| program.ty(v);
-        let is_fixed = |t: Type| t.fixed().is_some();
-        let problem: Option<String> = match inst.op {
-            Op::Input(id) => match program.inputs.get(id.index()) {
-                None => Some(format!("input #{} does not exist", id.0)),
-                Some(input) if input.ty != inst.ty => {
-                    Some(format!("input `{}` has type {}, not {}", input.name, input.ty, inst.ty))
-                }
-                Some(_) => None,
-            },
-            Op::Param(id) => match program.params.get(id.index()) {
-                None => Some(format!("param #{} does not exist", id.0)),
-                Some(p) if Type::Fixed(p.ty) != inst.ty => {
-                    Some(format!("param `{}` has type {}, not {}", p.name, p.ty, inst.ty))
-                }
-                Some(_) => None,
-            },
-            Op::Const(raw) => {
-                (!inst.ty.contains(raw)).then(|| format!("constant {raw} is out of range for {}", inst.ty))
-            }
-            Op::Unary(UnaryOp::Sqrt, a) => (!is_fixed(ty(a)) || !is_fixed(inst.ty))
-                .then(|| "sqrt takes and gives fixed-point values".to_string()),
-            Op::Unary(op, a) => {
-                if ty(a) != inst.ty {
-                    Some(format!("{op:?} of {} cannot give {}", ty(a), inst.ty).to_lowercase())
-                } else if op != UnaryOp::Not && !is_fixed(inst.ty) {
-                    Some("negation and absolute value need fixed-point values".to_string())
-                } else {
-                    None
-                }
-            }
-            Op::Binary(op, a, b) => match op {
-                BinaryOp::Mul | BinaryOp::MulWrap | BinaryOp::Div => {
-                    (!is_fixed(ty(a)) || !is_fixed(ty(b)) || !is_fixed(inst.ty))
-                        .then(|| "mul and div take and give fixed-point values".to_string())
-                }
-                _ => {
-                    if ty(a) != inst.ty || ty(b) != inst.ty {
-                        Some(format!(
-                            "operands {} and {} must both have the result type {}",
-                            ty(a),
-                            ty(b),
-                            inst.ty
-                        ))
-                    } else if inst.ty == Type::Bool
-                        && !matches!(op, BinaryOp::And | BinaryOp::Or | BinaryOp::Xor)
-                    {
-                        Some("only and, or and xor take bool operands".to_string())
-                    } else {
-                        None
-                    }
-                }
-            },
-            Op::Shift(_, a, n) => {
-                if ty(a) != inst.ty || !is_fixed(inst.ty) {
-                    Some("a shift keeps its operand's fixed-point type".to_string())
-                } else if n as u32 >= inst.ty.width() {
-                    Some(format!("shift by {n} is not below the width {}", inst.ty.width()))
-                } else {
-                    None
-                }
-            }
-            Op::Cmp(_, a, b) => {
-                if inst.ty != Type::Bool {
-                    Some("a comparison gives bool".to_string())
-                } else if ty(a) != ty(b) || !is_fixed(ty(a)) {
-                    Some(format!(
-                        "compared values must share one fixed-point type, not {} and {}",
-                        ty(a),
-                        ty(b)
-                    ))
-                } else {
-                    None
-                }
-            }
-            Op::Select(c, a, b) => {
-                if ty(c) != Type::Bool {
-                    Some(format!("select's condition must be bool, not {}", ty(c)))
-                } else if ty(a) != inst.ty || ty(b) != inst.ty {
-                    Some(format!("select's arms {} and {} must have its type {}", ty(a), ty(b), inst.ty))
-                } else {
-                    None
-                }
-            }
-            Op::Convert(_) => None,
-        };
-        if let Some(m) = problem {
-            err(loc(), m);
+    for (inst, i) in program.insts.iter() {
+        if let Some(&operand) = i.op.args().iter().find(|&&a| a >= inst) {
+            errors.push(VerifyError::UndefinedOperand { inst, operand });
+        } else if let Some(e) = check_inst(program, inst, i) {
+            errors.push(e);
         }
     }
-
     let mut names = HashSet::new();
-    for (i, o) in program.outputs.iter().enumerate() {
+    for (output, o) in program.outputs.iter().enumerate() {
         if !names.insert(&o.name) {
-            err(Location::Output(i), format!("output `{}` is given twice", o.name));
+            errors.push(VerifyError::DuplicateOutput { output, name: o.name.clone() });
         }
-        if o.value.index() >= program.insts.len() {
-            err(Location::Output(i), format!("value {} does not exist", o.value));
+        if !program.insts.is_valid(o.value) {
+            errors.push(VerifyError::NoSuchValue { output, value: o.value });
         }
     }
     if program.outputs.is_empty() {
-        err(Location::Program, "a program has at least one output".to_string());
+        errors.push(VerifyError::NoOutputs);
     }
-
     if errors.is_empty() {
         Ok(())
     } else {
         Err(errors)
+    }
+}
+
+/// The first rule instruction `inst` (whose operands are defined) breaks.
+fn check_inst(program: &Program, inst: Value, i: &Inst) -> Option<VerifyError> {
+    let ty = |v: Value| program.ty(v);
+    let is_fixed = |t: Type| t.fixed().is_some();
+    let broken = |rule: TypeRule, operands: &[Value]| {
+        let found = operands.iter().map(|&v| ty(v)).chain([i.ty]).collect();
+        Some(VerifyError::Types { inst, rule, found })
+    };
+    match i.op {
+        Op::Input(input) => match program.inputs.get(input) {
+            None => Some(VerifyError::NoSuchInput { inst, input }),
+            Some(d) if d.ty != i.ty => {
+                Some(VerifyError::InputType { inst, name: d.name.clone(), declared: d.ty, ty: i.ty })
+            }
+            Some(_) => None,
+        },
+        Op::Param(param) => match program.params.get(param) {
+            None => Some(VerifyError::NoSuchParam { inst, param }),
+            Some(d) if Type::Fixed(d.ty) != i.ty => {
+                Some(VerifyError::ParamType { inst, name: d.name.clone(), declared: d.ty, ty: i.ty })
+            }
+            Some(_) => None,
+        },
+        Op::Const(raw) => {
+            (!i.ty.contains(raw)).then_some(VerifyError::ConstOutOfRange { inst, raw, ty: i.ty })
+        }
+        Op::Unary(UnaryOp::Sqrt, a) => {
+            if !is_fixed(ty(a)) || !is_fixed(i.ty) {
+                broken(TypeRule::SqrtFixed, &[a])
+            } else {
+                None
+            }
+        }
+        Op::Unary(op, a) => {
+            if ty(a) != i.ty {
+                broken(TypeRule::UnarySameType(op), &[a])
+            } else if op != UnaryOp::Not && !is_fixed(i.ty) {
+                broken(TypeRule::NegAbsFixed, &[a])
+            } else {
+                None
+            }
+        }
+        Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap | BinaryOp::Div, a, b) => {
+            if !is_fixed(ty(a)) || !is_fixed(ty(b)) || !is_fixed(i.ty) {
+                broken(TypeRule::MulDivFixed, &[a, b])
+            } else {
+                None
+            }
+        }
+        Op::Binary(op, a, b) => {
+            if ty(a) != i.ty || ty(b) != i.ty {
+                broken(TypeRule::BinarySameType, &[a, b])
+            } else if i.ty == Type::Bool && !matches!(op, BinaryOp::And | BinaryOp::Or | BinaryOp::Xor) {
+                broken(TypeRule::BoolLogic, &[a, b])
+            } else {
+                None
+            }
+        }
+        Op::Shift(_, a, amount) => {
+            if ty(a) != i.ty || !is_fixed(i.ty) {
+                broken(TypeRule::ShiftFixed, &[a])
+            } else if amount as u32 >= i.ty.width() {
+                Some(VerifyError::ShiftTooFar { inst, amount, width: i.ty.width() })
+            } else {
+                None
+            }
+        }
+        Op::Cmp(_, a, b) => {
+            if i.ty != Type::Bool {
+                broken(TypeRule::CmpGivesBool, &[a, b])
+            } else if ty(a) != ty(b) || !is_fixed(ty(a)) {
+                broken(TypeRule::CmpSameFixed, &[a, b])
+            } else {
+                None
+            }
+        }
+        Op::Select(c, a, b) => {
+            if ty(c) != Type::Bool {
+                broken(TypeRule::SelectCondition, &[c, a, b])
+            } else if ty(a) != i.ty || ty(b) != i.ty {
+                broken(TypeRule::SelectArms, &[c, a, b])
+            } else {
+                None
+            }
+        }
+        Op::Convert(_) => None,
     }
 }

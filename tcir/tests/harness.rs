@@ -1,44 +1,10 @@
 //! The differential harness finds a wrong engine, shrinks its failure to a few
 //! instructions, and names the instruction where it parts from the interpreter.
 
-use tcir::engine::{Engine, Interp, RunError};
-use tcir::harness::{self, Case};
-use tcir::interp::Outputs;
+use tcir::engine::{Engine, Interp};
+use tcir::harness::{self, Case, MinAsMax};
 use tcir::random::{self, Rng, Shape};
 use tcir::{BinaryOp, Op, Verified};
-
-/// A test-only engine that computes every `min` as a `max`: the interpreter over the
-/// program so mutated.
-#[derive(Debug)]
-struct MinAsMax {
-    program: Verified,
-    wrong: Interp,
-}
-
-impl MinAsMax {
-    fn new(program: &Verified) -> MinAsMax {
-        let mut p = program.program().clone();
-        for inst in &mut p.insts {
-            if let Op::Binary(op @ BinaryOp::Min, ..) = &mut inst.op {
-                *op = BinaryOp::Max;
-            }
-        }
-        let wrong = Interp::new(&Verified::new(p).expect("still valid"));
-        MinAsMax { program: program.clone(), wrong }
-    }
-}
-
-impl Engine for MinAsMax {
-    fn name(&self) -> &'static str {
-        "min-as-max"
-    }
-    fn program(&self) -> &Verified {
-        &self.program
-    }
-    fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
-        self.wrong.run(params, inputs, len)
-    }
-}
 
 fn fails(case: &Case) -> bool {
     let cols = case.columns();
@@ -67,10 +33,10 @@ fn a_wrong_engine_is_found_shrunk_and_its_instruction_named() {
         assert!(fails(&small), "seed {seed}: the shrunk case still fails");
         assert_eq!(small.len(), 1, "seed {seed}: one pixel");
         let computed =
-            small.program.insts.iter().filter(|i| !matches!(i.op, Op::Input(_) | Op::Param(_))).count();
+            small.program.insts.values().filter(|i| !matches!(i.op, Op::Input(_) | Op::Param(_))).count();
         assert!(computed <= 6, "seed {seed}: {computed} instructions left\n{}", small.program);
         assert!(
-            small.program.insts.iter().any(|i| matches!(i.op, Op::Binary(BinaryOp::Min, ..))),
+            small.program.insts.values().any(|i| matches!(i.op, Op::Binary(BinaryOp::Min, ..))),
             "seed {seed}: the min is kept\n{}",
             small.program
         );
@@ -83,10 +49,7 @@ fn a_wrong_engine_is_found_shrunk_and_its_instruction_named() {
             harness::first_divergence(&case.program, &interp, &faulty, &case.params, &cols, case.len(), 7)
                 .expect("runs")
                 .expect("a divergence");
-        assert!(
-            matches!(case.program.insts[d.value.index()].op, Op::Binary(BinaryOp::Min, ..)),
-            "seed {seed}"
-        );
+        assert!(matches!(case.program.insts[d.value].op, Op::Binary(BinaryOp::Min, ..)), "seed {seed}");
         assert_ne!(d.a, d.b);
         if found == 20 {
             break;

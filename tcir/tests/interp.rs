@@ -3,14 +3,14 @@
 
 use tcir::interp::{self, InterpError};
 use tcir::random::{self, Rng, Shape};
-use tcir::{semantics, Program};
+use tcir::{semantics, EntityRef, Program};
 
 /// Evaluates one pixel by walking the instructions: the definition, with no arrangement for
 /// speed.
 fn eval_pixel(p: &Program, params: &[i64], inputs: &[i64]) -> Vec<i64> {
     let mut vals: Vec<i64> = Vec::with_capacity(p.insts.len());
-    for (k, inst) in p.insts.iter().enumerate() {
-        let r = semantics::eval(p, tcir::Value(k as u32), |v| vals[v.index()], inputs, params);
+    for (k, inst) in p.insts.iter() {
+        let r = semantics::eval(p, k, |v| vals[v.index()], inputs, params);
         assert!(inst.ty.contains(r), "{r} is outside {} in\n{p}", inst.ty);
         vals.push(r);
     }

@@ -54,8 +54,9 @@ fn parse_and_optimize(source: &str) -> (Program, Program) {
 /// Every value of `p` made an output, so the interpreter shows all of them.
 fn expose_all(p: &Program) -> Program {
     let mut q = p.clone();
-    q.outputs =
-        (0..p.insts.len()).map(|i| Output { name: format!("v{i}"), value: Value(i as u32) }).collect();
+    q.outputs = (0..p.insts.len())
+        .map(|i| Output { name: format!("v{i}"), value: Value::from_u32(i as u32) })
+        .collect();
     q
 }
 
@@ -77,13 +78,16 @@ fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
                 let params = random::params(&mut rng, &q);
                 let out = run(&all, &params, &cols, len);
                 for (i, col) in out.columns.iter().enumerate() {
-                    let r = rs[Value(i as u32)];
+                    let r = rs[Value::from_u32(i as u32)];
                     if let Some(x) = col.iter().find(|&&x| !r.contains(x as i128)) {
                         panic!("seed {seed}: v{i} = {x} is outside {r:?}\n{q}");
                     }
-                    let low = (1i128 << zs[Value(i as u32)]) - 1;
+                    let low = (1i128 << zs[Value::from_u32(i as u32)]) - 1;
                     if let Some(x) = col.iter().find(|&&x| x as i128 & low != 0) {
-                        panic!("seed {seed}: v{i} = {x} is not a multiple of 2^{}\n{q}", zs[Value(i as u32)]);
+                        panic!(
+                            "seed {seed}: v{i} = {x} is not a multiple of 2^{}\n{q}",
+                            zs[Value::from_u32(i as u32)]
+                        );
                     }
                 }
             }
@@ -185,8 +189,8 @@ fn ranges_hold(case: usize, p: &tcir::Program, cols: &[Vec<i64>], len: usize) {
     let rs = ranges::ranges(p);
     let out = run(&expose_all(p), &[], cols, len);
     for (i, col) in out.columns.iter().enumerate() {
-        if let Some(v) = col.iter().find(|&&v| !rs[Value(i as u32)].contains(v as i128)) {
-            panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[Value(i as u32)]);
+        if let Some(v) = col.iter().find(|&&v| !rs[Value::from_u32(i as u32)].contains(v as i128)) {
+            panic!("case {case}: v{i} = {v} is outside {:?}\n{p}", rs[Value::from_u32(i as u32)]);
         }
     }
 }
@@ -283,11 +287,10 @@ fn ranges_split_on_selects_of_the_other_operand_hold() {
     let t = p
         .insts
         .iter()
-        .enumerate()
         .find(|(_, inst)| matches!(inst.op, tcir::ir::Op::Binary(BinaryOp::Sub, ..)))
-        .map(|(i, _)| i)
+        .map(|(v, _)| v)
         .expect("the position minus the segment's index");
-    assert_eq!(rs[Value(t as u32)], ranges::Range::new(0, 1 << 16), "{p}");
+    assert_eq!(rs[t], ranges::Range::new(0, 1 << 16), "{p}");
 }
 
 /// A linear interpolation `a + t·(b − a)` with a weight `t` in [0, 1] lies between `a` and

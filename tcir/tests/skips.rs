@@ -8,14 +8,14 @@ use tcir::interp;
 use tcir::ir::Builder;
 use tcir::passes::skips::{self, Analysis, Known};
 use tcir::random::{self, Rng, Shape};
-use tcir::{semantics, BinaryOp, CmpOp, Fixed, Op, Program, Type, Value};
+use tcir::{semantics, BinaryOp, CmpOp, EntityRef, Fixed, Op, Program, Type, Value};
 
 /// One pixel's values, computed instruction by instruction from `from`, reading operands
 /// from `vals` (a `None` operand is a skipped value: reading it is the bug to catch).
 fn eval_from(p: &Program, vals: &mut [Option<i64>], from: usize, to: usize, inputs: &[i64], params: &[i64]) {
     for k in from..to {
         let get = |v: Value| vals[v.index()].unwrap_or_else(|| panic!("v{k} reads skipped {v}\n{p}"));
-        vals[k] = Some(semantics::eval(p, Value(k as u32), get, inputs, params));
+        vals[k] = Some(semantics::eval(p, Value::from_u32(k as u32), get, inputs, params));
     }
 }
 
@@ -28,7 +28,7 @@ fn with_jump(p: &Program, skip: &skips::Skip, varying: &[bool], inputs: &[i64], 
     // pixel, and inputs read where needed, whatever is skipped. The rest is unknown until
     // computed, but for the carried values.
     let c = skip.cond.index();
-    let read = |k: usize| k <= c || !varying[k] || matches!(p.insts[k].op, Op::Input(_));
+    let read = |k: usize| k <= c || !varying[k] || matches!(p.insts[Value::new(k)].op, Op::Input(_));
     let mut out: Vec<Option<i64>> = (0..n).map(|k| all[k].filter(|_| read(k))).collect();
     for &(v, known) in &skip.carried {
         out[v.index()] = Some(match known {
@@ -63,12 +63,13 @@ fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
         let params = random::params(&mut rng, &p);
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let expected = interp::run(&p, &params, &refs, len).expect("valid buffers");
-        for (k, inst) in p.insts.iter().enumerate() {
+        for (v, inst) in p.insts.iter() {
+            let k = v.index();
             if inst.ty != Type::Bool || !varying[k] {
                 continue;
             }
             for when in [false, true] {
-                let skip = analysis.skip(Value(k as u32), when);
+                let skip = analysis.skip(v, when);
                 tried += 1;
                 if skip.skipped > 0 {
                     jumped += 1;
@@ -128,20 +129,23 @@ fn an_escaped_orbit_skips_its_remaining_iterations() {
     let p = escaping_loop(6);
     // v4 is the first `alive`; each iteration is six instructions, the last of which is its
     // count (v10, v16, …, v40), and v41 the final product.
-    let (counts, last) = (|i: u32| Value(4 + 6 * i), p.insts.len() - 1);
+    let (counts, last) = (|i: u32| Value::from_u32(4 + 6 * i), p.insts.len() - 1);
     let chosen = skips::skips(&p, 4, 1);
     let conds: Vec<Value> = chosen.iter().map(|s| s.cond).collect();
     // Each iteration's `alive` but the last, whose jump would pass over only three.
-    assert_eq!(conds, [7, 13, 19, 25, 31].map(Value));
+    assert_eq!(conds, [7, 13, 19, 25, 31].map(Value::from_u32));
     // Where the first iteration escapes, the count is zero and so is the output: the jump
     // goes straight to the end and carries the output's constant.
-    assert_eq!((chosen[0].resume, &chosen[0].carried[..]), (last + 1, &[(Value(41), Known::Const(0))][..]));
+    assert_eq!(
+        (chosen[0].resume, &chosen[0].carried[..]),
+        (last + 1, &[(Value::from_u32(41), Known::Const(0))][..])
+    );
     // Later, the count stands at what it was: the jumps land at the final product.
     for (i, s) in chosen.iter().enumerate().skip(1) {
         assert!(!s.when);
         assert_eq!(s.resume, last, "{s:?}");
         assert_eq!(s.carried, [(counts(6), Known::Value(counts(i as u32)))], "{s:?}");
     }
-    let end = Analysis::new(&p).skip(Value(37), false);
+    let end = Analysis::new(&p).skip(Value::from_u32(37), false);
     assert_eq!((end.resume, end.skipped), (last, 3), "{end:?}");
 }

@@ -70,7 +70,7 @@ pub fn agree_with_interp(
 /// the time, any `s15.16` value some of the time.
 pub fn texture_inputs(rng: &mut tcir::random::Rng, p: &Verified, len: usize) -> Vec<Vec<i64>> {
     p.inputs
-        .iter()
+        .values()
         .map(|_| {
             (0..len)
                 .map(|_| {

@@ -2,11 +2,12 @@
 
 use tcasm::driver::competitors::{self, CheckerParams, StripesParams};
 use tcir::random::Rng;
+use tcir::EntityRef;
 
 fn columns(p: &tcir::Program, len: usize, seed: u64) -> Vec<Vec<i64>> {
     let mut rng = Rng::new(seed);
     p.inputs
-        .iter()
+        .values()
         .map(|i| {
             (0..len)
                 .map(|_| match (i.name.as_str(), rng.below(10)) {
@@ -25,11 +26,11 @@ fn lanes(c: &[i64]) -> Vec<i32> {
 }
 
 fn param(p: &tcir::Program, name: &str) -> i32 {
-    p.params[p.param_id(name).unwrap_or_else(|| panic!("no param {name}")).0 as usize].default as i32
+    p.params[p.param_id(name).unwrap_or_else(|| panic!("no param {name}"))].default as i32
 }
 
 fn input<'a>(p: &tcir::Program, cols: &'a [Vec<i64>], name: &str) -> &'a [i64] {
-    &cols[p.input_id(name).unwrap_or_else(|| panic!("no input {name}")).0 as usize]
+    &cols[p.input_id(name).unwrap_or_else(|| panic!("no input {name}")).index()]
 }
 
 fn interp(p: &tcir::Program, cols: &[Vec<i64>], output: &str) -> Vec<i32> {

@@ -10,7 +10,7 @@ use tcir::random::Rng;
 /// Columns for `p`'s inputs: each pixel a mix of the format's edges and random values.
 fn edge_columns(p: &tcir::Program, rng: &mut Rng, len: usize) -> Vec<Vec<i64>> {
     p.inputs
-        .iter()
+        .values()
         .map(|input| {
             let t = input.ty;
             let one = t.fixed().map_or(1, |f| 1i64 << f.frac_bits);

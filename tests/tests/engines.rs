@@ -14,7 +14,7 @@ fn every_engine_by_name_agrees_with_the_interpreter() {
         let mut rng = Rng::new(name.len() as u64);
         let len = 333;
         let random: Vec<Vec<i64>> =
-            p.inputs.iter().map(|_| (0..len).map(|_| rng.range(-8 << 16, 8 << 16)).collect()).collect();
+            p.inputs.values().map(|_| (0..len).map(|_| rng.range(-8 << 16, 8 << 16)).collect()).collect();
         let columns = [tcasm::driver::render::surface_inputs(&p, &view), random];
         let reference = engines::build(Kind::Interp, &p).expect("the interpreter");
         for kind in Kind::ALL {
@@ -41,7 +41,7 @@ fn an_engine_reports_bad_columns_as_errors() {
     for kind in Kind::ALL {
         let engine = engines::build(*kind, &p).expect("builds");
         let short = vec![0i64; 3];
-        let refs: Vec<&[i64]> = p.inputs.iter().map(|_| short.as_slice()).collect();
+        let refs: Vec<&[i64]> = p.inputs.values().map(|_| short.as_slice()).collect();
         assert!(engine.run(&p.default_params(), &refs, 4).is_err(), "{}", kind.name());
         assert!(engine.run(&[], &refs, 3).is_err(), "{}: parameters missing", kind.name());
     }

@@ -5,6 +5,7 @@
 use backend_native::Cores;
 use tcir::engine::Engine;
 use tcir::random::Rng;
+use tcir::EntityRef;
 
 #[test]
 fn stdlib_textures_are_bit_exact_on_random_inputs() {
@@ -85,7 +86,7 @@ fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
         let cols = tcasm::driver::render::surface_inputs(&p, &surface);
         let len = cols[0].len();
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
-        let types: Vec<tcir::Type> = p.params.iter().map(|q| tcir::Type::Fixed(q.ty)).collect();
+        let types: Vec<tcir::Type> = p.params.values().map(|q| tcir::Type::Fixed(q.ty)).collect();
         let lows: Vec<i64> = bounds.iter().map(|b| b.0).collect();
         let highs: Vec<i64> = bounds.iter().map(|b| b.1).collect();
         let above: Vec<i64> = bounds.iter().zip(&types).map(|(b, t)| (b.1 + 1).min(t.max_raw())).collect();
@@ -104,11 +105,11 @@ fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
 fn uniforms_change_without_recompiling() {
     let p = tcasm_tests::compile_stdlib("stripes.tc");
     let kernel = tcasm_tests::native(&p, backend_native::Options::default());
-    let duty = p.param_id("duty").expect("a duty parameter").0 as usize;
+    let duty = p.param_id("duty").expect("a duty parameter").index();
     let u: Vec<i64> = (0..64).map(|i| i * 4096).collect();
     let d = vec![0i64; 64];
     let cols: Vec<&[i64]> =
-        p.inputs.iter().map(|i| if i.name == "U" { u.as_slice() } else { d.as_slice() }).collect();
+        p.inputs.values().map(|i| if i.name == "U" { u.as_slice() } else { d.as_slice() }).collect();
     for value in [0, 1 << 14, 1 << 15, 3 << 14, 1 << 16] {
         let mut params = p.default_params();
         params[duty] = value;
@@ -139,7 +140,7 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
     let mut rng = Rng::new(5);
     let len = frame[0].len();
     let random: Vec<Vec<i64>> =
-        p.inputs.iter().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
+        p.inputs.values().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
     for tier in [backend_native::Tier::Optimized, backend_native::Tier::Quick] {
         let kernel = tcasm_tests::native(&p, backend_native::Options { tier, ..Default::default() });
         // One jump over each branch.
@@ -165,7 +166,7 @@ fn antialiased_tables_jump_over_their_plain_lookups() {
         let surface = tcasm::driver::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
         let frame = tcasm::driver::render::surface_inputs(&p, &surface);
         let len = frame[0].len();
-        let d = p.input_id("D").expect("a D input").0 as usize;
+        let d = p.input_id("D").expect("a D input").index();
         let mut rng = Rng::new(11);
         let with_d = |f: &dyn Fn(usize) -> Option<i64>| -> Vec<Vec<i64>> {
             let mut cols = frame.clone();

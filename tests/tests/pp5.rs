@@ -162,7 +162,7 @@ fn flat_sources(p: &tcir::Verified, s: &tcasm::driver::render::Surface) -> Vec<S
         })
     };
     p.inputs
-        .iter()
+        .values()
         .zip(&columns)
         .map(|(input, column)| match input.name.as_str() {
             "U" => linear(true).unwrap_or(Source::GBuffer),

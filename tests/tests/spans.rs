@@ -30,9 +30,7 @@ fn instructions_name_their_t_code_and_line_through_macros() {
         // The doubling inside the macro: the macro's line, and the call.
         let doubled = q
             .insts
-            .iter()
-            .enumerate()
-            .map(|(i, _)| tcir::Value(i as u32))
+            .keys()
             .find(|&v| q.debug.origin(v).is_some_and(|o| !o.expansion.is_empty()))
             .expect("an instruction from the macro");
         let o = q.debug.origin(doubled).expect("known");
@@ -42,7 +40,7 @@ fn instructions_name_their_t_code_and_line_through_macros() {
         assert_eq!(line(&c, &o.expansion[0].1), ("main.tc".into(), 4));
         // Every instruction has an origin.
         for i in 0..q.insts.len() {
-            assert!(q.debug.origin(tcir::Value(i as u32)).is_some(), "v{i} has no origin\n{q}");
+            assert!(q.debug.origin(tcir::Value::from_u32(i as u32)).is_some(), "v{i} has no origin\n{q}");
         }
     }
 }
@@ -61,7 +59,7 @@ fn parameters_know_their_literals() {
     let text = "  mul D_Red, U; 0.25\n";
     let c = tcasm::compile_str("t.tc", text, &[]);
     let p = c.program.as_ref().expect("a program");
-    let spans = &p.debug.params[tcir::ir::ParamId(0)];
+    let spans = &p.debug.params[tcir::ir::ParamId::from_u32(0)];
     assert_eq!(spans.len(), 1);
     assert_eq!(&text[spans[0].start as usize..spans[0].end as usize], "0.25");
 }

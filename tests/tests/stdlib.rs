@@ -1,6 +1,7 @@
 //! The stdlib textures: their IR (reviewed snapshots), and what they render.
 
 use tcasm::driver::render::{self, Sampling, Surface};
+use tcir::EntityRef;
 
 const ONE: i64 = 1 << 16;
 
@@ -77,7 +78,7 @@ fn stripes_duty_cycle_follows_its_literal() {
     // The light colour's share of the image is the duty cycle.
     for d in [0.1, 0.25, 0.5, 0.8] {
         let mut params = p.default_params();
-        params[duty.0 as usize] = (d * ONE as f64) as i64;
+        params[duty.index()] = (d * ONE as f64) as i64;
         let img = render::shade(&p, &params, &s, Sampling::Filtered).expect("renders");
         // D_Red runs from 0.12 (dark) to 0.96 (light).
         let light: f64 =

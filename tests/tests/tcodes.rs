@@ -17,7 +17,7 @@ fn run_output(src: &str, inputs: &[(&str, &[i64])], output: &str) -> Vec<i64> {
     let len = inputs.first().map(|(_, c)| c.len()).unwrap_or(1);
     let columns: Vec<Vec<i64>> = p
         .inputs
-        .iter()
+        .values()
         .map(|i| match inputs.iter().find(|(n, _)| *n == i.name) {
             Some((_, c)) => c.to_vec(),
             None => vec![if i.name.starts_with("I_") { ONE } else { 0 }; len],
@@ -213,7 +213,7 @@ fn counts_are_compile_time_whole_numbers() {
         &[],
     );
     let p = c.program.expect("compiles");
-    assert!(p.params.iter().all(|q| !q.name.starts_with("L2C23") && q.name != "n"), "{:?}", p.params);
+    assert!(p.params.values().all(|q| !q.name.starts_with("L2C23") && q.name != "n"), "{:?}", p.params);
 }
 
 #[test]

@@ -123,7 +123,7 @@ fn parameters_change_without_a_new_shader() {
     let len = 513;
     let mut rng = Rng::new(3);
     let cols: Vec<Vec<i64>> =
-        p.inputs.iter().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
+        p.inputs.values().map(|_| (0..len).map(|_| rng.range(-4 << 16, 4 << 16)).collect()).collect();
     for _ in 0..5 {
         let params = random::params(&mut rng, &p);
         tcasm_tests::agree_with_interp("stripes", &p, &[&engine], &params, &cols);

@@ -254,22 +254,17 @@ impl Lowering<'_, '_> {
         b: Value,
         x: ClValue,
         y: ClValue,
-        vals: &[Option<ClValue>],
+        vals: &Vals,
     ) -> ClValue {
-        let Op::Binary(op, ..) = self.program.insts[v.index()].op else { unreachable!("a product") };
+        let Op::Binary(op, ..) = self.program.insts[v].op else { unreachable!("a product") };
         let (ta, tb, tr) = (fixed(self.program.ty(a)), fixed(self.program.ty(b)), fixed(self.program.ty(v)));
         let k = ta.frac_bits as i64 + tb.frac_bits as i64 - tr.frac_bits as i64;
         let (ra, rb) = (self.facts.ranges[a], self.facts.ranges[b]);
-        let fits = ranges::fits(
-            self.program,
-            &self.facts.ranges,
-            &self.program.insts[v.index()].op,
-            Type::Fixed(tr),
-        );
+        let fits = ranges::fits(self.program, &self.facts.ranges, &self.program.insts[v].op, Type::Fixed(tr));
         let wrap = op == BinaryOp::MulWrap;
         // A factor that is a constant power of two, 2^m: the product, rounded, is the other
         // factor shifted by m − k (a scale by 2 or 4, a halving).
-        let power = |v: Value| match self.program.insts[v.index()].op {
+        let power = |v: Value| match self.program.insts[v].op {
             Op::Const(c) if c > 0 && c & (c - 1) == 0 => Some(c.trailing_zeros() as i64),
             _ => None,
         };
@@ -310,7 +305,7 @@ impl Lowering<'_, '_> {
         (x, y): (ClValue, ClValue),
         (mut ra, mut rb): (Range, Range),
         p: Product,
-        vals: &[Option<ClValue>],
+        vals: &Vals,
     ) -> ClValue {
         let Product { ta, tb, tr, mut k, fits, wrap } = p;
         let (mut x, mut y) = (x, y);
@@ -422,7 +417,7 @@ impl Lowering<'_, '_> {
         [(a, x, ra, shift_a), (b, y, rb, shift_b)]: [(Value, ClValue, Range, i64); 2],
         product: Range,
         p: Product,
-        vals: &[Option<ClValue>],
+        vals: &Vals,
     ) -> ClValue {
         let Product { ta, tb, tr, k, fits, wrap } = p;
         let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
@@ -520,7 +515,7 @@ impl Lowering<'_, '_> {
         k: i64,
         tr: Fixed,
         product: Range,
-        vals: &[Option<ClValue>],
+        vals: &Vals,
     ) -> Option<ClValue> {
         let i32s = Range::new(i32::MIN as i128, i32::MAX as i128);
         let (tmin, tmax) = (tr.min_raw() as i128, tr.max_raw() as i128);
@@ -554,10 +549,10 @@ impl Lowering<'_, '_> {
         let t = match self.thresholds.get(&key) {
             Some(&t) => t,
             None => {
-                let t = match self.program.insts[cv.index()].op {
+                let t = match self.program.insts[cv].op {
                     Op::Const(raw) => self.thresholds_of_constant((raw as i128) >> shift, p1, n, tmin, tmax),
                     _ => {
-                        let orig = vals[cv.index()].expect("a uniform is lowered before the loop");
+                        let orig = vals[cv].expect("a uniform is lowered before the loop");
                         self.thresholds_at_entry(orig, ct.signed, shift, p1, n, tmin, tmax)
                     }
                 };
@@ -672,8 +667,8 @@ impl Lowering<'_, '_> {
 
     /// Where `v` is a conversion that appends `d` zero bits to a value without saturating
     /// (`s15.16` to `s1.30`), that value, lowered, and `d`: `v` shifted right by `d`.
-    pub(super) fn scaled_up(&self, v: Value, vals: &[Option<ClValue>]) -> Option<(ClValue, i64)> {
-        let op = &self.program.insts[v.index()].op;
+    pub(super) fn scaled_up(&self, v: Value, vals: &Vals) -> Option<(ClValue, i64)> {
+        let op = &self.program.insts[v].op;
         let Op::Convert(src) = *op else { return None };
         let (Type::Fixed(f), Type::Fixed(r)) = (self.program.ty(src), self.program.ty(v)) else {
             return None;
@@ -681,7 +676,7 @@ impl Lowering<'_, '_> {
         let d = r.frac_bits as i64 - f.frac_bits as i64;
         let fits = ranges::fits(self.program, &self.facts.ranges, op, Type::Fixed(r));
         (d > 0 && fits).then_some(())?;
-        vals[src.index()].map(|s| (s, d))
+        vals[src].map(|s| (s, d))
     }
 
     /// A rounded product `q`, exact in 32 bits and known to lie in `known`, into `tr`: as is

@@ -4,6 +4,8 @@
 
 use super::*;
 use cranelift_codegen::ir::StackSlot;
+use tcir::entity::{self, PrimaryMap};
+use tcir::ir::InputId;
 use tcir::passes::repeats::Stretch;
 use tcir::passes::skips::Skip;
 
@@ -53,7 +55,7 @@ struct Loop<'a, 'b> {
     l: Lowering<'a, 'b>,
     program: &'a Program,
     reused: &'a [Stretch],
-    varying: &'a [bool],
+    varying: &'a SecondaryMap<Value, bool>,
     groups: usize,
     ptr: ClType,
     flags: MemFlagsData,
@@ -65,13 +67,13 @@ struct Loop<'a, 'b> {
     /// Where this iteration's pixels begin: the byte offset, and each input's address.
     offset: ClValue,
     output_bases: Vec<ClValue>,
-    input_addrs: Vec<ClValue>,
+    input_addrs: PrimaryMap<InputId, ClValue>,
     /// Whether this is not the first iteration (there a reused stretch is always computed).
     later: ClValue,
     /// Where each input a reused stretch depends on held the last iteration's pixels.
-    last_addrs: HashMap<usize, ClValue>,
+    last_addrs: HashMap<InputId, ClValue>,
     /// Each group's lowered values (by value index) and its input reads.
-    lanes: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)>,
+    lanes: Vec<(Vals, Vec<ClValue>)>,
     loop_blocks: Vec<Block>,
     /// The kept values of each reused stretch that divide in `f64` after it.
     divisors: Vec<Vec<Value>>,
@@ -83,14 +85,14 @@ struct Loop<'a, 'b> {
     /// Past its stretch, where a kept value lies in its slot, by value. Each read of it loads
     /// it there, so that it occupies no register in between (and the load may become the
     /// reading instruction's memory operand).
-    kept: HashMap<usize, Kept>,
+    kept: HashMap<Value, Kept>,
     /// Where a kept divisor's `f64` halves lie, likewise (the first of the two).
-    kept_f64: HashMap<usize, Kept>,
+    kept_f64: HashMap<Value, Kept>,
     /// Each jump's landing, by where it lands: the values still read there (its block's
     /// parameters, so that whichever path arrives defines them) and its block.
     landings: BTreeMap<usize, (Vec<Value>, Block)>,
     /// Each group's values where the stretch being computed began.
-    before_stretch: Vec<Vec<Option<ClValue>>>,
+    before_stretch: Vec<Vals>,
 }
 
 impl<'a, 'b> Loop<'a, 'b> {
@@ -162,11 +164,10 @@ impl<'a, 'b> Loop<'a, 'b> {
         };
         // Values that depend on no input are the same for every pixel: computed once per call,
         // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
-        let varying = facts.varying.as_slice();
-        let mut vals: Vec<Option<ClValue>> = vec![None; program.insts.len()];
-        for k in 0..program.insts.len() {
-            if !varying[k] {
-                let v = l.inst(Value(k as u32), &vals, &[], &params);
+        let mut vals = Vals::with_default(None);
+        for k in program.insts.keys() {
+            if !facts.varying[k] {
+                let v = l.inst(k, &vals, &[], &params);
                 vals[k] = Some(v);
             }
         }
@@ -182,7 +183,7 @@ impl<'a, 'b> Loop<'a, 'b> {
         let loop_blocks = vec![body];
         let offset = l.b.ins().imul_imm_u(i, 4);
         let offset = if ptr == types::I64 { offset } else { l.b.ins().ireduce(ptr, offset) };
-        let input_addrs: Vec<ClValue> =
+        let input_addrs: PrimaryMap<InputId, ClValue> =
             input_bases.iter().map(|&base| l.b.ins().iadd(base, offset)).collect();
         // Independent groups of four pixels per iteration, their instructions interleaved: the
         // out-of-order core overlaps one group's long chains (a division, a multiply's widening
@@ -190,17 +191,17 @@ impl<'a, 'b> Loop<'a, 'b> {
         // Each instruction that reads an input loads it (the load may become its memory operand):
         // no input occupies a register or a spill slot through the iteration, and an input read
         // only where a reused stretch is computed is not read where it is gone past.
-        let lanes: Vec<(Vec<Option<ClValue>>, Vec<ClValue>)> =
-            (0..groups).map(|_| (vals.clone(), Vec::new())).collect();
+        let lanes: Vec<(Vals, Vec<ClValue>)> = (0..groups).map(|_| (vals.clone(), Vec::new())).collect();
         // Where each input a reused stretch depends on held the last iteration's pixels (in the
         // first iteration, this one's own: there the stretch is computed whatever they hold).
         let later = l.b.ins().icmp_imm_s(IntCC::NotEqual, i, 0);
-        let mut last_addrs: HashMap<usize, ClValue> = HashMap::new();
+        let mut last_addrs: HashMap<InputId, ClValue> = HashMap::new();
         for s in reused {
             for &x in &s.inputs {
                 if let std::collections::hash_map::Entry::Vacant(e) = last_addrs.entry(x) {
-                    let back = l.b.ins().iadd_imm_s(input_addrs[x], -16 * groups as i64);
-                    e.insert(l.b.ins().select(later, back, input_addrs[x]));
+                    let addr = input_addrs[x];
+                    let back = l.b.ins().iadd_imm_s(addr, -16 * groups as i64);
+                    e.insert(l.b.ins().select(later, back, addr));
                 }
             }
         }
@@ -210,7 +211,7 @@ impl<'a, 'b> Loop<'a, 'b> {
             l,
             program,
             reused,
-            varying,
+            varying: &facts.varying,
             groups,
             ptr,
             flags,
@@ -263,8 +264,9 @@ impl<'a, 'b> Loop<'a, 'b> {
             if let Some(&(r, landing, _)) = self.reused_at.get(&k) {
                 self.start_stretch(r, landing);
             }
-            if self.varying[k] {
-                self.compute(k);
+            let v = Value::new(k);
+            if self.varying[v] {
+                self.compute(v);
             }
         }
         self.store_outputs();
@@ -283,7 +285,7 @@ impl<'a, 'b> Loop<'a, 'b> {
         let args: Vec<BlockArg> = self
             .lanes
             .iter()
-            .flat_map(|(vals, _)| live.iter().map(|v| vals[v.index()].expect("computed").into()))
+            .flat_map(|(vals, _)| live.iter().map(|&v| vals[v].expect("computed").into()))
             .collect();
         self.l.b.ins().jump(*block, &args);
         self.l.b.switch_to_block(*block);
@@ -295,13 +297,13 @@ impl<'a, 'b> Loop<'a, 'b> {
         // definition on every path: forget them, so that no lowering looks through an
         // operand to one (a select on `ne`).
         for (g, (vals, _)) in self.lanes.iter_mut().enumerate() {
-            for (v, inst) in self.program.insts[..k].iter().enumerate() {
+            for (v, inst) in self.program.insts.iter().take(k) {
                 if self.varying[v] && !matches!(inst.op, Op::Input(_)) {
                     vals[v] = None;
                 }
             }
-            for (j, v) in live.iter().enumerate() {
-                vals[v.index()] = Some(block_params[g * live.len() + j]);
+            for (j, &v) in live.iter().enumerate() {
+                vals[v] = Some(block_params[g * live.len() + j]);
             }
         }
     }
@@ -314,13 +316,13 @@ impl<'a, 'b> Loop<'a, 'b> {
         let n = self.stride(r);
         let base = s.carried.len();
         for (g, (vals, _)) in self.lanes.iter().enumerate() {
-            for (j, v) in s.carried.iter().enumerate() {
-                let x = vals[v.index()].expect("computed in the stretch");
+            for (j, &v) in s.carried.iter().enumerate() {
+                let x = vals[v].expect("computed in the stretch");
                 self.l.b.ins().stack_store(self.ptr, x, slot, kept_at(g, j, n));
             }
-            for (i, d) in self.divisors[r].iter().enumerate() {
-                let y = vals[d.index()].expect("computed in the stretch");
-                let halves = self.l.divisor_f64(*d, y);
+            for (i, &d) in self.divisors[r].iter().enumerate() {
+                let y = vals[d].expect("computed in the stretch");
+                let halves = self.l.divisor_f64(d, y);
                 for (h, half) in halves.into_iter().enumerate() {
                     self.l.b.ins().stack_store(self.ptr, half, slot, kept_at(g, base + 2 * i + h, n));
                 }
@@ -333,26 +335,28 @@ impl<'a, 'b> Loop<'a, 'b> {
         // The values from before the stretch as they were where it began (a jump within
         // it lands where they are parameters of a block only its computing path runs).
         for ((vals, _), before) in self.lanes.iter_mut().zip(&self.before_stretch) {
-            vals[..s.start].copy_from_slice(&before[..s.start]);
-            for v in &mut vals[s.start..s.end] {
-                *v = None;
+            for v in entity::keys(s.start) {
+                vals[v] = before[v];
+            }
+            for v in entity::range(Value::new(s.start), Value::new(s.end)) {
+                vals[v] = None;
             }
         }
-        for (j, v) in s.carried.iter().enumerate() {
-            self.kept.insert(v.index(), (slot, j, n));
+        for (j, &v) in s.carried.iter().enumerate() {
+            self.kept.insert(v, (slot, j, n));
         }
-        for (i, d) in self.divisors[r].iter().enumerate() {
-            self.kept_f64.insert(d.index(), (slot, base + 2 * i, n));
+        for (i, &d) in self.divisors[r].iter().enumerate() {
+            self.kept_f64.insert(d, (slot, base + 2 * i, n));
         }
     }
 
     /// A jump over what `jump`'s condition, holding alike on every pixel of the iteration,
     /// leaves unchanged: a test of all lanes of all groups, and a branch to its landing.
     fn jump(&mut self, jump: &Skip) {
-        let c = jump.cond.index();
+        let c = jump.cond;
         let masks: Vec<ClValue> = (0..self.groups)
             .map(|g| match self.program.insts[c].op {
-                Op::Input(id) => self.l.read_input(self.input_addrs[id.index()], g, Type::Bool),
+                Op::Input(id) => self.l.read_input(self.input_addrs[id], g, Type::Bool),
                 _ => self.lanes[g].0[c].expect("computed"),
             })
             .collect();
@@ -380,16 +384,14 @@ impl<'a, 'b> Loop<'a, 'b> {
                 let known = jump.carried.iter().find(|c| c.0 == v).map(|c| c.1);
                 let value = match known {
                     // Defined before this condition.
-                    None => vals[v.index()].expect("computed before the condition"),
-                    Some(skips::Known::Value(x)) if self.kept.contains_key(&x.index()) => {
-                        let (slot, j, n) = self.kept[&x.index()];
+                    None => vals[v].expect("computed before the condition"),
+                    Some(skips::Known::Value(x)) if self.kept.contains_key(&x) => {
+                        let (slot, j, n) = self.kept[&x];
                         self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n))
                     }
-                    Some(skips::Known::Value(x)) => match self.program.insts[x.index()].op {
-                        Op::Input(id) => {
-                            self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(x))
-                        }
-                        _ => vals[x.index()].expect("computed before the condition"),
+                    Some(skips::Known::Value(x)) => match self.program.insts[x].op {
+                        Op::Input(id) => self.l.read_input(self.input_addrs[id], g, self.program.ty(x)),
+                        _ => vals[x].expect("computed before the condition"),
                     },
                     Some(skips::Known::Const(raw)) => {
                         let raw = if self.program.ty(v) == Type::Bool { -raw } else { raw };
@@ -444,7 +446,7 @@ impl<'a, 'b> Loop<'a, 'b> {
     }
 
     /// Instruction `k`, computed per pixel, for every group.
-    fn compute(&mut self, k: usize) {
+    fn compute(&mut self, k: Value) {
         if matches!(self.program.insts[k].op, Op::Input(_)) {
             return;
         }
@@ -452,17 +454,17 @@ impl<'a, 'b> Loop<'a, 'b> {
             // Inputs and kept values are loaded for the instruction that reads them, and
             // only for it (a load made here may not be on every path to a later reader).
             let args = self.program.insts[k].op.args();
-            for a in &args {
-                if let Some(&(slot, j, n)) = self.kept.get(&a.index()) {
-                    vals[a.index()] = Some(self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n)));
-                } else if let Op::Input(id) = self.program.insts[a.index()].op {
-                    vals[a.index()] =
-                        Some(self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(*a)));
+            for &a in &args {
+                if let Some(&(slot, j, n)) = self.kept.get(&a) {
+                    vals[a] = Some(self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n)));
+                } else if let Op::Input(id) = self.program.insts[a].op {
+                    let addr = self.input_addrs[id];
+                    vals[a] = Some(self.l.read_input(addr, g, self.program.ty(a)));
                 }
             }
             if let Op::Binary(BinaryOp::Div, _, d) = self.program.insts[k].op {
-                if let Some(&(slot, j, n)) = self.kept_f64.get(&d.index()) {
-                    if divides_in_f64(self.program, &self.l.facts.ranges, Value(k as u32)) {
+                if let Some(&(slot, j, n)) = self.kept_f64.get(&d) {
+                    if divides_in_f64(self.program, &self.l.facts.ranges, k) {
                         let halves = [0, 1].map(|h| {
                             self.l.b.ins().stack_load(self.ptr, types::F64X2, slot, kept_at(g, j + h, n))
                         });
@@ -470,13 +472,11 @@ impl<'a, 'b> Loop<'a, 'b> {
                     }
                 }
             }
-            let v = self.l.inst(Value(k as u32), vals, inputs, &self.params);
+            let v = self.l.inst(k, vals, inputs, &self.params);
             self.l.prepared_divisor = None;
-            for a in &args {
-                if self.kept.contains_key(&a.index())
-                    || matches!(self.program.insts[a.index()].op, Op::Input(_))
-                {
-                    vals[a.index()] = None;
+            for &a in &args {
+                if self.kept.contains_key(&a) || matches!(self.program.insts[a].op, Op::Input(_)) {
+                    vals[a] = None;
                 }
             }
             vals[k] = Some(v);
@@ -490,14 +490,14 @@ impl<'a, 'b> Loop<'a, 'b> {
             self.output_bases.iter().map(|&base| self.l.b.ins().iadd(base, offset)).collect();
         for (g, (vals, _)) in self.lanes.iter().enumerate() {
             for (o, &addr) in self.program.outputs.iter().zip(&output_addrs) {
-                let mut v = match (self.kept.get(&o.value.index()), &self.program.insts[o.value.index()].op) {
+                let mut v = match (self.kept.get(&o.value), &self.program.insts[o.value].op) {
                     (Some(&(slot, j, n)), _) => {
                         self.l.b.ins().stack_load(self.ptr, V, slot, kept_at(g, j, n))
                     }
                     (None, Op::Input(id)) => {
-                        self.l.read_input(self.input_addrs[id.index()], g, self.program.ty(o.value))
+                        self.l.read_input(self.input_addrs[*id], g, self.program.ty(o.value))
                     }
-                    (None, _) => vals[o.value.index()].expect("every value lowered"),
+                    (None, _) => vals[o.value].expect("every value lowered"),
                 };
                 if self.program.ty(o.value) == Type::Bool {
                     let one = self.l.splat(1);
@@ -530,9 +530,9 @@ fn stretch_slots(
                 .iter()
                 .copied()
                 .filter(|&d| {
-                    (s.end..l.program.insts.len()).any(|k| {
-                        matches!(l.program.insts[k].op, Op::Binary(BinaryOp::Div, _, b) if b == d)
-                            && divides_in_f64(l.program, &l.facts.ranges, Value(k as u32))
+                    l.program.insts.iter().skip(s.end).any(|(k, inst)| {
+                        matches!(inst.op, Op::Binary(BinaryOp::Div, _, b) if b == d)
+                            && divides_in_f64(l.program, &l.facts.ranges, k)
                     })
                 })
                 .collect()

@@ -318,7 +318,7 @@ impl Lowering<'_, '_> {
 /// Whether `div` `v` runs in vector `f64` arithmetic: where its operands and the scaled
 /// dividend (below 2^53) make that exact (see `Lowering::div_f64`).
 pub(super) fn divides_in_f64(program: &Program, ranges: &Ranges, v: Value) -> bool {
-    let Op::Binary(BinaryOp::Div, a, b) = program.insts[v.index()].op else { return false };
+    let Op::Binary(BinaryOp::Div, a, b) = program.insts[v].op else { return false };
     let (ta, tb, tr) = (fixed(program.ty(a)), fixed(program.ty(b)), fixed(program.ty(v)));
     let e = tb.frac_bits as i64 + tr.frac_bits as i64 - ta.frac_bits as i64;
     let (ra, rb) = (ranges[a], ranges[b]);
@@ -342,37 +342,36 @@ pub(super) fn clamped_divisions(
     program: &Program,
     ranges: &Ranges,
     landings: &[usize],
-) -> (HashMap<Value, ClampedDiv>, Vec<bool>) {
-    let n = program.insts.len();
+) -> (HashMap<Value, ClampedDiv>, SecondaryMap<Value, bool>) {
     // Each value's only reader, where it has exactly one (an output counts as a reader).
-    let mut readers = vec![0u32; n];
-    let mut reader = vec![None; n];
-    for (k, inst) in program.insts.iter().enumerate() {
+    let mut readers: SecondaryMap<Value, u32> = SecondaryMap::with_default(0);
+    let mut reader: SecondaryMap<Value, Option<Value>> = SecondaryMap::with_default(None);
+    for (k, inst) in program.insts.iter() {
         for a in inst.op.args() {
-            readers[a.index()] += 1;
-            reader[a.index()] = Some(k);
+            readers[a] += 1;
+            reader[a] = Some(k);
         }
     }
     for o in &program.outputs {
-        readers[o.value.index()] += 2;
+        readers[o.value] += 2;
     }
-    let sole = |v: usize| (readers[v] == 1).then(|| reader[v]).flatten();
+    let sole = |v: Value| (readers[v] == 1).then(|| reader[v]).flatten();
     // `k` as a bound applied to `v`: the minimum or maximum and its constant.
-    let bound = |k: usize, v: usize| match program.insts[k].op {
+    let bound = |k: Value, v: Value| match program.insts[k].op {
         Op::Binary(op @ (BinaryOp::Min | BinaryOp::Max), a, b) if program.ty(a) == program.ty(b) => {
-            let other = if a.index() == v { b } else { a };
-            match program.insts[other.index()].op {
-                Op::Const(c) if other.index() != v => Some((op, c as i128)),
+            let other = if a == v { b } else { a };
+            match program.insts[other].op {
+                Op::Const(c) if other != v => Some((op, c as i128)),
                 _ => None,
             }
         }
         _ => None,
     };
     let mut divs = HashMap::new();
-    let mut done = vec![false; n];
-    for (v, inst) in program.insts.iter().enumerate() {
+    let mut done = SecondaryMap::with_default(false);
+    for (v, inst) in program.insts.iter() {
         let Op::Binary(BinaryOp::Div, _, b) = inst.op else { continue };
-        if !divides_in_f64(program, ranges, Value(v as u32)) {
+        if !divides_in_f64(program, ranges, v) {
             continue;
         }
         let rb = ranges[b];
@@ -390,10 +389,10 @@ pub(super) fn clamped_divisions(
         };
         let tr = fixed(inst.ty);
         let (lo, hi) = (lo.max(tr.min_raw() as i128), hi.min(tr.max_raw() as i128));
-        if lo > hi || landings.iter().any(|&q| v < q && q <= second) {
+        if lo > hi || landings.iter().any(|&q| v.index() < q && q <= second.index()) {
             continue;
         }
-        divs.insert(Value(v as u32), ClampedDiv { lo, hi });
+        divs.insert(v, ClampedDiv { lo, hi });
         done[first] = true;
         done[second] = true;
     }

@@ -24,7 +24,10 @@ use tcir::passes::ranges::{self, Range, Ranges};
 use tcir::passes::skips;
 use tcir::passes::Shaped;
 use tcir::Facts;
-use tcir::{BinaryOp, CmpOp, Fixed, Op, Program, ShiftOp, Type, UnaryOp, Value};
+use tcir::{BinaryOp, CmpOp, EntityRef, Fixed, Op, Program, SecondaryMap, ShiftOp, Type, UnaryOp, Value};
+
+/// The Cranelift value of each IR value lowered so far (in one group of lanes).
+type Vals = SecondaryMap<Value, Option<ClValue>>;
 
 mod arith;
 mod body;
@@ -115,7 +118,7 @@ struct Lowering<'a, 'b> {
     /// the `f64` quotient, and its minimum and maximum pass their operand on.
     clamped_divs: HashMap<Value, ClampedDiv>,
     /// The minima and maxima whose clamp a division does (see `clamped_divs`).
-    clamps_done: Vec<bool>,
+    clamps_done: SecondaryMap<Value, bool>,
     /// The entry block's jump into the loop: code that depends only on uniforms and cannot
     /// be hoisted (it divides) is inserted before it.
     entry_jump: Option<Inst>,
@@ -213,10 +216,10 @@ impl Lowering<'_, '_> {
 
     /// Where `c` tests one bit of a value, `(x & 2^b) != 0` (or `== 0`, with `true` for
     /// "inverted"), that value, `b` and whether the test is inverted.
-    fn bit_test(&self, c: Value, vals: &[Option<ClValue>]) -> Option<(ClValue, i64, bool)> {
+    fn bit_test(&self, c: Value, vals: &Vals) -> Option<(ClValue, i64, bool)> {
         let insts = &self.program.insts;
-        let Op::Cmp(op @ (CmpOp::Ne | CmpOp::Eq), p, q) = insts[c.index()].op else { return None };
-        let zero = |v: Value| insts[v.index()].op == Op::Const(0);
+        let Op::Cmp(op @ (CmpOp::Ne | CmpOp::Eq), p, q) = insts[c].op else { return None };
+        let zero = |v: Value| insts[v].op == Op::Const(0);
         let masked = if zero(q) {
             p
         } else if zero(p) {
@@ -224,8 +227,8 @@ impl Lowering<'_, '_> {
         } else {
             return None;
         };
-        let Op::Binary(BinaryOp::And, x, y) = insts[masked.index()].op else { return None };
-        let power = |v: Value| match insts[v.index()].op {
+        let Op::Binary(BinaryOp::And, x, y) = insts[masked].op else { return None };
+        let power = |v: Value| match insts[v].op {
             Op::Const(k) if k > 0 && k & (k - 1) == 0 && k <= 1 << 31 => Some(k.trailing_zeros() as i64),
             _ => None,
         };
@@ -234,7 +237,7 @@ impl Lowering<'_, '_> {
             (Some(b), None) => (y, b),
             (None, None) => return None,
         };
-        Some((vals[value.index()]?, bit, op == CmpOp::Eq))
+        Some((vals[value]?, bit, op == CmpOp::Eq))
     }
 
     /// Clamps a canonical value of `from` to [lo, hi] (given as exact integers), skipping

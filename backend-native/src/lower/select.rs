@@ -53,16 +53,10 @@ impl Lowering<'_, '_> {
         }
     }
 
-    pub(super) fn inst(
-        &mut self,
-        v: Value,
-        vals: &[Option<ClValue>],
-        inputs: &[ClValue],
-        params: &[ClValue],
-    ) -> ClValue {
-        let inst = &self.program.insts[v.index()];
+    pub(super) fn inst(&mut self, v: Value, vals: &Vals, inputs: &[ClValue], params: &[ClValue]) -> ClValue {
+        let inst = &self.program.insts[v];
         let ty = inst.ty;
-        let arg = |x: Value| vals[x.index()].expect("operands are lowered first");
+        let arg = |x: Value| vals[x].expect("operands are lowered first");
         let tyof = |x: Value| self.program.ty(x);
         match inst.op {
             Op::Input(id) => inputs[id.index()],
@@ -111,7 +105,7 @@ impl Lowering<'_, '_> {
 
     /// A unary operation on `x`, the lowered `a`.
     fn unary(&mut self, v: Value, op: UnaryOp, a: Value, x: ClValue) -> ClValue {
-        let inst = &self.program.insts[v.index()];
+        let inst = &self.program.insts[v];
         let ty = inst.ty;
         let tyof = |x: Value| self.program.ty(x);
         match (op, ty) {
@@ -174,10 +168,10 @@ impl Lowering<'_, '_> {
     }
 
     /// A binary operation.
-    fn binary(&mut self, v: Value, op: BinaryOp, a: Value, b: Value, vals: &[Option<ClValue>]) -> ClValue {
-        let inst = &self.program.insts[v.index()];
+    fn binary(&mut self, v: Value, op: BinaryOp, a: Value, b: Value, vals: &Vals) -> ClValue {
+        let inst = &self.program.insts[v];
         let ty = inst.ty;
-        let arg = |x: Value| vals[x.index()].expect("operands are lowered first");
+        let arg = |x: Value| vals[x].expect("operands are lowered first");
         let tyof = |x: Value| self.program.ty(x);
         let (x, y) = (arg(a), arg(b));
         match op {
@@ -215,8 +209,8 @@ impl Lowering<'_, '_> {
                 }
             }
             // A clamp its division did: the operand that is not the bound.
-            BinaryOp::Min | BinaryOp::Max if self.clamps_done[v.index()] => {
-                if matches!(self.program.insts[a.index()].op, Op::Const(_)) {
+            BinaryOp::Min | BinaryOp::Max if self.clamps_done[v] => {
+                if matches!(self.program.insts[a].op, Op::Const(_)) {
                     y
                 } else {
                     x
@@ -239,9 +233,9 @@ impl Lowering<'_, '_> {
 
     /// `select(c, a, b)`: a blend, a mask where an arm is zero, a bit test where the
     /// condition tests one bit.
-    fn select(&mut self, c: Value, a: Value, b: Value, vals: &[Option<ClValue>]) -> ClValue {
-        let arg = |x: Value| vals[x.index()].expect("operands are lowered first");
-        let zero = |v: Value| self.program.insts[v.index()].op == Op::Const(0);
+    fn select(&mut self, c: Value, a: Value, b: Value, vals: &Vals) -> ClValue {
+        let arg = |x: Value| vals[x].expect("operands are lowered first");
+        let zero = |v: Value| self.program.insts[v].op == Op::Const(0);
         // A select on one bit of a value (a hash's bits choosing a gradient): the bit
         // shifted to each lane's top, which is all `blendvps` reads, instead of a
         // mask, a compare and a blend.
@@ -250,11 +244,11 @@ impl Lowering<'_, '_> {
             let (yes, no) = if inverted { (b, a) } else { (a, b) };
             return self.b.ins().blendv(top, arg(yes), arg(no));
         }
-        let (mask, yes, no) = match self.program.insts[c.index()].op {
+        let (mask, yes, no) = match self.program.insts[c].op {
             // x86 compares for equality in one instruction and needs a second to
             // negate it: select on `p == q` with the arms swapped instead. (The `ne`
             // itself is then dead unless something else reads it.)
-            Op::Cmp(CmpOp::Ne, p, q) if vals[p.index()].is_some() && vals[q.index()].is_some() => {
+            Op::Cmp(CmpOp::Ne, p, q) if vals[p].is_some() && vals[q].is_some() => {
                 (self.b.ins().icmp(IntCC::Equal, arg(p), arg(q)), b, a)
             }
             _ => (arg(c), a, b),

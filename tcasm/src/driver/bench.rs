@@ -6,6 +6,7 @@ use super::{compile_file, read, stdlib_textures, Result};
 use crate::say;
 use std::path::PathBuf;
 use std::time::Instant;
+use tcir::EntityRef;
 use tcir::{Analyzed, Verified};
 
 #[derive(clap::Args, Debug)]
@@ -298,7 +299,7 @@ fn wgsl_engine(analyzed: &Analyzed, runs: usize) -> Result<Option<WgslEngine>> {
     let emit = median_secs(runs, || backend_wgsl::emit(analyzed).is_ok());
     let start = Instant::now();
     let built = backend_wgsl::Kernel::compile(analyzed).and_then(|k| {
-        let one: Vec<Vec<i64>> = analyzed.program.inputs.iter().map(|_| vec![0]).collect();
+        let one: Vec<Vec<i64>> = analyzed.program.inputs.values().map(|_| vec![0]).collect();
         let refs: Vec<&[i64]> = one.iter().map(|c| c.as_slice()).collect();
         tcir::engine::Engine::run(&k, &analyzed.program.default_params(), &refs, 1)
             .map_err(|e| backend_wgsl::GpuError::Rejected(e.to_string()))?;
@@ -357,7 +358,7 @@ fn time_engines(
     }
     if let Some(engine) = wgsl {
         tcir::harness::agree(&tcir::engine::Interp::new(program), engine, &params, &inputs, len)
-            .map_err(|e| tcir::engine::RunError::Engine { engine: "wgsl", message: e.to_string() })?;
+            .map_err(|e| tcir::engine::RunError::engine("wgsl", e))?;
     }
     let mut times: [Vec<f64>; 5] = Default::default();
     for _ in 0..runs.max(1) {
@@ -397,7 +398,7 @@ fn time_engines(
 fn competitor<'a>(name: &str, p: &Verified, lanes: &'a [Vec<i32>]) -> Option<Box<dyn FnMut() + 'a>> {
     use super::competitors::{self, CheckerParams, StripesParams};
     let col = |n: &str| p.input_id(n).map(|id| lanes[id.index()].as_slice());
-    let param = |n: &str| p.param_id(n).map(|id| p.params[id.index()].default as i32);
+    let param = |n: &str| p.param_id(n).map(|id| p.params[id].default as i32);
     let len = lanes.first().map(|c| c.len()).unwrap_or(0);
     match name {
         "checker" => {

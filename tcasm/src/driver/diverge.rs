@@ -35,7 +35,8 @@ pub fn run(args: &Args) -> Result<bool> {
     let params = params_with(&program, &args.set)?;
     let surface = viewed_surface(&read(&args.source.file)?, args.size)?;
     let build = |kind: Kind| move |p: &tcir::Verified| engines::build(kind, p);
-    let room = a.room_for_outputs(&program).min(b.room_for_outputs(&program));
+    // Each engine says how many of the program's values it takes as outputs at once.
+    let room = build(a)(&program)?.capacity().extra_outputs.min(build(b)(&program)?.capacity().extra_outputs);
     let frame =
         Frame { program: &program, files: &files, surface: &surface, size: args.size, params: &params, room };
     let (agree, text) = frame.report((a.name(), &build(a)), (b.name(), &build(b)))?;
@@ -93,7 +94,7 @@ impl Frame<'_> {
         let mut out = format!("{a} and {b} part at {line}\n");
         out += &format!("  from {}\n", super::ir::origin(program, self.files, d.value));
         out += &format!("  at pixel ({x}, {y}), where\n");
-        for (input, col) in program.inputs.iter().zip(&columns) {
+        for (input, col) in program.inputs.values().zip(&columns) {
             let f = input.ty.fixed().map_or(0, |f| f.frac_bits);
             out += &format!("    {} = {}\n", input.name, tcir::types::format_raw(col[d.pixel], f));
         }
@@ -106,45 +107,9 @@ impl Frame<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tcir::engine::{Engine, Interp, RunError};
-    use tcir::interp::Outputs;
-    use tcir::{BinaryOp, Op, Verified};
-
-    /// A test-only engine: the interpreter with every `min` computed as a `max`.
-    #[derive(Debug)]
-    struct MinAsMax {
-        program: Verified,
-        wrong: Interp,
-    }
-
-    impl MinAsMax {
-        fn new(program: &Verified) -> MinAsMax {
-            let mut p = program.program().clone();
-            for inst in &mut p.insts {
-                if let Op::Binary(op @ BinaryOp::Min, ..) = &mut inst.op {
-                    *op = BinaryOp::Max;
-                }
-            }
-            MinAsMax { program: program.clone(), wrong: Interp::new(&Verified::new(p).expect("still valid")) }
-        }
-    }
-
-    impl Engine for MinAsMax {
-        fn name(&self) -> &'static str {
-            "min-as-max"
-        }
-        fn program(&self) -> &Verified {
-            &self.program
-        }
-        fn run(
-            &self,
-            params: &[i64],
-            inputs: &[&[i64]],
-            len: usize,
-        ) -> std::result::Result<Outputs, RunError> {
-            self.wrong.run(params, inputs, len)
-        }
-    }
+    use tcir::engine::{Engine, Interp};
+    use tcir::harness::MinAsMax;
+    use tcir::Verified;
 
     /// The report names the `min`, its source line through the macro that holds it, the
     /// first pixel where the two differ, and both values there.
@@ -179,8 +144,8 @@ mod tests {
         // The first pixel, in row order, where min(2U, V) differs from max(2U, V).
         let cols = surface_inputs(&program, &surface);
         let (u, v) = (
-            program.inputs.iter().position(|i| i.name == "U").unwrap(),
-            program.inputs.iter().position(|i| i.name == "V").unwrap(),
+            program.inputs.values().position(|i| i.name == "U").unwrap(),
+            program.inputs.values().position(|i| i.name == "V").unwrap(),
         );
         let first = (0..256)
             .find(|&p| (cols[u][p] * 2).clamp(i32::MIN as i64, i32::MAX as i64) != cols[v][p])

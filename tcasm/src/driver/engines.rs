@@ -65,24 +65,6 @@ impl Kind {
         Kind::ALL.iter().copied().find(|k| k.name() == name)
     }
 
-    /// How many outputs the engine can add to `program`'s at once. Pixel-Planes 5 holds
-    /// its input and output columns in the backing store's 128 blocks, which also take its
-    /// swapped registers: a quarter of the free blocks go to outputs. The others take any
-    /// number.
-    pub fn room_for_outputs(self, program: &tcir::Program) -> usize {
-        match self {
-            #[cfg(feature = "pp5")]
-            Kind::Pp5 => {
-                (pp5sim::isa::BS_BLOCKS.saturating_sub(program.inputs.len() + program.outputs.len()) / 4)
-                    .max(1)
-            }
-            _ => {
-                let _ = program;
-                usize::MAX
-            }
-        }
-    }
-
     /// The engine a render uses by default: the native backend where built.
     pub fn best() -> Kind {
         #[cfg(feature = "native")]

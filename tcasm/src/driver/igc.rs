@@ -5,7 +5,7 @@ use super::{compile_file_with_sources, to_stdout, Error, Result};
 use crate::diag::Files;
 use backend_igc::{CompileError, Level, Options};
 use codespan_reporting::diagnostic::{Diagnostic, Label};
-use tcir::{Analyzed, Program};
+use tcir::{Analyzed, Program, Value};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -19,9 +19,10 @@ pub struct Args {
     /// Bits of pixel memory to allocate into (the machine has 208; fewer makes it swap).
     #[arg(long, default_value_t = 208, value_parser = clap::value_parser!(u16).range(32..=208))]
     pub memory_bits: u16,
-    /// `-O0`: the 1992 way, each instruction of the program as written alone at its
-    /// type's full width, every value in a home in the backing store; `-O2` (the default):
-    /// the optimized program, fields as narrow as the facts allow, the allocator.
+    /// `-O0`: each T-code alone, every instruction of the program as written at its type's
+    /// full width, every value homed in the backing store (a baseline, not the 1992 method,
+    /// whose memory manager moved and swapped variables to make scratch space); `-O2` (the
+    /// default): the optimized program, fields as narrow as the facts allow, the allocator.
     #[arg(short = 'O', default_value = "2", value_parser = ["0", "2"])]
     pub opt: String,
 }
@@ -55,22 +56,18 @@ pub fn listing(
     let p = analyzed.program.program();
     let lines = inst_lines(p);
     compiled.listing(|v| {
-        let text = lines.get(v.index()).map_or("", String::as_str);
+        let text = lines[v].as_str();
         Some(format!("{text}  ({})", super::ir::origin(p, files, v)))
     })
 }
 
 /// Each instruction's own line of IR text, by value.
-fn inst_lines(p: &Program) -> Vec<String> {
-    let mut out = vec![String::new(); p.insts.len()];
-    for line in p.to_string().lines().map(str::trim) {
-        let n = line
-            .strip_prefix('v')
-            .and_then(|r| r.split_once(": "))
-            .and_then(|(n, _)| n.parse::<usize>().ok());
-        if let Some(slot) = n.and_then(|n| out.get_mut(n)) {
-            *slot = line.to_string();
-        }
+fn inst_lines(p: &Program) -> tcir::SecondaryMap<Value, String> {
+    let mut out = tcir::SecondaryMap::default();
+    let text = p.to_string();
+    let lines = text.lines().map(str::trim).filter(|l| l.strip_prefix('v').is_some_and(|r| r.contains(": ")));
+    for (v, line) in p.insts.keys().zip(lines) {
+        out[v] = line.to_string();
     }
     out
 }
@@ -81,10 +78,13 @@ fn diagnose(p: &Program, files: &Files, e: CompileError) -> Error {
         return Error::Engine(e.into());
     };
     let file = origin.span.file as usize;
-    let d = Diagnostic::error()
-        .with_message(format!("this texture does not fit Pixel-Planes 5: {e}"))
+    let mut d = Diagnostic::error()
+        .with_message(format!("this texture does not fit the pixel memory given: {e}"))
         .with_labels(vec![Label::primary(file, origin.span.start as usize..origin.span.end as usize)
             .with_message(format!("`{}` needs this much at once", origin.tcode))]);
+    if let CompileError::TooBig { fits: Some(fits), .. } = e {
+        d = d.with_notes(vec![format!("`--memory-bits {fits}` compiles it")]);
+    }
     crate::diag::emit_stderr(files, &[d]);
     Error::Diagnosed
 }

@@ -65,18 +65,17 @@ pub fn origin(p: &Program, files: &Files, v: Value) -> String {
 /// comment.
 pub fn annotate(p: &Program, mut notes: impl FnMut(Value) -> Vec<String>) -> String {
     let text = p.to_string();
-    let mut next = 0u32;
+    let mut values = p.insts.keys();
     let mut out = String::with_capacity(text.len() * 2);
     for line in text.lines() {
         out.push_str(line);
         let is_inst = line.trim_start().strip_prefix('v').is_some_and(|rest| rest.contains(": "));
-        if is_inst && (next as usize) < p.insts.len() {
-            let n = notes(Value(next));
+        if let Some(v) = is_inst.then(|| values.next()).flatten() {
+            let n = notes(v);
             if !n.is_empty() {
                 out.push_str("  ; ");
                 out.push_str(&n.join("; "));
             }
-            next += 1;
         }
         out.push('\n');
     }

@@ -6,6 +6,7 @@ use super::Error;
 use crate::registers::{self, Default};
 use std::path::Path;
 use tcir::engine::{Engine, Interp, RunError};
+use tcir::EntityRef;
 use tcir::{Program, Verified};
 
 const ONE: i64 = 1 << 16;
@@ -68,7 +69,7 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
     };
     program
         .inputs
-        .iter()
+        .values()
         .map(|input| {
             let constant = |v: i64| vec![v; len];
             match input.name.as_str() {
@@ -263,10 +264,12 @@ pub struct Args {
     /// 5) or `interp` (the reference interpreter). Every engine gives the same bits.
     #[arg(long, value_parser = parse_engine)]
     pub backend: Option<super::engines::Kind>,
-    /// With `--backend pp5`: the Pixel-Planes 5 Renderers the frame time is reported for
-    /// (the paper's machine had 20 for a 640×512 frame: one per 128×128 region).
-    #[arg(long, default_value = "20", value_parser = clap::value_parser!(u16).range(1..=1024))]
-    pub renderers: u16,
+    /// With `--backend pp5`: the Pixel-Planes 5 Renderers the frame time is reported for,
+    /// each taking its 128×128 regions in turn. Default: one per region of the frame. (The
+    /// paper ran its walkthrough at 640×512 on 12 Renderers, and the stereo 640×512 bike
+    /// ride on 20.)
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub renderers: Option<u16>,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -293,7 +296,7 @@ pub fn params_with(program: &Program, set: &[String]) -> Result<Vec<i64>, Error>
         let (name, value) =
             s.split_once('=').ok_or_else(|| Error::Argument(format!("--set `{s}`: write NAME=VALUE")))?;
         let id = program.param_id(name).ok_or_else(|| {
-            let names: Vec<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
+            let names: Vec<&str> = program.params.values().map(|p| p.name.as_str()).collect();
             Error::Argument(format!("--set: no parameter `{name}`; this program has: {}", names.join(", ")))
         })?;
         params[id.index()] = super::fixed(&format!("--set {name}"), value)?;
@@ -359,32 +362,25 @@ pub fn run(args: &Args) -> Result<(), Error> {
     let kind = if images[0].alpha { "RGBA" } else { "RGB" };
     let what = if count > 1 { format!("{count} frames at {fps} fps, ") } else { String::new() };
     eprintln!("wrote {} ({}{}x{}, {kind})", args.output.display(), what, args.size.0, args.size.1);
-    #[cfg(feature = "pp5")]
-    if args.backend == Some(super::engines::Kind::Pp5) {
-        report_pp5(&program, args, samples)?;
+    if let tcir::engine::Report { cycles_per_pass: Some(cycles), clock_hz: Some(clock) } = engine.report() {
+        report_machine(engine.name(), cycles, clock, engine.capacity().pixels_per_pass, args, samples);
     }
     Ok(())
 }
 
-/// What the frame costs on the machine: a pass of the program over each 128×128 region,
-/// the regions shared among the Renderers.
-#[cfg(feature = "pp5")]
-fn report_pp5(program: &tcir::Verified, args: &Args, samples: u32) -> Result<(), Error> {
-    let analyzed = tcir::Analyzed::optimized(program);
-    let compiled = backend_igc::compile(&analyzed, &backend_igc::Options::default())
-        .map_err(|e| Error::Engine(e.into()))?;
-    let side = pp5sim::sim::SIDE as u32;
+/// What the frame costs on a simulated machine (Pixel-Planes 5): a pass of the program over
+/// each region of `pixels_per_pass` pixels (128×128), the regions shared among the
+/// Renderers.
+fn report_machine(name: &str, cycles: u64, clock: u64, pixels_per_pass: usize, args: &Args, samples: u32) {
+    let side = (pixels_per_pass as f64).sqrt() as u32;
     let regions = args.size.0.div_ceil(side) as u64 * args.size.1.div_ceil(side) as u64;
-    let renderers = u64::from(args.renderers);
+    let renderers = args.renderers.map_or(regions, u64::from);
     let passes = regions.div_ceil(renderers) * u64::from(samples);
-    let clock = pp5sim::isa::Timing::default().clock_hz;
-    let cycles = compiled.stats().cycles;
     let secs = (cycles * passes) as f64 / clock as f64;
     eprintln!(
-        "pp5: {cycles} cycles a pass; {regions} regions on {renderers} Renderers, {passes} passes: {:.3} ms a frame at {} MHz ({:.0} frames/s)",
+        "{name}: {cycles} cycles a pass; {regions} regions on {renderers} Renderers, {passes} passes: {:.3} ms a frame at {} MHz ({:.0} frames/s)",
         secs * 1e3,
         clock / 1_000_000,
         1.0 / secs
     );
-    Ok(())
 }

@@ -8,10 +8,12 @@ use crate::registers::{self, InputReg, OutputReg};
 use crate::tcodes::{self, TCode};
 use crate::Compilation;
 use std::collections::HashMap;
+use tcir::PrimaryMap;
 
 /// An index into [`Index::symbols`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct SymbolId(pub u32);
+pub struct SymbolId(u32);
+tcir::entity_impl!(SymbolId);
 
 /// What a user-defined name is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -99,7 +101,7 @@ pub struct Occurrence {
 /// Every symbol of a compilation and every word of each file.
 #[derive(Clone, Debug, Default)]
 pub struct Index {
-    pub symbols: Vec<Symbol>,
+    pub symbols: PrimaryMap<SymbolId, Symbol>,
     /// Each file's words in source order.
     pub occurrences: HashMap<FileId, Vec<Occurrence>>,
     /// Each file's comments.
@@ -109,7 +111,7 @@ pub struct Index {
 
 impl Index {
     pub fn symbol(&self, id: SymbolId) -> &Symbol {
-        &self.symbols[id.0 as usize]
+        &self.symbols[id]
     }
 
     /// The word at byte `offset` of `file` (its end counts, so a cursor just after a word
@@ -142,24 +144,19 @@ impl Index {
 
     /// The symbols in scope at a statement: the globals, and a macro's own names inside it.
     pub fn in_scope(&self, scope: Option<SymbolId>) -> impl Iterator<Item = (SymbolId, &Symbol)> {
-        self.symbols
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (SymbolId(i as u32), s))
-            .filter(move |(_, s)| s.scope.is_none() || s.scope == scope)
+        self.symbols.iter().filter(move |(_, s)| s.scope.is_none() || s.scope == scope)
     }
 
     /// The macro whose body holds byte `offset` of `file`, if any.
     pub fn macro_at(&self, file: FileId, offset: usize) -> Option<SymbolId> {
         self.symbols
             .iter()
-            .position(|s| s.kind == Kind::Macro && s.extent.file == file && s.extent.span.contains(&offset))
-            .map(|i| SymbolId(i as u32))
+            .find(|(_, s)| s.kind == Kind::Macro && s.extent.file == file && s.extent.span.contains(&offset))
+            .map(|(id, _)| id)
     }
 
     fn add(&mut self, s: Symbol) -> SymbolId {
-        self.symbols.push(s);
-        SymbolId(self.symbols.len() as u32 - 1)
+        self.symbols.push(s)
     }
 }
 
@@ -217,7 +214,7 @@ pub fn build(c: &Compilation) -> Index {
     for (id, uses) in std::mem::take(&mut b.scratch_uses) {
         let first = uses.iter().find(|u| u.2).or(uses.first());
         if let Some((file, span, _)) = first {
-            let s = &mut b.index.symbols[id.0 as usize];
+            let s = &mut b.index.symbols[id];
             s.def = Loc::new(*file, span.clone());
             s.extent = s.def.clone();
         }
@@ -298,7 +295,7 @@ impl Builder<'_> {
                     "macro" if open.is_none() => open = self.macro_head(file, label, args, lits, span),
                     "endmacro" => {
                         if let Some(m) = open.take() {
-                            let s = &mut self.index.symbols[m.0 as usize];
+                            let s = &mut self.index.symbols[m];
                             s.extent.span.end = span.end;
                         }
                     }
@@ -318,7 +315,7 @@ impl Builder<'_> {
         // An unterminated macro runs to the end of its file.
         if let Some(m) = open {
             let end = self.text(file).len();
-            self.index.symbols[m.0 as usize].extent.span.end = end;
+            self.index.symbols[m].extent.span.end = end;
         }
     }
 

@@ -422,7 +422,7 @@ impl Analysis {
     pub fn outline(&self, file: FileId) -> Vec<Outline> {
         let mut out: Vec<Outline> = Vec::new();
         let mut children: std::collections::HashMap<SymbolId, Vec<Outline>> = Default::default();
-        for (id, s) in self.index.symbols.iter().enumerate() {
+        for (id, s) in self.index.symbols.iter() {
             if s.def.file != file || s.kind == Kind::File {
                 continue;
             }
@@ -442,8 +442,8 @@ impl Analysis {
                 }
             }
         }
-        for (id, s) in self.index.symbols.iter().enumerate() {
-            if let Some(kids) = children.remove(&SymbolId(id as u32)) {
+        for (id, s) in self.index.symbols.iter() {
+            if let Some(kids) = children.remove(&id) {
                 if let Some(o) = out.iter_mut().find(|o| o.kind == Kind::Macro && o.name == s.name) {
                     o.children = kids;
                 }

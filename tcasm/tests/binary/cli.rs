@@ -268,7 +268,29 @@ fn igc_prints_a_listing_and_its_costs() {
     let out = tcasm(&["igc", "stdlib/marble.tc", "--memory-bits", "40"]);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
-    assert!(err.contains("does not fit Pixel-Planes 5") && err.contains("marble.tc"), "{err}");
+    assert!(err.contains("does not fit the pixel memory given") && err.contains("marble.tc"), "{err}");
+}
+
+#[test]
+fn igc_out_of_memory_names_the_least_memory_that_fits() {
+    // The diagnostic's figure is the least that compiles: it does, and one bit less does not.
+    for opt in ["-O2", "-O0"] {
+        for file in ["stdlib/marble.tc", "stdlib/checker.tc"] {
+            let out = tcasm(&["igc", file, opt, "--memory-bits", "40"]);
+            assert_eq!(out.status.code(), Some(1), "{file} {opt}");
+            let err = text(&out.stderr);
+            let fits: u16 = err
+                .split("`--memory-bits ")
+                .nth(1)
+                .and_then(|r| r.split('`').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("no least memory named: {err}"));
+            assert!(err.contains(&format!("the least it fits is {fits} bits")), "{err}");
+            let at = |bits: u16| tcasm(&["igc", file, opt, "--stats", "--memory-bits", &bits.to_string()]);
+            assert!(at(fits).status.success(), "{file} {opt} at {fits}: {}", text(&at(fits).stderr));
+            assert_eq!(at(fits - 1).status.code(), Some(1), "{file} {opt} at {}", fits - 1);
+        }
+    }
 }
 
 #[test]

@@ -142,6 +142,36 @@ fn find(text: &str, needle: &str) -> (u32, u32) {
 }
 
 #[test]
+fn a_malformed_message_is_answered_and_the_session_goes_on() {
+    let mut c = Client::start();
+    // Not JSON: nothing to answer, so the client is told in a log message.
+    let junk = "{\"jsonrpc\": \"2.0\", \"id\": 41, \"method\"";
+    write!(c.input, "Content-Length: {}\r\n\r\n{junk}", junk.len()).expect("write");
+    // JSON with an id but neither a method nor a result: an error answer with that id.
+    c.send(json!({ "jsonrpc": "2.0", "id": 42, "params": 3 }));
+    let log = c.read();
+    assert_eq!(log["method"], "window/logMessage", "{log}");
+    assert!(log["params"]["message"].as_str().is_some_and(|m| m.contains("not JSON")), "{log}");
+    let refused = c.read();
+    assert_eq!(refused["id"], 42, "{refused}");
+    assert_eq!(refused["error"]["code"], -32600, "{refused}");
+    // The session goes on: diagnostics as before, then a clean shutdown.
+    let uri = url(&std::env::temp_dir().join("tcasm-lsp-malformed.tc"));
+    c.open(&uri, "set A; 1\ncopy D_Red, B\n");
+    assert_eq!(c.diagnostics(&uri).len(), 1);
+    c.stop();
+}
+
+#[test]
+fn a_client_that_leaves_without_exit_ends_the_server_with_an_error() {
+    // (The message names the cause: `transport`'s own tests read it.)
+    let c = Client::start();
+    drop(c.input);
+    let out = c.child.wait_with_output().expect("the server ends");
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
 fn diagnostics_appear_and_clear() {
     let mut c = Client::start();
     let dir = std::env::temp_dir();

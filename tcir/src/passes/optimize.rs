@@ -19,6 +19,7 @@
 //! Inputs and parameters are kept as declared, so a program's interface does not change.
 
 use super::ranges::{self, Range, Ranges};
+use crate::entity::{self, PrimaryMap, SecondaryMap};
 use crate::ir::{BinaryOp, CmpOp, Inst, Op, Output, Program, UnaryOp, Value};
 use crate::semantics;
 use crate::types::Type;
@@ -33,7 +34,7 @@ pub fn optimize(program: &Verified) -> Verified {
             name: program.name.clone(),
             inputs: program.inputs.clone(),
             params: program.params.clone(),
-            insts: Vec::with_capacity(program.insts.len()),
+            insts: PrimaryMap::with_capacity(program.insts.len()),
             outputs: Vec::new(),
             debug: Default::default(),
         },
@@ -41,24 +42,21 @@ pub fn optimize(program: &Verified) -> Verified {
         seen: HashMap::new(),
     };
     let mut debug = program.debug.carried([]);
-    let mut map: Vec<Value> = Vec::with_capacity(program.insts.len());
-    for (k, inst) in program.insts.iter().enumerate() {
+    let mut map: SecondaryMap<Value, Value> = SecondaryMap::with_default(Value::from_u32(u32::MAX));
+    for (k, inst) in program.insts.iter() {
         let mut op = inst.op.clone();
-        op.map_args(|v| map[v.index()]);
-        let before = o.out.insts.len();
+        op.map_args(|v| map[v]);
+        let before = o.out.insts.next_key();
         let v = match o.simplify(op, inst.ty) {
             Ok(v) => v,
             Err(op) => o.intern(op, inst.ty),
         };
         // What this instruction made (its value, and any it needed on the way) is its own.
-        debug.inherit(program.debug.insts[Value(k as u32)], before..o.out.insts.len());
-        map.push(v);
+        debug.inherit(program.debug.insts[k], entity::range(before, o.out.insts.next_key()));
+        map[k] = v;
     }
-    o.out.outputs = program
-        .outputs
-        .iter()
-        .map(|out| Output { name: out.name.clone(), value: map[out.value.index()] })
-        .collect();
+    o.out.outputs =
+        program.outputs.iter().map(|out| Output { name: out.name.clone(), value: map[out.value] }).collect();
     o.out.debug = debug;
     Verified::by_pass(dead_code(o.out))
 }
@@ -81,8 +79,7 @@ impl Optimizer {
             return v;
         }
         let r = ranges::range_of(&self.out, &self.ranges, &inst.op, ty);
-        let v = Value(self.out.insts.len() as u32);
-        self.out.insts.push(inst.clone());
+        let v = self.out.insts.push(inst.clone());
         self.ranges.push(r);
         self.seen.insert(inst, v);
         v
@@ -101,7 +98,7 @@ impl Optimizer {
     }
 
     fn const_of(&self, v: Value) -> Option<i64> {
-        match self.out.insts[v.index()].op {
+        match self.out.insts[v].op {
             Op::Const(raw) => Some(raw),
             _ => None,
         }
@@ -143,9 +140,7 @@ impl Optimizer {
             Op::Unary(UnaryOp::Abs, a) if r(a).lo >= 0 => Ok(a),
             Op::Cmp(cmp, a, b) => match decide(cmp, r(a), r(b)) {
                 Some(k) => Ok(self.constant(Type::Bool, k as i64)),
-                None if matches!(cmp, CmpOp::Eq | CmpOp::Ne) && a.index() > b.index() => {
-                    Err(Op::Cmp(cmp, b, a))
-                }
+                None if matches!(cmp, CmpOp::Eq | CmpOp::Ne) && a > b => Err(Op::Cmp(cmp, b, a)),
                 None => Err(op),
             },
             Op::Binary(bop, a, b) => self.binary(bop, a, b, ty),
@@ -188,7 +183,7 @@ impl Optimizer {
         } else {
             op
         };
-        let (a, b) = if commutative(op) && a.index() > b.index() { (b, a) } else { (a, b) };
+        let (a, b) = if commutative(op) && a > b { (b, a) } else { (a, b) };
         Err(Op::Binary(op, a, b))
     }
 
@@ -276,32 +271,31 @@ fn decide(op: CmpOp, a: Range, b: Range) -> Option<bool> {
 /// Keeps only the instructions some output needs, renumbered in order (inputs and
 /// parameters stay declared, so the program's interface is unchanged).
 pub(crate) fn dead_code(mut p: Program) -> Program {
-    let mut live = vec![false; p.insts.len()];
+    let mut live: SecondaryMap<Value, bool> = SecondaryMap::with_default(false);
     for o in &p.outputs {
-        live[o.value.index()] = true;
+        live[o.value] = true;
     }
-    for i in (0..p.insts.len()).rev() {
-        if live[i] {
-            for a in p.insts[i].op.args() {
-                live[a.index()] = true;
+    for (v, inst) in p.insts.iter().rev() {
+        if live[v] {
+            for a in inst.op.args() {
+                live[a] = true;
             }
         }
     }
-    let mut new_index = vec![Value(u32::MAX); p.insts.len()];
-    let mut insts = Vec::with_capacity(p.insts.len());
+    let mut new_index: SecondaryMap<Value, Value> = SecondaryMap::with_default(Value::from_u32(u32::MAX));
+    let mut insts = PrimaryMap::with_capacity(p.insts.len());
     let mut kept = Vec::with_capacity(p.insts.len());
-    for (i, mut inst) in std::mem::take(&mut p.insts).into_iter().enumerate() {
-        if live[i] {
-            inst.op.map_args(|v| new_index[v.index()]);
-            new_index[i] = Value(insts.len() as u32);
-            kept.push((Value(i as u32), new_index[i]));
-            insts.push(inst);
+    for (v, mut inst) in std::mem::take(&mut p.insts).into_iter() {
+        if live[v] {
+            inst.op.map_args(|a| new_index[a]);
+            new_index[v] = insts.push(inst);
+            kept.push((v, new_index[v]));
         }
     }
     p.debug = p.debug.carried(kept);
     p.insts = insts;
     for o in &mut p.outputs {
-        o.value = new_index[o.value.index()];
+        o.value = new_index[o.value];
     }
     p
 }

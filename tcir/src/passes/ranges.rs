@@ -93,7 +93,7 @@ pub type Ranges = SecondaryMap<Value, Range>;
 /// The interval of every value of `program`.
 pub fn ranges(program: &Program) -> Ranges {
     let mut out = Ranges::with_default(Range::point(0));
-    for inst in &program.insts {
+    for inst in program.insts.values() {
         let r = range_of(program, &out, &inst.op, inst.ty);
         out.push(r);
     }
@@ -142,7 +142,7 @@ fn exact_with(program: &Program, r: &dyn Fn(Value) -> Range, op: &Op, ty: Type) 
 /// `a` and `a + d`, which is `b`, or nearer `a` where `d` saturated: between `a` and `b`.
 fn lerp_end(program: &Program, r: &dyn Fn(Value) -> Range, a: Value, p: Value) -> Option<Value> {
     let ty = program.ty(a);
-    let Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, x, y) = program.insts[p.index()].op else {
+    let Op::Binary(BinaryOp::Mul | BinaryOp::MulWrap, x, y) = program.insts[p].op else {
         return None;
     };
     let weight = |t: Value| {
@@ -151,7 +151,7 @@ fn lerp_end(program: &Program, r: &dyn Fn(Value) -> Range, a: Value, p: Value) -
     };
     let (d, t) = if weight(y).is_some() { (x, y) } else { (y, x) };
     weight(t)?;
-    let Op::Binary(sub @ (BinaryOp::Sub | BinaryOp::SubWrap), b, a2) = program.insts[d.index()].op else {
+    let Op::Binary(sub @ (BinaryOp::Sub | BinaryOp::SubWrap), b, a2) = program.insts[d].op else {
         return None;
     };
     let exact_d = sub == BinaryOp::Sub
@@ -221,10 +221,10 @@ const SPLITS: u32 = 16;
 /// a select.
 fn split_range(program: &Program, ranges: &Ranges, op: &Op, ty: Type) -> Option<Range> {
     let Op::Binary(_, a, b) = *op else { return None };
-    let on = |c: Value, x: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == x || q == x);
+    let on = |c: Value, x: Value| matches!(program.insts[c].op, Op::Cmp(_, p, q) if p == x || q == x);
     let (sel, other) = [(b, a), (a, b)]
         .into_iter()
-        .find(|&(s, o)| s != o && matches!(program.insts[s.index()].op, Op::Select(c, ..) if on(c, o)))?;
+        .find(|&(s, o)| s != o && matches!(program.insts[s].op, Op::Select(c, ..) if on(c, o)))?;
     let mut splits = SPLITS;
     split_cases(program, ranges, op, ty, (sel, other), sel, &[], &mut splits)
 }
@@ -244,8 +244,8 @@ fn split_cases(
     splits: &mut u32,
 ) -> Option<Range> {
     let (sel, other) = pair;
-    let on = |c: Value| matches!(program.insts[c.index()].op, Op::Cmp(_, p, q) if p == other || q == other);
-    match program.insts[arm.index()].op {
+    let on = |c: Value| matches!(program.insts[c].op, Op::Cmp(_, p, q) if p == other || q == other);
+    match program.insts[arm].op {
         Op::Select(c, t, f) if *splits > 0 && on(c) => {
             *splits -= 1;
             let mut out: Option<Range> = None;
@@ -330,7 +330,7 @@ fn under(program: &Program, ranges: &Ranges, v: Value, facts: &[(Value, Range)],
     if depth == 0 || facts.is_empty() {
         return r;
     }
-    let inst = &program.insts[v.index()];
+    let inst = &program.insts[v];
     let again = match inst.op {
         Op::Input(_) | Op::Param(_) | Op::Const(_) => return r,
         Op::Select(c, a, b) => select_range(program, ranges, c, a, b, facts, depth - 1),
@@ -355,7 +355,7 @@ fn facts_of(
         return;
     }
     let r = |v: Value| ranges[v];
-    match program.insts[c.index()].op {
+    match program.insts[c].op {
         Op::Cmp(op, x, y) => {
             let op = if holds {
                 op
@@ -486,7 +486,7 @@ fn and(x: Range, y: Range) -> Option<Range> {
 /// dividing it by `2^n` is exact.
 pub fn low_zeros(program: &Program, ranges: &Ranges) -> SecondaryMap<Value, u32> {
     let mut out: SecondaryMap<Value, u32> = SecondaryMap::default();
-    for inst in &program.insts {
+    for inst in program.insts.values() {
         let width = inst.ty.width();
         let z = |v: Value| out[v];
         let n = match inst.op {

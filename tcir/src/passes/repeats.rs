@@ -10,16 +10,17 @@
 //! stretch's results from one iteration of its loop to the next can test whether the
 //! stretch's inputs repeat and, where they do, go past it.
 
-use crate::ir::{Op, Value};
+use crate::entity::{self, EntityRef, SecondaryMap};
+use crate::ir::{InputId, Op, Value};
 use crate::verify::Verified;
 
 /// A stretch of an arranged program: the values that depend on exactly `inputs`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Stretch {
-    /// The inputs its values depend on (indices into `program.inputs`), in order: all of
-    /// them, and no others. Never every input the program reads.
-    pub inputs: Vec<usize>,
-    /// Its instructions: `start..end` of the arranged program.
+    /// The inputs its values depend on, in order: all of them, and no others. Never every
+    /// input the program reads.
+    pub inputs: Vec<InputId>,
+    /// Its instructions: the positions `start..end` of the arranged program.
     pub start: usize,
     pub end: usize,
     /// Its values read after it, by an instruction or as an output, in order: what a
@@ -34,7 +35,7 @@ pub struct Arranged {
     pub stretches: Vec<Stretch>,
     /// Where each instruction of `program` was in the program arranged: `from[new]` is its
     /// old value.
-    pub from: Vec<Value>,
+    pub from: SecondaryMap<Value, Value>,
 }
 
 /// `program` (verified), reordered: first the values computed once for all pixels and the
@@ -52,18 +53,18 @@ pub fn arrange(program: &Verified) -> Arranged {
         return unchanged();
     }
     // Each value's inputs, as a bit set.
-    let mut deps = vec![0u64; n];
-    for (k, inst) in program.insts.iter().enumerate() {
+    let mut deps: SecondaryMap<Value, u64> = SecondaryMap::with_default(0);
+    for (k, inst) in program.insts.iter() {
         deps[k] = match inst.op {
-            Op::Input(id) => 1 << id.0,
-            _ => inst.op.args().iter().fold(0, |acc, a| acc | deps[a.index()]),
+            Op::Input(id) => 1 << id.index(),
+            _ => inst.op.args().iter().fold(0, |acc, &a| acc | deps[a]),
         };
     }
-    let all = deps.iter().fold(0, |acc, &d| acc | d);
+    let all = deps.values().fold(0, |acc, &d| acc | d);
     // Where each value goes: 0 for the uniform values and the input reads (available to
     // every pixel from the start), then the subsets (fewest inputs first), then `u64::MAX`
     // for the values of every input.
-    let class = |k: usize| -> u64 {
+    let class = |k: Value| -> u64 {
         let d = deps[k];
         if d == 0 || matches!(program.insts[k].op, Op::Input(_)) {
             0
@@ -73,38 +74,41 @@ pub fn arrange(program: &Verified) -> Arranged {
             (u64::from(d.count_ones()) << 56) | d
         }
     };
-    let mut order: Vec<usize> = (0..n).collect();
+    // `order[new]` is the old value that goes to `new`.
+    let mut order: Vec<Value> = program.insts.keys().collect();
     order.sort_by_key(|&k| class(k));
     if !order.iter().any(|&k| class(k) != 0 && class(k) != u64::MAX) {
         return unchanged();
     }
-    let mut renumbered = vec![Value(0); n];
-    for (new, &old) in order.iter().enumerate() {
-        renumbered[old] = Value(new as u32);
+    let from: SecondaryMap<Value, Value> = SecondaryMap::from_vec(order, Value::from_u32(0));
+    let mut renumbered: SecondaryMap<Value, Value> = SecondaryMap::with_default(Value::from_u32(0));
+    for (new, &old) in from.iter() {
+        renumbered[old] = new;
     }
     let mut arranged = program.program().clone();
-    arranged.debug = program.debug.carried(order.iter().map(|&old| (Value(old as u32), renumbered[old])));
-    arranged.insts = order
-        .iter()
+    arranged.debug = program.debug.carried(from.values().map(|&old| (old, renumbered[old])));
+    arranged.insts = from
+        .values()
         .map(|&old| {
             let mut inst = program.insts[old].clone();
-            inst.op.map_args(|a| renumbered[a.index()]);
+            inst.op.map_args(|a| renumbered[a]);
             inst
         })
         .collect();
     for o in &mut arranged.outputs {
-        o.value = renumbered[o.value.index()];
+        o.value = renumbered[o.value];
     }
     // The stretches, and what is read after each.
-    let mut last_read = vec![0usize; n];
-    for (k, inst) in arranged.insts.iter().enumerate() {
+    let mut last_read: SecondaryMap<Value, usize> = SecondaryMap::with_default(0);
+    for (k, inst) in arranged.insts.iter() {
         for a in inst.op.args() {
-            last_read[a.index()] = k;
+            last_read[a] = k.index();
         }
     }
     for o in &arranged.outputs {
-        last_read[o.value.index()] = n;
+        last_read[o.value] = n;
     }
+    let order = from.as_slice();
     let mut stretches: Vec<Stretch> = Vec::new();
     let mut k = 0;
     while k < n {
@@ -113,22 +117,23 @@ pub fn arrange(program: &Verified) -> Arranged {
         if c != 0 && c != u64::MAX {
             let d = deps[order[k]];
             stretches.push(Stretch {
-                inputs: (0..program.inputs.len()).filter(|&i| d >> i & 1 == 1).collect(),
+                inputs: program.inputs.keys().filter(|i| d >> i.index() & 1 == 1).collect(),
                 start: k,
                 end,
-                carried: (k..end).filter(|&q| last_read[q] >= end).map(|q| Value(q as u32)).collect(),
+                carried: entity::range(Value::new(k), Value::new(end))
+                    .filter(|&q| last_read[q] >= end)
+                    .collect(),
             });
         }
         k = end;
     }
-    let from = order.iter().map(|&old| Value(old as u32)).collect();
     Arranged { program: Verified::by_pass(arranged), stretches, from }
 }
 
 impl Arranged {
     /// `program` in its own order, with no stretches.
     pub fn as_written(program: &Verified) -> Arranged {
-        let from = (0..program.insts.len() as u32).map(Value).collect();
+        let from = SecondaryMap::from_vec(program.insts.keys().collect(), Value::from_u32(0));
         Arranged { program: program.clone(), stretches: Vec::new(), from }
     }
 }
@@ -158,15 +163,18 @@ mod tests {
         // The inputs, then {D}: d·d, then {U, V}: u + v, then {V, D}: v + d·d and its square,
         // then {U, V, D}.
         let want = [
-            (vec![2], 3, 4, vec![Value(3)]),
-            (vec![0, 1], 4, 5, vec![Value(4)]),
-            (vec![1, 2], 5, 7, vec![Value(5), Value(6)]),
+            (vec![id], 3, 4, vec![Value::from_u32(3)]),
+            (vec![iu, iv], 4, 5, vec![Value::from_u32(4)]),
+            (vec![iv, id], 5, 7, vec![Value::from_u32(5), Value::from_u32(6)]),
         ];
         let got: Vec<_> =
             a.stretches.iter().map(|s| (s.inputs.clone(), s.start, s.end, s.carried.clone())).collect();
         assert_eq!(got, want);
-        assert_eq!(a.program.insts[7].op, Op::Binary(BinaryOp::Add, Value(4), Value(6)));
-        assert_eq!(a.program.outputs[1].value, Value(5));
+        assert_eq!(
+            a.program.insts[Value::from_u32(7)].op,
+            Op::Binary(BinaryOp::Add, Value::from_u32(4), Value::from_u32(6))
+        );
+        assert_eq!(a.program.outputs[1].value, Value::from_u32(5));
     }
 
     #[test]

@@ -10,8 +10,9 @@
 
 use super::repeats::{self, Arranged, Stretch};
 use super::skips::{self, Skip};
+use crate::entity::EntityRef;
 use crate::facts::Facts;
-use crate::ir::{Op, Value};
+use crate::ir::Op;
 use crate::verify::Verified;
 
 /// What a backend's loop pays, in its own units.
@@ -64,7 +65,8 @@ pub fn shape(program: &Verified, facts: &Facts, costs: Costs<'_>) -> Shaped {
         a.stretches
             .iter()
             .filter(|s| {
-                let w: usize = a.program.insts[s.start..s.end].iter().map(|i| (costs.op)(&i.op)).sum();
+                let w: usize =
+                    a.program.insts.as_slice()[s.start..s.end].iter().map(|i| (costs.op)(&i.op)).sum();
                 w >= costs.min_reuse + costs.per_kept * s.carried.len()
             })
             .cloned()
@@ -86,7 +88,6 @@ pub fn shape(program: &Verified, facts: &Facts, costs: Costs<'_>) -> Shaped {
             jumps = as_written;
         }
     }
-    let facts =
-        facts.renumbered(arranged.from.iter().enumerate().map(|(new, &old)| (old, Value(new as u32))));
+    let facts = facts.renumbered(arranged.from.iter().map(|(new, &old)| (old, new)));
     Shaped { program: arranged.program, facts, reused, jumps }
 }

@@ -24,7 +24,7 @@
 //! computed once, before any pixel, and inputs are read wherever they are needed, so
 //! neither is ever skipped: both count as known before any condition.
 
-use crate::entity::SecondaryMap;
+use crate::entity::{self, EntityRef, SecondaryMap};
 use crate::ir::{BinaryOp, CmpOp, Op, Program, Value};
 use crate::semantics;
 use crate::types::Type;
@@ -59,7 +59,7 @@ pub struct Skip {
 /// Which values depend on some input (are computed per pixel); the others are uniform.
 pub fn varying(program: &Program) -> SecondaryMap<Value, bool> {
     let mut v: SecondaryMap<Value, bool> = SecondaryMap::default();
-    for inst in &program.insts {
+    for inst in program.insts.values() {
         let per_pixel = matches!(inst.op, Op::Input(_)) || inst.op.args().iter().any(|&a| v[a]);
         v.push(per_pixel);
     }
@@ -73,21 +73,21 @@ pub struct Analysis<'a> {
     varying: SecondaryMap<Value, bool>,
     /// The index of each value's last reader: the instruction count for an output, zero for
     /// a value nothing reads (no instruction at index 0 reads anything).
-    last_use: Vec<usize>,
+    last_use: SecondaryMap<Value, usize>,
 }
 
 impl<'a> Analysis<'a> {
     /// The analysis of `program` (verified).
     pub fn new(program: &'a Program) -> Analysis<'a> {
         let n = program.insts.len();
-        let mut last_use = vec![0; n];
-        for (k, inst) in program.insts.iter().enumerate() {
+        let mut last_use = SecondaryMap::with_default(0);
+        for (k, inst) in program.insts.iter() {
             for a in inst.op.args() {
-                last_use[a.index()] = k;
+                last_use[a] = k.index();
             }
         }
         for o in &program.outputs {
-            last_use[o.value.index()] = n;
+            last_use[o.value] = n;
         }
         Analysis { program, varying: varying(program), last_use }
     }
@@ -97,16 +97,16 @@ impl<'a> Analysis<'a> {
     }
 
     /// Whether `v` is computed per pixel (neither uniform nor an input read).
-    fn computed(&self, v: usize) -> bool {
-        self.varying[Value(v as u32)] && !matches!(self.program.insts[v].op, Op::Input(_))
+    fn computed(&self, v: Value) -> bool {
+        self.varying[v] && !matches!(self.program.insts[v].op, Op::Input(_))
     }
 
     /// The longest jump from just after `cond` (a `bool`) where it is `when` on every pixel.
     pub fn skip(&self, cond: Value, when: bool) -> Skip {
         let n = self.program.insts.len();
         let c = cond.index();
-        let mut known: Vec<Option<Known>> = vec![None; n];
-        for q in c + 1..n {
+        let mut known: SecondaryMap<Value, Option<Known>> = SecondaryMap::with_default(None);
+        for q in self.program.insts.keys().skip(c + 1) {
             if self.computed(q) {
                 known[q] = self.reduce(&known, cond, when, q);
             }
@@ -124,6 +124,7 @@ impl<'a> Analysis<'a> {
             if q == n || blocked >= n {
                 break;
             }
+            let q = Value::new(q);
             if self.computed(q) && known[q].is_none() {
                 if needed[q] {
                     blocked = blocked.max(self.last_use[q]);
@@ -132,11 +133,12 @@ impl<'a> Analysis<'a> {
                 }
             }
         }
-        let carried = (c + 1..resume)
+        let passed = || entity::range(Value::new(c + 1), Value::new(resume));
+        let carried = passed()
             .filter(|&v| self.computed(v) && self.last_use[v] >= resume)
-            .map(|v| (Value(v as u32), known[v].expect("a jump lands where every read value is known")))
+            .map(|v| (v, known[v].expect("a jump lands where every read value is known")))
             .collect();
-        let skipped = (c + 1..resume).filter(|&v| self.computed(v)).count();
+        let skipped = passed().filter(|&v| self.computed(v)).count();
         Skip { cond, when, resume, carried, skipped }
     }
 
@@ -145,26 +147,30 @@ impl<'a> Analysis<'a> {
     /// whose condition the assumption decides needs only the arm it picks. A value `known`
     /// is needed by nothing through it: whatever its operands hold, it computes what it
     /// is known to equal (each reduction is an identity whatever the unknown operands are).
-    fn needed(&self, known: &[Option<Known>], cond: Value, when: bool) -> Vec<bool> {
+    fn needed(
+        &self,
+        known: &SecondaryMap<Value, Option<Known>>,
+        cond: Value,
+        when: bool,
+    ) -> SecondaryMap<Value, bool> {
         let p = self.program;
-        let c = cond.index();
-        let mut needed = vec![false; p.insts.len()];
+        let mut needed = SecondaryMap::with_default(false);
         for o in &p.outputs {
-            needed[o.value.index()] = true;
+            needed[o.value] = true;
         }
         let decided = |x: Value| -> Option<bool> {
             if x == cond {
                 Some(when)
-            } else if let Op::Const(raw) = p.insts[x.index()].op {
+            } else if let Op::Const(raw) = p.insts[x].op {
                 Some(raw != 0)
             } else {
-                match known[x.index()] {
-                    Some(Known::Const(raw)) if x.index() > c => Some(raw != 0),
+                match known[x] {
+                    Some(Known::Const(raw)) if x > cond => Some(raw != 0),
                     _ => None,
                 }
             }
         };
-        for q in (c + 1..p.insts.len()).rev() {
+        for q in p.insts.keys().skip(cond.index() + 1).rev() {
             if !needed[q] || !self.computed(q) || known[q].is_some() {
                 continue;
             }
@@ -174,25 +180,31 @@ impl<'a> Analysis<'a> {
                 _ => None,
             };
             match picked {
-                Some(arm) => needed[arm.index()] = true,
-                None => op.args().iter().for_each(|a| needed[a.index()] = true),
+                Some(arm) => needed[arm] = true,
+                None => op.args().iter().for_each(|&a| needed[a] = true),
             }
         }
         needed
     }
 
     /// What instruction `q` equals under the assumption, if that is known.
-    fn reduce(&self, known: &[Option<Known>], cond: Value, when: bool, q: usize) -> Option<Known> {
+    fn reduce(
+        &self,
+        known: &SecondaryMap<Value, Option<Known>>,
+        cond: Value,
+        when: bool,
+        q: Value,
+    ) -> Option<Known> {
         let p = self.program;
         let k = |x: Value| -> Option<Known> {
-            if let Op::Const(raw) = p.insts[x.index()].op {
+            if let Op::Const(raw) = p.insts[x].op {
                 Some(Known::Const(raw))
             } else if x == cond {
                 Some(Known::Const(when as i64))
-            } else if x.index() < cond.index() || !self.computed(x.index()) {
+            } else if x < cond || !self.computed(x) {
                 Some(Known::Value(x))
             } else {
-                known[x.index()]
+                known[x]
             }
         };
         let konst = |x: Value| match k(x) {
@@ -209,7 +221,7 @@ impl<'a> Analysis<'a> {
         }
         // An operation on constants is computed now, by the definition itself.
         if op.args().iter().all(|&x| konst(x).is_some()) {
-            let raw = semantics::eval(p, Value(q as u32), |x| konst(x).expect("a constant"), &[], &[]);
+            let raw = semantics::eval(p, q, |x| konst(x).expect("a constant"), &[], &[]);
             return Some(Known::Const(raw));
         }
         match *op {
@@ -275,12 +287,12 @@ impl Analysis<'_> {
     /// and only `spacing` instructions or more after the last one tried: each check costs
     /// a test and a branch, and each try a pass over the rest of the program.
     pub fn choose(&self, min_skip: usize, spacing: usize) -> Vec<Skip> {
-        let before = |x: Value, c: Value| x.index() < c.index() || !self.computed(x.index());
+        let before = |x: Value, c: Value| x < c || !self.computed(x);
         // (condition, polarity) pairs, in program order.
         let mut tries: Vec<(Value, bool)> = self
             .program
             .insts
-            .iter()
+            .values()
             .filter_map(|inst| match inst.op {
                 Op::Select(c, a, b) if self.varying[c] => Some([(c, a), (c, b)]),
                 _ => None,
@@ -313,9 +325,6 @@ impl Analysis<'_> {
     /// instruction or as an output), in program order: what must reach a landing at `q`
     /// by every path.
     pub fn live_across(&self, q: usize) -> Vec<Value> {
-        (0..q.min(self.program.insts.len()))
-            .filter(|&v| self.computed(v) && self.last_use[v] >= q)
-            .map(|v| Value(v as u32))
-            .collect()
+        self.program.insts.keys().take(q).filter(|&v| self.computed(v) && self.last_use[v] >= q).collect()
     }
 }

@@ -4,6 +4,7 @@
 //! frames without recompiling. Where a user wants a program fixed to its current values (to
 //! let later passes fold them), this explicit step replaces each parameter by a constant.
 
+use crate::entity::{self, EntityRef, SecondaryMap};
 use crate::ir::{BinaryOp, Inst, Op, Program, Value};
 use crate::types::Type;
 use crate::verify::Verified;
@@ -14,7 +15,7 @@ pub fn specialize(program: &Verified, values: Option<&[i64]>) -> Verified {
     let defaults = program.default_params();
     let values = values.unwrap_or(&defaults);
     let mut out = program.program().clone();
-    for inst in &mut out.insts {
+    for inst in out.insts.values_mut() {
         if let Op::Param(id) = inst.op {
             inst.op = Op::Const(values[id.index()]);
         }
@@ -30,7 +31,7 @@ pub fn specialize(program: &Verified, values: Option<&[i64]>) -> Verified {
 pub fn param_bounds(program: &Program, values: &[i64]) -> Vec<(i64, i64)> {
     program
         .params
-        .iter()
+        .values()
         .zip(values)
         .map(|(p, &v)| {
             let t = Type::Fixed(p.ty);
@@ -49,16 +50,13 @@ pub fn bound_params(program: &Verified, bounds: &[(i64, i64)]) -> Verified {
     let mut out: Program = program.program().clone();
     out.insts.clear();
     out.debug = program.debug.carried([]);
-    let mut renumbered: Vec<Value> = Vec::with_capacity(program.insts.len());
-    for (k, inst) in program.insts.iter().enumerate() {
-        let before = out.insts.len();
+    let mut renumbered: SecondaryMap<Value, Value> = SecondaryMap::with_default(Value::from_u32(0));
+    for (k, inst) in program.insts.iter() {
+        let before = out.insts.next_key();
         let mut inst = inst.clone();
-        inst.op.map_args(|a| renumbered[a.index()]);
+        inst.op.map_args(|a| renumbered[a]);
         let ty = inst.ty;
-        let mut push = |op: Op| {
-            out.insts.push(Inst { op, ty });
-            Value(out.insts.len() as u32 - 1)
-        };
+        let mut push = |op: Op| out.insts.push(Inst { op, ty });
         let v = push(inst.op.clone());
         let v = match inst.op {
             Op::Param(id) => {
@@ -69,11 +67,11 @@ pub fn bound_params(program: &Verified, bounds: &[(i64, i64)]) -> Verified {
             }
             _ => v,
         };
-        out.debug.inherit(program.debug.insts[Value(k as u32)], before..out.insts.len());
-        renumbered.push(v);
+        out.debug.inherit(program.debug.insts[k], entity::range(before, out.insts.next_key()));
+        renumbered[k] = v;
     }
     for o in &mut out.outputs {
-        o.value = renumbered[o.value.index()];
+        o.value = renumbered[o.value];
     }
     Verified::by_pass(out)
 }
@@ -91,7 +89,7 @@ mod tests {
             let p = random::program(&mut rng, Shape { inputs: 2, params: 3, insts: 30, outputs: 2 });
             let defaults = p.default_params();
             let bounds = param_bounds(&p, &defaults);
-            for (&(lo, hi), (param, &v)) in bounds.iter().zip(p.params.iter().zip(&defaults)) {
+            for (&(lo, hi), (param, &v)) in bounds.iter().zip(p.params.values().zip(&defaults)) {
                 let t = Type::Fixed(param.ty);
                 assert!(t.min_raw() <= lo && lo <= hi && hi <= t.max_raw(), "seed {seed}");
                 assert!((lo..=hi).contains(&v) && (lo..=hi).contains(&0), "seed {seed}");

@@ -11,6 +11,7 @@ pub mod convert;
 #[cfg(feature = "pp5")]
 pub mod cost;
 pub mod text;
+pub mod transport;
 
 use crate::expand::{FsLoader, LoadError, Loaded, Loader};
 use crate::ide::Analysis;
@@ -35,7 +36,7 @@ pub struct Args {
 
 /// Runs the server on standard input and output until the client shuts it down.
 pub fn run(args: &Args) -> super::Result<()> {
-    let (connection, threads) = Connection::stdio();
+    let (connection, threads) = transport::stdio();
     let result = serve(&connection, args.include.clone());
     drop(connection);
     let joined = threads.join();
@@ -44,7 +45,13 @@ pub fn run(args: &Args) -> super::Result<()> {
 
 /// The server's work on one connection: initialize, then every message until `exit`.
 pub fn serve(connection: &Connection, include: Vec<PathBuf>) -> super::Result<()> {
-    let fail = |e: lsp_server::ProtocolError| super::Error::Argument(format!("language server: {e}"));
+    let fail = |e: lsp_server::ProtocolError| {
+        if e.channel_is_disconnected() {
+            super::Error::Argument("language server: the client closed the connection before `exit`".into())
+        } else {
+            super::Error::Argument(format!("language server: {e}"))
+        }
+    };
     let (id, params) = connection.initialize_start().map_err(fail)?;
     let params: lsp_types::InitializeParams = serde_json::from_value(params).unwrap_or_default();
     let encoding = convert::encoding(&params);
