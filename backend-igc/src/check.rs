@@ -91,23 +91,6 @@ pub enum CheckError {
     OutputMissing { block: u8, want: RegBit },
 }
 
-impl CheckError {
-    /// The physical command where the error lies, where it lies at one.
-    pub fn at(&self) -> Option<usize> {
-        match *self {
-            CheckError::Placement { .. } | CheckError::OutputMissing { .. } => None,
-            CheckError::OutOfBounds { at, .. }
-            | CheckError::WrongCommand { at, .. }
-            | CheckError::MoveWidth { at, .. }
-            | CheckError::WrongField { at, .. }
-            | CheckError::LostBit { at, .. }
-            | CheckError::ClobberedLastCopy { at, .. }
-            | CheckError::Overlap { at, .. }
-            | CheckError::Unplaced { at, .. } => Some(at),
-        }
-    }
-}
-
 /// Checks `cmds` (with `at`, the index of each virtual command in it) against `code` in
 /// `memory_bits` bits of pixel memory.
 pub fn check(code: &VCode, cmds: &[Command], at: &[usize], memory_bits: usize) -> Result<(), CheckError> {
