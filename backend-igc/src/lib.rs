@@ -56,7 +56,7 @@ impl Default for Options {
 
 /// `a` with every range widened to its type's: what `-O0` compiles, knowing nothing.
 fn unnarrowed(a: &Analyzed) -> Analyzed {
-    let p = a.program.program();
+    let p: &tcir::Program = &a.program;
     let mut facts = a.facts.clone();
     for (v, inst) in p.insts.iter() {
         let r = facts.ranges[v];
@@ -137,7 +137,7 @@ pub fn compile_with(
     options: &Options,
     sources: &[lower::Source],
 ) -> Result<Compiled, CompileError> {
-    let p = a.program.program();
+    let p: &tcir::Program = &a.program;
     let columns = p.inputs.len() + p.outputs.len();
     if columns > pp5sim::isa::BS_BLOCKS {
         return Err(CompileError::TooManyColumns { has: columns, max: pp5sim::isa::BS_BLOCKS });
@@ -268,7 +268,7 @@ impl Compiled {
         c.patch(params);
         let program = Program::new(&c.expand(), &Timing::default());
         let mut frame = pp5sim::sim::Frame::new(width, height);
-        let p = self.analyzed.program.program();
+        let p: &tcir::Program = &self.analyzed.program;
         for (k, column) in gbuffer.iter().enumerate() {
             for (i, &raw) in column.iter().enumerate().take(width * height) {
                 frame.set_block(i % width, i / width, k, to_word(raw));
@@ -318,7 +318,7 @@ impl Engine for Pp5 {
     }
 
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError> {
-        let p = self.program.program();
+        let p: &tcir::Program = &self.program;
         tcir::interp::check(p, params, inputs, len)?;
         let mut compiled = self.compiled.clone();
         compiled.patch(params);
@@ -343,7 +343,7 @@ impl Engine for Pp5 {
     }
 
     fn capacity(&self) -> Capacity {
-        Capacity { extra_outputs: room_for_outputs(self.program.program()), pixels_per_pass: PES }
+        Capacity { extra_outputs: room_for_outputs(&self.program), pixels_per_pass: PES }
     }
 
     /// Cycles of one pass on a Renderer, from the commands already compiled.

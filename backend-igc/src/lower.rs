@@ -119,7 +119,7 @@ fn frac(ty: Type) -> i32 {
 /// The raw value of every uniform instruction for these parameters (`None` where an
 /// instruction varies per pixel).
 pub fn uniforms(a: &Analyzed, params: &[i64]) -> SecondaryMap<Value, Option<i64>> {
-    let p = a.program.program();
+    let p: &tcir::Program = &a.program;
     let mut out: SecondaryMap<Value, Option<i64>> = SecondaryMap::with_default(None);
     for v in p.insts.keys() {
         if !a.facts.varying[v] {
@@ -143,7 +143,7 @@ pub fn lower(a: &Analyzed) -> VCode {
 
 /// Selects commands for the program, input `k` coming from `sources[k]`.
 pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
-    let p = a.program.program();
+    let p: &tcir::Program = &a.program;
     let defaults: Vec<i64> = p.params.values().map(|q| q.default).collect();
     let uniform = uniforms(a, &defaults);
     let mut l = Lower { a, code: VCode::default(), vals: SecondaryMap::with_default(None), now: None };
@@ -206,7 +206,7 @@ pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
 
 /// Which instructions an output needs.
 fn live_values(a: &Analyzed) -> SecondaryMap<Value, bool> {
-    let p = a.program.program();
+    let p: &tcir::Program = &a.program;
     let mut live = SecondaryMap::with_default(false);
     for o in &p.outputs {
         live[o.value] = true;
@@ -345,13 +345,13 @@ impl Lower<'_> {
     }
 
     fn exact(&self, v: Value) -> Range {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let inst = &p.insts[v];
         ranges::exact(p, &self.a.facts.ranges, &inst.op, inst.ty).expect("an operation with an exact range")
     }
 
     fn inst(&mut self, v: Value) -> Val {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let inst = p.insts[v].clone();
         let rv = self.range(v);
         match inst.op {
@@ -395,7 +395,7 @@ impl Lower<'_> {
     }
 
     fn unary(&mut self, v: Value, op: UnaryOp, a: Value) -> Val {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
@@ -437,7 +437,7 @@ impl Lower<'_> {
 
     fn binary(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
         let rv = self.range(v);
-        let ty = self.a.program.program().insts[v].ty;
+        let ty = self.a.program.insts[v].ty;
         let (x, y) = (self.val(a), self.val(b));
         let simple = |op| {
             Some(match op {
@@ -471,7 +471,7 @@ impl Lower<'_> {
 
     /// A product: its exact bits shifted and saturated, or its low bits where it wraps.
     fn mul(&mut self, v: Value, op: BinaryOp, a: Value, b: Value) -> Val {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
@@ -509,7 +509,7 @@ impl Lower<'_> {
     }
 
     fn convert(&mut self, v: Value, a: Value) -> Val {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let ty = p.insts[v].ty;
         let rv = self.range(v);
         let t = |x: Value| p.ty(x);
@@ -583,7 +583,7 @@ impl Lower<'_> {
     /// `−a' − 1`): `!` is a flip by the sign bit. A zero divisor saturates `Q`, which gives
     /// the bounds; `0 / 0` is zero.
     fn div(&mut self, v: Value, a: Value, b: Value) -> Val {
-        let p = self.a.program.program();
+        let p: &tcir::Program = &self.a.program;
         let (ta, tb, tr) = (p.ty(a), p.ty(b), p.ty(v));
         let r = fixed(tr);
         let (ra, rb) = (self.range(a), self.range(b));

@@ -237,7 +237,7 @@ fn pixel(case: &Case, p: usize) -> Case {
 
 /// The case with only these outputs, unused instructions dropped.
 fn with_outputs(case: &Case, outputs: Vec<Output>) -> Case {
-    let mut p = case.program.program().clone();
+    let mut p: Program = (*case.program).clone();
     p.outputs = outputs;
     Case { program: Verified::by_pass(dead_code(p)), ..case.clone() }
 }
@@ -277,7 +277,7 @@ enum Replacement {
 }
 
 fn replaced(case: &Case, v: Value, with: Replacement) -> Case {
-    let mut p = case.program.program().clone();
+    let mut p: Program = (*case.program).clone();
     match with {
         Replacement::Value(a) => {
             for (_, inst) in p.insts.iter_mut().filter(|&(w, _)| w > v) {

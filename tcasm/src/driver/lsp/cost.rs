@@ -12,7 +12,7 @@ pub fn cycles(a: &Analysis) -> Vec<(SourceSpan, u64)> {
     let analyzed = tcir::Analyzed::optimized(program);
     let options = backend_igc::Options { check: false, ..backend_igc::Options::default() };
     let Ok(compiled) = backend_igc::compile(&analyzed, &options) else { return Vec::new() };
-    let p = analyzed.program.program();
+    let p: &tcir::Program = &analyzed.program;
     let mut out: Vec<(SourceSpan, u64)> = Vec::new();
     for (source, cycles) in compiled.source.iter().zip(compiled.cycles_by_command()) {
         let Some(origin) = source.and_then(|v| p.debug.origin(v)) else { continue };
