@@ -17,6 +17,7 @@ pub mod ide;
 pub mod lexer;
 pub mod lower;
 pub mod registers;
+pub mod render;
 pub mod tcodes;
 
 #[allow(clippy::all, unused_parens, missing_debug_implementations)]
@@ -42,6 +43,8 @@ pub struct Compilation {
     /// Each file's statements and each include's target, for an editor's index.
     pub parsed: Vec<(FileId, Vec<ast::Stmt>)>,
     pub includes: Vec<(diag::Loc, Option<FileId>)>,
+    /// How the root file asks to be viewed (its `# view:` line), defaults filling in.
+    pub view: render::View,
 }
 
 impl Compilation {
@@ -71,6 +74,7 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
     } else {
         format!("t{name}")
     };
+    let view = file.map_or(render::View::DEFAULT, |file| read_view(&ex.files, file, &mut ex.diags));
     let (program, writes) = match file {
         Some(_) => {
             let items = std::mem::take(&mut ex.items);
@@ -90,7 +94,23 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         writes,
         parsed: ex.parsed,
         includes: ex.includes,
+        view,
     }
+}
+
+/// Reads the `# view:` line of `file`: an unknown setting is a warning, a setting without
+/// a value or with a malformed one an error.
+fn read_view(files: &Files, file: FileId, diags: &mut diag::Diags) -> render::View {
+    let text = files.get(file).map(|f| f.source().as_str()).unwrap_or_default();
+    let (view, errors) = render::View::parse(text);
+    for e in errors {
+        let loc = diag::Loc::new(file, e.span());
+        match e {
+            render::ViewError::UnknownKey { .. } => diags.warning(&loc, e.to_string(), "ignored"),
+            _ => diags.error(&loc, e.to_string(), "in this view line"),
+        };
+    }
+    view
 }
 
 /// Assembles source text held in memory, named `name` in diagnostics; includes resolve

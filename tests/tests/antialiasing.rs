@@ -2,7 +2,7 @@
 //! supersampled reference, compared with point sampling. Run with `--nocapture` to print the
 //! table in docs/antialiasing.md.
 
-use tcasm::driver::render::{self, Sampling, Surface};
+use tcasm::render::{self, Sampling, Surface};
 
 const ONE: i64 = 1 << 16;
 

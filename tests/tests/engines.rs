@@ -10,12 +10,12 @@ fn every_engine_by_name_agrees_with_the_interpreter() {
     for path in tcasm_tests::stdlib_textures() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
-        let view = tcasm::driver::render::Surface { width: 37, height: 11, scale: 4 << 16, time: 3 << 15 };
+        let view = tcasm::render::Surface { width: 37, height: 11, scale: 4 << 16, time: 3 << 15 };
         let mut rng = Rng::new(name.len() as u64);
         let len = 333;
         let random: Vec<Vec<i64>> =
             p.inputs.values().map(|_| (0..len).map(|_| rng.range(-8 << 16, 8 << 16)).collect()).collect();
-        let columns = [tcasm::driver::render::surface_inputs(&p, &view), random];
+        let columns = [tcasm::render::surface_inputs(&p, &view), random];
         let reference = engines::build(Kind::Interp, &p).expect("the interpreter");
         for kind in Kind::ALL {
             let engine = engines::build(*kind, &p).unwrap_or_else(|e| panic!("{name}: {}: {e}", kind.name()));

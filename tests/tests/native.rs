@@ -51,8 +51,8 @@ fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
         );
         assert!(kernel.reuses() > 0 && quick.reuses() > 0, "{name} reuses nothing");
         for (width, height, time) in [(100, 37, 0), (256, 9, 3 << 15), (61, 1, -(5 << 16))] {
-            let surface = tcasm::driver::render::Surface { width, height, scale: 4 << 16, time };
-            let cols = tcasm::driver::render::surface_inputs(&p, &surface);
+            let surface = tcasm::render::Surface { width, height, scale: 4 << 16, time };
+            let cols = tcasm::render::surface_inputs(&p, &surface);
             let params = p.default_params();
             let engines: [&dyn Engine; 4] = [
                 &kernel.on(Cores::One),
@@ -82,8 +82,8 @@ fn stdlib_textures_are_bit_exact_at_and_past_their_parameters_bounds() {
         let kernel = tcasm_tests::native(&p, backend_native::Options::default());
         let bounds =
             kernel.param_bounds().unwrap_or_else(|| panic!("{name}: no code for its values")).to_vec();
-        let surface = tcasm::driver::render::Surface { width: 67, height: 13, scale: 4 << 16, time: 1 << 15 };
-        let cols = tcasm::driver::render::surface_inputs(&p, &surface);
+        let surface = tcasm::render::Surface { width: 67, height: 13, scale: 4 << 16, time: 1 << 15 };
+        let cols = tcasm::render::surface_inputs(&p, &surface);
         let len = cols[0].len();
         let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
         let types: Vec<tcir::Type> = p.params.values().map(|q| tcir::Type::Fixed(q.ty)).collect();
@@ -135,8 +135,8 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
     let macros = std::fs::read_to_string(tcasm_tests::root().join("stdlib/macros.tc")).expect("macros");
     let c = tcasm::compile_str("branches.tc", source, &[("macros.tc", &macros)]);
     let p = c.program.clone().unwrap_or_else(|| panic!("{}", c.rendered()));
-    let surface = tcasm::driver::render::Surface { width: 96, height: 40, scale: 4 << 16, time: 0 };
-    let frame = tcasm::driver::render::surface_inputs(&p, &surface);
+    let surface = tcasm::render::Surface { width: 96, height: 40, scale: 4 << 16, time: 0 };
+    let frame = tcasm::render::surface_inputs(&p, &surface);
     let mut rng = Rng::new(5);
     let len = frame[0].len();
     let random: Vec<Vec<i64>> =
@@ -163,8 +163,8 @@ fn conditionals_jump_over_branches_no_pixel_runs() {
 fn antialiased_tables_jump_over_their_plain_lookups() {
     for name in ["marble.tc", "wood.tc"] {
         let p = tcasm_tests::compile_stdlib(name);
-        let surface = tcasm::driver::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
-        let frame = tcasm::driver::render::surface_inputs(&p, &surface);
+        let surface = tcasm::render::Surface { width: 64, height: 24, scale: 4 << 16, time: 0 };
+        let frame = tcasm::render::surface_inputs(&p, &surface);
         let len = frame[0].len();
         let d = p.input_id("D").expect("a D input").index();
         let mut rng = Rng::new(11);

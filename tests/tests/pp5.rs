@@ -120,7 +120,7 @@ fn stdlib_costs_match_their_snapshots() {
             o0.stats().cycles, s.cycles, s.pixel_bits, s.backing_bits, s.transfers, s.commands
         );
         let mut per: Vec<(String, usize, usize)> = Vec::new();
-        let program = analyzed.program.program();
+        let program: &tcir::Program = &analyzed.program;
         for (c, src) in o2.script.commands().zip(&o2.source) {
             let tcode = src
                 .and_then(|v| program.debug.origin(v))
@@ -146,8 +146,8 @@ fn stdlib_costs_match_their_snapshots() {
 /// Where each input of a flat, screen-aligned surface comes from on the machine: U and V
 /// from the expression evaluator where they are exactly linear in the screen position, the
 /// inputs that are one value for the surface broadcast, the rest from the G-buffer.
-fn flat_sources(p: &tcir::Verified, s: &tcasm::driver::render::Surface) -> Vec<Source> {
-    let columns = tcasm::driver::render::surface_inputs(p, s);
+fn flat_sources(p: &tcir::Verified, s: &tcasm::render::Surface) -> Vec<Source> {
+    let columns = tcasm::render::surface_inputs(p, s);
     let w = s.width as i64;
     let linear = |x: bool| {
         let a = s.scale / w;
@@ -179,7 +179,9 @@ fn stdlib_textures_on_the_flat_surface_frame_are_bit_exact() {
         let name = path.file_name().expect("a file").to_string_lossy().into_owned();
         let p = tcasm_tests::compile_stdlib(&name);
         let text = std::fs::read_to_string(&path).expect("readable");
-        let surface = tcasm::driver::gallery::viewed_surface(&text, 256).expect("a view");
+        let (view, errors) = tcasm::render::View::parse(&text);
+        assert!(errors.is_empty(), "{name}: {errors:?}");
+        let surface = view.surface(256, 256);
         let sources = flat_sources(&p, &surface);
         assert!(
             sources.iter().any(|s| matches!(s, Source::Linear(_))),
@@ -189,7 +191,7 @@ fn stdlib_textures_on_the_flat_surface_frame_are_bit_exact() {
         let options = Options { check: true, ..Options::default() };
         let compiled = backend_igc::compile_with(&analyzed, &options, &sources)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let columns = tcasm::driver::render::surface_inputs(&p, &surface);
+        let columns = tcasm::render::surface_inputs(&p, &surface);
         let refs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
         let (w, h) = (surface.width as usize, surface.height as usize);
         let params = p.default_params();

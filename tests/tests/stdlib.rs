@@ -1,6 +1,6 @@
 //! The stdlib textures: their IR (reviewed snapshots), and what they render.
 
-use tcasm::driver::render::{self, Sampling, Surface};
+use tcasm::render::{self, Sampling, Surface};
 use tcir::EntityRef;
 
 const ONE: i64 = 1 << 16;

@@ -1,8 +1,7 @@
 //! `tcasm bench`: throughput of the engines side by side, each texture in its own view.
 
-use super::gallery::viewed_surface;
-use super::render::surface_inputs;
-use super::{compile_file, read, stdlib_textures, Result};
+use super::{compile_file, load, stdlib_textures, Result};
+use crate::render::{surface_inputs, Surface};
 use crate::say;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -232,8 +231,8 @@ fn median(times: &mut [f64]) -> f64 {
 
 /// The benchmark frame's input columns: the texture's own view, its pixels shuffled where
 /// asked (Fisher–Yates with a fixed seed, one order for every input).
-fn frame(program: &Verified, text: &str, args: &Args) -> Result<Vec<Vec<i64>>> {
-    let mut columns = surface_inputs(program, &viewed_surface(text, args.size)?);
+fn frame(program: &Verified, surface: &Surface, args: &Args) -> Vec<Vec<i64>> {
+    let mut columns = surface_inputs(program, surface);
     if args.scattered {
         let mut rng = tcir::random::Rng::new(0x5ca7_7e2ed);
         let n = columns.first().map_or(0, |c| c.len());
@@ -245,11 +244,11 @@ fn frame(program: &Verified, text: &str, args: &Args) -> Result<Vec<Vec<i64>>> {
             *c = order.iter().map(|&i| c[i]).collect();
         }
     }
-    Ok(columns)
+    columns
 }
 
 fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
-    let program = compile_file(file, &[])?;
+    let super::Loaded { program, view, .. } = load(file, &[])?;
     let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let analyzed = Analyzed::optimized(&program);
     let tier = if args.quick { backend_native::Tier::Quick } else { backend_native::Tier::Optimized };
@@ -262,7 +261,7 @@ fn measure(file: &std::path::Path, args: &Args) -> Result<Row> {
     let jit = median_secs(args.runs, || native(options).map(|k| k.compile_time));
     let quick_options = backend_native::Options { tier: backend_native::Tier::Quick, ..Default::default() };
     let quick = median_secs(args.runs, || native(quick_options).map(|k| k.compile_time));
-    let columns = frame(&program, &read(file)?, args)?;
+    let columns = frame(&program, &view.surface(args.size, args.size), args);
     let len = (args.size * args.size) as usize;
     let wgsl = wgsl_engine(&analyzed, args.runs)?;
     let engine = wgsl.as_ref().map(|w| &*w.engine);

@@ -2,8 +2,7 @@
 //! shrunk to a few instructions and printed as IR text, a regression case as it stands.
 
 use super::engines::{self, Kind};
-use super::render::parse_engine;
-use super::{Error, Result};
+use super::{parse_engine, Error, Result};
 use crate::say;
 use std::time::Instant;
 use tcir::engine::Interp;

@@ -1,11 +1,9 @@
 //! `tcasm diverge`: where two engines part on a texture, named by its source line.
 
 use super::engines::{self, Kind};
-use super::gallery::viewed_surface;
-use super::render::Surface;
-use super::render::{params_with, parse_engine, surface_inputs};
-use super::{compile_file_with_sources, read, Error, Result, Source};
+use super::{load, origin, params_with, parse_engine, Error, Loaded, Result, Source};
 use crate::diag::Files;
+use crate::render::{surface_inputs, Surface};
 use crate::say;
 use tcir::harness::Build;
 use tcir::harness::{first_divergence, DivergeError};
@@ -31,9 +29,9 @@ pub fn run(args: &Args) -> Result<bool> {
     let [a, b] = args.engines[..] else {
         return Err(Error::Argument("--engines: name two engines, A,B".into()));
     };
-    let (program, files) = compile_file_with_sources(&args.source.file, &args.source.include)?;
+    let Loaded { program, files, view } = load(&args.source.file, &args.source.include)?;
     let params = params_with(&program, &args.set)?;
-    let surface = viewed_surface(&read(&args.source.file)?, args.size)?;
+    let surface = view.surface(args.size, args.size);
     let build = |kind: Kind| move |p: &tcir::Verified| engines::build(kind, p);
     // Each engine says how many of the program's values it takes as outputs at once.
     let room = build(a)(&program)?.capacity().extra_outputs.min(build(b)(&program)?.capacity().extra_outputs);
@@ -92,7 +90,7 @@ impl Frame<'_> {
         };
         let (x, y) = (d.pixel as u32 % size, d.pixel as u32 / size);
         let mut out = format!("{a} and {b} part at {line}\n");
-        out += &format!("  from {}\n", super::ir::origin(program, self.files, d.value));
+        out += &format!("  from {}\n", origin(program, self.files, d.value));
         out += &format!("  at pixel ({x}, {y}), where\n");
         for (input, col) in program.inputs.values().zip(&columns) {
             let f = input.ty.fixed().map_or(0, |f| f.frac_bits);
@@ -119,7 +117,7 @@ mod tests {
         let text = "include \"lib.tc\"\nmul X, U; 2\ndarker D_Red, X, V\ncopy D_Green, X\n";
         let c = crate::compile_str("t.tc", text, &[("lib.tc", lib)]);
         let program = c.program.expect("compiles");
-        let surface = crate::driver::gallery::viewed_surface(text, 16).expect("a view");
+        let surface = c.view.surface(16, 16);
         let params = program.default_params();
         let frame = Frame {
             program: &program,

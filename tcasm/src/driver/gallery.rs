@@ -1,7 +1,7 @@
 //! `tcasm gallery`: every stdlib texture rendered into a folder, with a Markdown page.
 
-use super::render::{shade, Sampling, Surface, View};
-use super::{compile_file, fixed, read, stdlib_textures, Error, Result};
+use super::{load, read, stdlib_textures, Error, Result};
+use crate::render::{shade, Sampling};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -11,18 +11,6 @@ pub struct Args {
     /// Pixels on a side of each picture.
     #[arg(long, default_value = "128")]
     pub size: u32,
-}
-
-/// A square frame of `size` pixels on a side showing a texture as its source's `# view:`
-/// line asks (4 texture units across and time 0 where it does not say).
-pub fn viewed_surface(text: &str, size: u32) -> Result<Surface> {
-    let view = View::of_source(text);
-    Ok(Surface {
-        width: size,
-        height: size,
-        scale: fixed("view", view.uv_scale.as_deref().unwrap_or("4"))?,
-        time: fixed("view", view.time.as_deref().unwrap_or("0"))?,
-    })
 }
 
 /// A texture's description: its opening comment, up to its first blank line.
@@ -47,13 +35,9 @@ pub fn run(args: &Args) -> Result<()> {
     for f in stdlib_textures() {
         let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let text = read(&f)?;
-        let program = compile_file(&f, &[])?;
-        let image = shade(
-            &program,
-            &program.default_params(),
-            &viewed_surface(&text, args.size)?,
-            Sampling::Filtered,
-        )?;
+        let loaded = load(&f, &[])?;
+        let (program, surface) = (&loaded.program, loaded.view.surface(args.size, args.size));
+        let image = shade(program, &program.default_params(), &surface, Sampling::Filtered)?;
         image.write_png(&pictures.join(format!("{name}.png")))?;
         md.push_str(&format!("| `{name}.tc` | ![{name}](gallery/{name}.png) | {} |\n", about(&text)));
         eprintln!("rendered {name}");

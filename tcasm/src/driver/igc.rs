@@ -1,7 +1,7 @@
 //! `tcasm igc`: the IGC command listing the Pixel-Planes 5 backend generates for a file,
 //! and what it costs on the machine.
 
-use super::{compile_file_with_sources, to_stdout, Error, Result};
+use super::{load, origin, to_stdout, Error, Result};
 use crate::diag::Files;
 use backend_igc::{CompileError, Level, Options};
 use codespan_reporting::diagnostic::{Diagnostic, Label};
@@ -28,14 +28,14 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let (program, files) = compile_file_with_sources(&args.source.file, &args.source.include)?;
+    let super::Loaded { program, files, .. } = load(&args.source.file, &args.source.include)?;
     let (analyzed, level) = match args.opt.as_str() {
         "0" => (Analyzed::new(program), Level::O0),
         _ => (Analyzed::optimized(&program), Level::O2),
     };
     let options = Options { memory_bits: args.memory_bits as usize, level, ..Options::default() };
-    let compiled = backend_igc::compile(&analyzed, &options)
-        .map_err(|e| diagnose(analyzed.program.program(), &files, e))?;
+    let compiled =
+        backend_igc::compile(&analyzed, &options).map_err(|e| diagnose(&analyzed.program, &files, e))?;
     if args.stats {
         let s = compiled.stats();
         return to_stdout(format_args!(
@@ -53,11 +53,11 @@ pub fn listing(
     files: &Files,
     compiled: &backend_igc::Compiled,
 ) -> pp5sim::command::Script {
-    let p = analyzed.program.program();
+    let p: &tcir::Program = &analyzed.program;
     let lines = inst_lines(p);
     compiled.listing(|v| {
         let text = lines[v].as_str();
-        Some(format!("{text}  ({})", super::ir::origin(p, files, v)))
+        Some(format!("{text}  ({})", origin(p, files, v)))
     })
 }
 

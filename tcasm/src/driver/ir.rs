@@ -1,8 +1,6 @@
 //! `tcasm ir`: a program's IR in its text form, optionally annotated.
 
-use super::{compile_file_with_sources, to_stdout, Result};
-use crate::diag::Files;
-use codespan_reporting::files::Files as _;
+use super::{load, origin, to_stdout, Result};
 use tcir::{Program, Value};
 
 #[derive(clap::Args, Debug)]
@@ -26,7 +24,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let (p, files) = compile_file_with_sources(&args.source.file, &args.source.include)?;
+    let super::Loaded { program: p, files, .. } = load(&args.source.file, &args.source.include)?;
     let p = if args.specialize { tcir::passes::specialize(&p, None) } else { p };
     let p = if args.optimize { tcir::passes::optimize(&p) } else { p };
     let ranges = args.ranges.then(|| tcir::passes::ranges::ranges(&p));
@@ -44,21 +42,6 @@ pub fn run(args: &Args) -> Result<()> {
         notes
     });
     to_stdout(format_args!("{text}"))
-}
-
-/// Where value `v` came from, as `file:line: tcode`, each macro call after it.
-pub fn origin(p: &Program, files: &Files, v: Value) -> String {
-    let Some(o) = p.debug.origin(v) else { return "(no source)".into() };
-    let at = |s: &tcir::debug::SourceSpan| {
-        let name = p.debug.files.get(s.file as usize).map_or("?", String::as_str);
-        let line = files.line_index(s.file as usize, s.start as usize).map_or(0, |l| l + 1);
-        format!("{name}:{line}")
-    };
-    let mut text = format!("{}: {}", at(&o.span), o.tcode);
-    for (name, call) in o.expansion.iter().rev() {
-        text.push_str(&format!(", in `{name}` called at {}", at(call)));
-    }
-    text
 }
 
 /// The program's text with the notes `notes(v)` gives each instruction after it, as a

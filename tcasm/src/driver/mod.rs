@@ -1,7 +1,8 @@
 //! The driver: what the `tcasm` command line does with a compiled program. One module per
-//! subcommand; engines are chosen by name ([`engines`]), so a new backend joins render,
-//! bench and the tests without touching them. The front end above it knows nothing of
-//! any backend.
+//! subcommand, and no subcommand imports another: what two of them share is here (loading
+//! a file, arguments, showing a value's origin), in [`engines`] (engines chosen by name, so
+//! a new backend joins render, bench and the tests without touching them) or in the
+//! library's [`crate::render`]. The front end above it knows nothing of any backend.
 
 pub mod competitors;
 pub mod difftest;
@@ -21,11 +22,15 @@ pub mod asm;
 #[cfg(feature = "native")]
 pub mod bench;
 
+use crate::diag::Files;
 use crate::expand::FsLoader;
+use crate::render::View;
+use codespan_reporting::files::Files as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tcir::types::{parse_decimal, Fixed, Rounding};
-use tcir::Verified;
+use tcir::EntityRef;
+use tcir::{Program, Value, Verified};
 
 /// Why a command failed.
 #[derive(Debug, thiserror::Error)]
@@ -50,6 +55,8 @@ pub enum Error {
     #[error("{0}")]
     Argument(String),
     #[error(transparent)]
+    Image(#[from] crate::render::WriteError),
+    #[error(transparent)]
     Run(#[from] tcir::engine::RunError),
     #[error(transparent)]
     Engine(#[from] engines::EngineError),
@@ -57,19 +64,67 @@ pub enum Error {
 
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Assembles `file`, searching `include` for included files; shows every diagnostic on
-/// standard error.
-pub fn compile_file(file: &Path, include: &[PathBuf]) -> Result<Verified> {
-    let (program, _) = compile_file_with_sources(file, include)?;
-    Ok(program)
+/// A texture file, assembled.
+#[derive(Debug)]
+pub struct Loaded {
+    pub program: Verified,
+    /// Its sources (for showing spans).
+    pub files: Files,
+    /// How it asks to be viewed.
+    pub view: View,
 }
 
-/// [`compile_file`], keeping the sources (for showing spans).
-pub fn compile_file_with_sources(file: &Path, include: &[PathBuf]) -> Result<(Verified, crate::diag::Files)> {
+/// Assembles `file`, searching `include` for included files; shows every diagnostic on
+/// standard error.
+pub fn load(file: &Path, include: &[PathBuf]) -> Result<Loaded> {
     let mut loader = FsLoader { search: include.to_vec() };
     let c = crate::compile(&mut loader, &file.to_string_lossy());
     crate::diag::emit_stderr(&c.files, &c.diagnostics);
-    c.program.map(|p| (p, c.files)).ok_or(Error::Diagnosed)
+    let program = c.program.ok_or(Error::Diagnosed)?;
+    Ok(Loaded { program, files: c.files, view: c.view })
+}
+
+/// [`load`], for the program alone.
+pub fn compile_file(file: &Path, include: &[PathBuf]) -> Result<Verified> {
+    Ok(load(file, include)?.program)
+}
+
+/// Where value `v` came from, as `file:line: tcode`, each macro call after it.
+pub fn origin(p: &Program, files: &Files, v: Value) -> String {
+    let Some(o) = p.debug.origin(v) else { return "(no source)".into() };
+    let at = |s: &tcir::debug::SourceSpan| {
+        let name = p.debug.files.get(s.file as usize).map_or("?", String::as_str);
+        let line = files.line_index(s.file as usize, s.start as usize).map_or(0, |l| l + 1);
+        format!("{name}:{line}")
+    };
+    let mut text = format!("{}: {}", at(&o.span), o.tcode);
+    for (name, call) in o.expansion.iter().rev() {
+        text.push_str(&format!(", in `{name}` called at {}", at(call)));
+    }
+    text
+}
+
+/// An engine's name, as `--backend` and `--engines` take it.
+pub fn parse_engine(s: &str) -> std::result::Result<engines::Kind, String> {
+    engines::Kind::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = engines::Kind::ALL.iter().map(|k| k.name()).collect();
+        format!("no engine `{s}` in this build; choose from {}", names.join(", "))
+    })
+}
+
+/// The parameters' values: the program's own, with `--set NAME=VALUE` applied.
+pub fn params_with(program: &Program, set: &[String]) -> Result<Vec<i64>> {
+    let mut params = program.default_params();
+    for s in set {
+        let (name, value) =
+            s.split_once('=').ok_or_else(|| Error::Argument(format!("--set `{s}`: write NAME=VALUE")))?;
+        let id = program.param_id(name).ok_or_else(|| {
+            let names: Vec<&str> = program.params.values().map(|p| p.name.as_str()).collect();
+            Error::Argument(format!("--set: no parameter `{name}`; this program has: {}", names.join(", ")))
+        })?;
+        params[id.index()] = fixed(&format!("--set {name}"), value)?;
+    }
+    Ok(params)
 }
 
 /// A decimal written by the user (`--time 0.5`) as a raw s15.16 value.

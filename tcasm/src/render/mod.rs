@@ -1,0 +1,169 @@
+//! Rendering: a texture program's pixel inputs for a surface, its runs through any
+//! [`Engine`], and the shaded image its outputs make. What the command line's render,
+//! gallery, bench and diverge share, and what a scene builds on.
+//!
+//! Today's surface is flat and screen-aligned: U and V grow with the pixel position, D is
+//! one pixel's footprint in texture units, and the shading outputs become an RGB (or,
+//! where the program writes opacity, RGBA) image.
+
+mod image;
+mod view;
+
+pub use image::{write_animation, Image, WriteError};
+pub use view::{View, ViewError};
+
+use crate::registers::{self, Default};
+use tcir::engine::{Engine, Interp, RunError};
+use tcir::EntityRef;
+use tcir::{Program, Verified};
+
+const ONE: i64 = 1 << 16;
+
+/// Where a flat surface lies in texture space and when.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Surface {
+    pub width: u32,
+    pub height: u32,
+    /// Texture units across the image's width, raw s15.16. Pixels are square in texture
+    /// space, so the height spans `scale * height / width`.
+    pub scale: i64,
+    /// The time input, raw s15.16.
+    pub time: i64,
+}
+
+impl Surface {
+    /// The surface of frame `k` of an animation at `fps` frames a second: Time advanced by
+    /// `k / fps` seconds, rounded down to the register's 1/65536 s.
+    pub fn frame(&self, k: u32, fps: u16) -> Surface {
+        Surface { time: self.time + (i64::from(k) << 16) / i64::from(fps.max(1)), ..*self }
+    }
+
+    /// Pixels in the frame.
+    pub fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+}
+
+/// How each pixel is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// One sample at the pixel centre, with D the pixel's footprint: the texture's own
+    /// antialiasing.
+    Filtered,
+    /// One sample at the pixel centre with D = 0: plain point sampling.
+    Point,
+    /// n×n point samples per pixel (D = 0), averaged: the reference for measuring
+    /// antialiasing.
+    Super(u32),
+}
+
+impl Sampling {
+    /// Passes over the image a frame takes.
+    pub fn passes(self) -> u32 {
+        match self {
+            Sampling::Super(n) => n.max(1) * n.max(1),
+            Sampling::Filtered | Sampling::Point => 1,
+        }
+    }
+}
+
+/// The input columns for one filtered sample per pixel, in the program's input order.
+pub fn surface_inputs(program: &Program, s: &Surface) -> Vec<Vec<i64>> {
+    inputs(program, s, 1, (0, 0), footprint(s))
+}
+
+/// One pixel's width in texture units, raw: the texture scale factor D of a flat,
+/// screen-aligned surface.
+pub fn footprint(s: &Surface) -> i64 {
+    (s.scale / s.width.max(1) as i64).max(0)
+}
+
+/// The value an input has where the surface does not vary it: full intensity for the
+/// lights and a normal facing the eye, zero for the rest.
+fn flat_input(name: &str) -> i64 {
+    if name.starts_with("I_") || name == "N_Z" {
+        ONE
+    } else {
+        0
+    }
+}
+
+/// The input columns of one sample grid: sample `(i, j)` of an `n`×`n` grid in every
+/// pixel, with texture scale `d` (raw).
+fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) -> Vec<Vec<i64>> {
+    let len = s.pixels();
+    // u = (x + (i + 1/2) / n) * scale / width, rounded down, exactly in integers.
+    let coord = |p: u32, k: u32| -> i64 {
+        let num = (2 * (p as i128 * n as i128 + k as i128) + 1) * s.scale as i128;
+        let den = 2 * n as i128 * s.width as i128;
+        num.div_euclid(den).clamp(i32::MIN as i128, i32::MAX as i128) as i64
+    };
+    program
+        .inputs
+        .values()
+        .map(|input| match input.name.as_str() {
+            "U" => (0..len as u32).map(|p| coord(p % s.width, i)).collect(),
+            "V" => (0..len as u32).map(|p| coord(p / s.width, j)).collect(),
+            "D" => vec![d; len],
+            "Time" => vec![s.time; len],
+            name => vec![flat_input(name); len],
+        })
+        .collect()
+}
+
+/// Runs `program` over the surface with the interpreter and returns the shaded image.
+pub fn shade(program: &Verified, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, RunError> {
+    shade_with_progress(&Interp::new(program), params, s, sampling, &mut |_, _| {})
+}
+
+/// Runs `engine`'s program over the surface, reporting `(samples done, samples in all)`
+/// after each pass over the image.
+pub fn shade_with_progress(
+    engine: &dyn Engine,
+    params: &[i64],
+    s: &Surface,
+    sampling: Sampling,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<Image, RunError> {
+    let program: &Program = engine.program();
+    let len = s.pixels();
+    let (n, d) = match sampling {
+        Sampling::Filtered => (1, footprint(s)),
+        Sampling::Point => (1, 0),
+        Sampling::Super(n) => (n.max(1), 0),
+    };
+    let mut sum = vec![0f64; len * 4];
+    for j in 0..n {
+        for i in 0..n {
+            let cols = inputs(program, s, n, (i, j), d);
+            let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let out = engine.run(params, &refs, len)?;
+            let channel = |name: &str| -> Vec<i64> {
+                if let Some(c) = out.get(name) {
+                    return c.to_vec();
+                }
+                match registers::output(name).map(|o| o.default) {
+                    Some(Default::Input(input)) => match program.input_id(input) {
+                        Some(id) => cols[id.index()].clone(),
+                        None => vec![flat_input(input); len],
+                    },
+                    Some(Default::Raw(raw)) => vec![raw; len],
+                    None => vec![0; len],
+                }
+            };
+            for (c, name) in ["D_Red", "D_Green", "D_Blue", "Opacity"].iter().enumerate() {
+                for (p, raw) in channel(name).into_iter().enumerate() {
+                    sum[p * 4 + c] += raw.clamp(0, ONE) as f64 / ONE as f64;
+                }
+            }
+            progress(j * n + i + 1, n * n);
+        }
+    }
+    let k = (n * n) as f64;
+    Ok(Image {
+        width: s.width,
+        height: s.height,
+        rgba: sum.into_iter().map(|v| v / k).collect(),
+        alpha: program.output("Opacity").is_some(),
+    })
+}
