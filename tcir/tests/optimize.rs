@@ -7,7 +7,7 @@ use tcir::interp;
 use tcir::ir::Output;
 use tcir::passes::{optimize, ranges};
 use tcir::random::{self, Rng, Shape};
-use tcir::{text, verify, Program, Value, Verified};
+use tcir::{verify, Program, Value, Verified};
 
 fn run(p: &Program, params: &[i64], cols: &[Vec<i64>], len: usize) -> interp::Outputs {
     let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
@@ -42,13 +42,6 @@ fn optimized_programs_compute_the_same_bits() {
     // The generator's programs have dead values, repeated operations and constants to
     // fold, so a working optimizer removes a good share of them.
     assert!(removed * 10 > total, "removed only {removed} of {total} instructions");
-}
-
-/// A program given as text, and its optimized form.
-fn parse_and_optimize(source: &str) -> (Program, Program) {
-    let p = Verified::new(text::parse(source).expect("a valid program")).expect("verifies");
-    let o = optimize(&p);
-    (p.into_program(), o.into_program())
 }
 
 /// Every value of `p` made an output, so the interpreter shows all of them.
@@ -93,83 +86,6 @@ fn ranges_and_low_zeros_hold_every_value_the_interpreter_computes() {
             }
         }
     }
-}
-
-#[test]
-fn folding_value_numbering_and_ranges_on_a_small_program() {
-    let (_, o) = parse_and_optimize(
-        "program p
-    input x: s15.16
-    v0: s15.16 = input x
-    v1: s15.16 = const 0.0
-    v2: s15.16 = const 1.0
-    v3: s15.16 = add v0, v1
-    v4: s15.16 = const 0.9999847412109375
-    v5: s15.16 = and v3, v4
-    v6: s15.16 = and v0, v4
-    v7: s15.16 = mul v5, v6
-    v8: s15.16 = add v2, v2
-    v9: s15.16 = min v7, v8
-    v10: s15.16 = add v9, v5
-    v11: bool = cmp.lt v10, v1
-    v12: s15.16 = select v11, v2, v10
-    v13: s15.16 = mul v12, v2
-    output y = v13
-end
-",
-    );
-    // frac(x) twice is one value; its square lies in [0, 1) so the product cannot saturate
-    // and needs no clamp at 2.0; the sum lies in [0, 2) so it cannot saturate or be negative;
-    // `* 1.0` is the value itself.
-    insta::assert_snapshot!(text::print(&o), @"
-    program p
-        input x: s15.16
-        v0: s15.16 = input x
-        v1: s15.16 = const 0.9999847412109375
-        v2: s15.16 = and v0, v1
-        v3: s15.16 = mul.wrap v2, v2
-        v4: s15.16 = add.wrap v2, v3
-        output y = v4
-    end
-    ");
-}
-
-/// A value whose operands' ranges leave it one possible value is that constant, and what
-/// reads it simplifies in turn (a colour table's product by a zero weight, added to a sum).
-#[test]
-fn a_value_pinned_by_its_ranges_is_a_constant() {
-    let (p, o) = parse_and_optimize(
-        "program p
-    input x: s15.16
-    input y: s15.16
-    v0: s15.16 = input x
-    v1: s15.16 = input y
-    v2: s15.16 = const 0.0
-    v3: s15.16 = const 0.0000152587890625
-    v4: s15.16 = and v1, v3
-    v5: s15.16 = shr v4, 1
-    v6: s15.16 = mul v5, v0
-    v7: s15.16 = add v6, v1
-    v8: s15.16 = max v0, v2
-    v9: s15.16 = min v8, v2
-    v10: s15.16 = add v7, v9
-    output y = v10
-end
-",
-    );
-    // (y & 2^-16) >> 1 is always 0, so is the product by it; max(x, 0) then min with 0 is 0.
-    insta::assert_snapshot!(text::print(&o), @"
-    program p
-        input x: s15.16
-        input y: s15.16
-        v0: s15.16 = input y
-        output y = v0
-    end
-    ");
-    let xs: Vec<i64> = vec![-(1 << 31), -1, 0, 1, 65535, 65536, (1 << 31) - 1];
-    let ys: Vec<i64> = xs.iter().rev().copied().collect();
-    let cols = [xs.clone(), ys];
-    assert_eq!(run(&o, &[], &cols, xs.len()), run(&p, &[], &cols, xs.len()));
 }
 
 /// Checks that every value of `p` (inputs `x` and `y` of format `f`) lies in its range,

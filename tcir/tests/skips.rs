@@ -5,10 +5,9 @@
 //! that was not carried is ever read.
 
 use tcir::interp;
-use tcir::ir::Builder;
 use tcir::passes::skips::{self, Analysis, Known};
 use tcir::random::{self, Rng, Shape};
-use tcir::{semantics, BinaryOp, CmpOp, EntityRef, Fixed, Op, Program, Type, Value};
+use tcir::{semantics, EntityRef, Op, Program, Type, Value};
 
 /// One pixel's values, computed instruction by instruction from `from`, reading operands
 /// from `vals` (a `None` operand is a skipped value: reading it is the bug to catch).
@@ -99,53 +98,4 @@ fn every_jump_keeps_the_outputs_of_every_pixel_where_its_condition_holds() {
     // And jumps over select arms that the condition decides against, which carry them as
     // any value.
     assert!(carried_any * 50 > tried, "{carried_any} jumps carry any value, of {tried} tries");
-}
-
-/// A Julia-like loop: an orbit that stops changing once it escapes, and counts its steps.
-fn escaping_loop(iterations: usize) -> Program {
-    let mut b = Builder::new("loop");
-    let x = b.declare_input("x", Type::DEFAULT);
-    let mut z = b.input(x);
-    let one = b.int_const(Fixed::DEFAULT, 1);
-    let four = b.int_const(Fixed::DEFAULT, 4);
-    let zero = b.int_const(Fixed::DEFAULT, 0);
-    let mut alive = b.cmp(CmpOp::Lt, z, four);
-    let mut count = zero;
-    for _ in 0..iterations {
-        let sq = b.binary(BinaryOp::Mul, z, z);
-        let inside = b.cmp(CmpOp::Lt, sq, four);
-        alive = b.binary(BinaryOp::And, alive, inside);
-        z = b.select(alive, sq, z);
-        let step = b.select(alive, one, zero);
-        count = b.binary(BinaryOp::Add, count, step);
-    }
-    let n = b.binary(BinaryOp::Mul, count, count);
-    b.output("n", n);
-    b.finish()
-}
-
-#[test]
-fn an_escaped_orbit_skips_its_remaining_iterations() {
-    let p = escaping_loop(6);
-    // v4 is the first `alive`; each iteration is six instructions, the last of which is its
-    // count (v10, v16, …, v40), and v41 the final product.
-    let (counts, last) = (|i: u32| Value::from_u32(4 + 6 * i), p.insts.len() - 1);
-    let chosen = skips::skips(&p, 4, 1);
-    let conds: Vec<Value> = chosen.iter().map(|s| s.cond).collect();
-    // Each iteration's `alive` but the last, whose jump would pass over only three.
-    assert_eq!(conds, [7, 13, 19, 25, 31].map(Value::from_u32));
-    // Where the first iteration escapes, the count is zero and so is the output: the jump
-    // goes straight to the end and carries the output's constant.
-    assert_eq!(
-        (chosen[0].resume, &chosen[0].carried[..]),
-        (last + 1, &[(Value::from_u32(41), Known::Const(0))][..])
-    );
-    // Later, the count stands at what it was: the jumps land at the final product.
-    for (i, s) in chosen.iter().enumerate().skip(1) {
-        assert!(!s.when);
-        assert_eq!(s.resume, last, "{s:?}");
-        assert_eq!(s.carried, [(counts(6), Known::Value(counts(i as u32)))], "{s:?}");
-    }
-    let end = Analysis::new(&p).skip(Value::from_u32(37), false);
-    assert_eq!((end.resume, end.skipped), (last, 3), "{end:?}");
 }

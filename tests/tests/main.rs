@@ -7,6 +7,7 @@ mod competitors;
 mod corpus;
 mod diagnostics;
 mod engines;
+mod filetests;
 mod native;
 mod pp5;
 mod robustness;

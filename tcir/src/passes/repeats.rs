@@ -141,41 +141,6 @@ impl Arranged {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{BinaryOp, Builder, Fixed, Type};
-
-    #[test]
-    fn values_of_fewer_inputs_come_first_in_stretches() {
-        let t = Type::Fixed(Fixed::DEFAULT);
-        let mut b = Builder::new("p");
-        let (iu, iv, id) = (b.declare_input("U", t), b.declare_input("V", t), b.declare_input("D", t));
-        let (u, v, d) = (b.input(iu), b.input(iv), b.input(id));
-        let uv = b.binary(BinaryOp::Add, u, v);
-        let dd = b.binary(BinaryOp::Mul, d, d);
-        let vd = b.binary(BinaryOp::Add, v, dd);
-        let vd2 = b.binary(BinaryOp::Mul, vd, vd);
-        let r = b.binary(BinaryOp::Add, uv, vd2);
-        b.output("r", r);
-        b.output("vd", vd);
-        let p = Verified::new(b.finish()).expect("valid");
-        let a = arrange(&p);
-        crate::verify::verify(&a.program).expect("the arranged program is valid");
-        assert_eq!(a.program.insts.len(), p.insts.len());
-        // The inputs, then {D}: d·d, then {U, V}: u + v, then {V, D}: v + d·d and its square,
-        // then {U, V, D}.
-        let want = [
-            (vec![id], 3, 4, vec![Value::from_u32(3)]),
-            (vec![iu, iv], 4, 5, vec![Value::from_u32(4)]),
-            (vec![iv, id], 5, 7, vec![Value::from_u32(5), Value::from_u32(6)]),
-        ];
-        let got: Vec<_> =
-            a.stretches.iter().map(|s| (s.inputs.clone(), s.start, s.end, s.carried.clone())).collect();
-        assert_eq!(got, want);
-        assert_eq!(
-            a.program.insts[Value::from_u32(7)].op,
-            Op::Binary(BinaryOp::Add, Value::from_u32(4), Value::from_u32(6))
-        );
-        assert_eq!(a.program.outputs[1].value, Value::from_u32(5));
-    }
 
     #[test]
     fn arranged_random_programs_compute_the_same_outputs() {

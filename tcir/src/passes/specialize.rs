@@ -79,7 +79,7 @@ pub fn bound_params(program: &Verified, bounds: &[(i64, i64)]) -> Verified {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{interp, text, verify};
+    use crate::{interp, verify};
 
     #[test]
     fn bounded_parameters_compute_the_same_within_their_bounds() {
@@ -107,22 +107,5 @@ mod tests {
                 assert_eq!(interp::run(&b, params, &refs, len).unwrap(), want, "seed {seed}");
             }
         }
-    }
-
-    #[test]
-    fn specialized_program_computes_the_same() {
-        let p = text::parse(
-            "program p\n    input x: s15.16\n    param k: s15.16 = 2.5\n    v0: s15.16 = input x\n    \
-             v1: s15.16 = param k\n    v2: s15.16 = mul v0, v1\n    output y = v2\nend\n",
-        )
-        .unwrap();
-        let p = Verified::new(p).unwrap();
-        let s = specialize(&p, Some(&[3 << 16]));
-        verify::verify(&s).unwrap();
-        assert!(s.params.is_empty());
-        let xs: Vec<i64> = (-5..5).map(|i| i << 15).collect();
-        let a = interp::run(&p, &[3 << 16], &[&xs], xs.len()).unwrap();
-        let b = interp::run(&s, &[], &[&xs], xs.len()).unwrap();
-        assert_eq!(a, b);
     }
 }
