@@ -732,36 +732,53 @@ mod tests {
         Analysis::new(&mut loader, "t.tc")
     }
 
-    /// Each kind of misspelt name gets its fix: a T-code, a parameter, a register read
-    /// before any write, an output register in the wrong case.
-    #[test]
-    fn misspelt_names_are_fixed() {
-        let text = "param courses = 4\nmull A, U; coarses\nmul B, U; coarses\ncopy D_green, B\ncopy D_Red, d_blue\ncopy D_Blue, B\n";
-        let a = analyse(text);
-        let fix = |word: &str| -> Vec<String> {
-            let at = text.find(word).unwrap();
-            a.fixes(ROOT, at..at + word.len()).into_iter().map(|f| f.replacement).collect()
-        };
-        assert_eq!(fix("mull"), ["mul"]);
-        assert_eq!(fix("coarses"), ["courses"]);
-        assert_eq!(fix("D_green"), ["D_Green"]);
-        assert_eq!(fix("d_blue"), ["D_Blue"]);
-        // A name that is right has none.
-        assert_eq!(fix("D_Blue, B"), Vec::<String>::new());
+    /// `text` without its `$0` marks, and where each mark was in that text, in order: one
+    /// mark is a cursor, a pair a range.
+    fn marked(text: &str) -> (String, Vec<usize>) {
+        let pieces: Vec<&str> = text.split("$0").collect();
+        let mut clean = String::new();
+        let mut marks = Vec::new();
+        for (k, piece) in pieces.iter().enumerate() {
+            if k > 0 {
+                marks.push(clean.len());
+            }
+            clean.push_str(piece);
+        }
+        (clean, marks)
     }
 
-    /// Definitions, references and hovers answer in a file with errors too.
+    /// Each kind of misspelt name gets its fix: a T-code, a parameter, a register read
+    /// before any write, an output register in the wrong case; a name that is right has
+    /// none.
+    #[test]
+    fn misspelt_names_are_fixed() {
+        let (text, marks) = marked(
+            "param courses = 4\n$0mull$0 A, U; $0coarses$0\nmul B, U; coarses\ncopy $0D_green$0, B\n\
+             copy D_Red, $0d_blue$0\ncopy $0D_Blue$0, B\n",
+        );
+        let a = analyse(&text);
+        let fixes: Vec<Vec<String>> = marks
+            .chunks(2)
+            .map(|r| a.fixes(ROOT, r[0]..r[1]).into_iter().map(|f| f.replacement).collect())
+            .collect();
+        assert_eq!(fixes, [vec!["mul"], vec!["courses"], vec!["D_Green"], vec!["D_Blue"], vec![]]);
+    }
+
+    /// Definitions, references and hovers answer in a file with errors too: from the use of
+    /// a register (the first mark) to its definition through a macro call (the second), and
+    /// from the call to the macro's name.
     #[test]
     fn a_file_with_errors_is_still_indexed() {
-        let text = "macro twice d, s\n    add d, s, s\nendmacro\ntwice X, U\nfrob Y\ncopy D_Red, X\n";
-        let a = analyse(text);
+        let (text, marks) = marked(
+            "macro $0twice d, s\n    add d, s, s\nendmacro\n$0twice $0X, U\nfrob Y\ncopy D_Red, $0X\n",
+        );
+        let [name, call, def, use_at] = marks[..] else { panic!("four marks") };
+        let a = analyse(&text);
         assert!(a.compilation.has_errors());
-        let use_at = text.rfind("X").unwrap();
-        let def = a.definition(ROOT, use_at).expect("X has a definition");
-        assert_eq!(def.span.start, text.find("X").unwrap());
+        let found = a.definition(ROOT, use_at).expect("X has a definition");
+        assert_eq!(found.span.start, def);
         assert_eq!(a.references(ROOT, use_at, true).len(), 2);
-        let call = text.find("twice X").unwrap();
-        assert_eq!(a.definition(ROOT, call).map(|l| l.span.start), Some(6));
+        assert_eq!(a.definition(ROOT, call).map(|l| l.span.start), Some(name));
         let (_, hover) = a.hover(ROOT, call).expect("a hover on the call");
         assert!(hover.contains("macro twice d, s"), "{hover}");
     }
