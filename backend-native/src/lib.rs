@@ -77,6 +77,11 @@ pub struct Kernel {
 /// padded tail.
 const TILE: usize = 2048;
 
+/// How long the rest of a frame must take, judged by its first tile, for
+/// [`Kernel::run_parallel`] to wake other cores to share it: a wake costs tens of
+/// microseconds, so a frame shorter than this is quicker on the calling thread alone.
+const SHARE_ABOVE: Duration = Duration::from_micros(150);
+
 /// How a program is compiled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Options {
@@ -318,16 +323,32 @@ impl Kernel {
                 tiles[t].push(chunk);
             }
         }
-        let helpers = rayon::current_num_threads().min(tiles.len()).saturating_sub(1);
         let tiles: Vec<Mutex<Vec<&mut [i32]>>> = tiles.into_iter().map(Mutex::new).collect();
-        let next = AtomicUsize::new(0);
-        let work = || loop {
-            let t = next.fetch_add(1, Ordering::Relaxed);
-            let Some(tile) = tiles.get(t) else { break };
-            let mut outputs = tile.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let run_tile = |t: usize| {
+            let mut outputs = tiles[t].lock().unwrap_or_else(|poisoned| poisoned.into_inner());
             let (start, end) = (t * TILE, ((t + 1) * TILE).min(len));
             let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
             run_span(entry, &ins, &mut outputs, &params, end - start);
+        };
+        // The calling thread runs the first tile and times it: where the rest would take
+        // less than a few wakes, it runs the rest too.
+        let started = Instant::now();
+        if !tiles.is_empty() {
+            run_tile(0);
+        }
+        let rest = tiles.len().saturating_sub(1);
+        let helpers = rayon::current_num_threads().min(rest);
+        if helpers == 0 || started.elapsed().saturating_mul(rest as u32) < SHARE_ABOVE {
+            (1..tiles.len()).for_each(run_tile);
+            return Ok(());
+        }
+        let next = AtomicUsize::new(1);
+        let work = || loop {
+            let t = next.fetch_add(1, Ordering::Relaxed);
+            if t >= tiles.len() {
+                break;
+            }
+            run_tile(t);
         };
         rayon::in_place_scope(|scope| {
             for _ in 0..helpers {

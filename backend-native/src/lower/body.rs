@@ -95,6 +95,61 @@ struct Loop<'a, 'b> {
     before_stretch: Vec<Vals>,
 }
 
+/// The lowering of `shaped`'s instructions into `b`. The jumps pass over the parts of the
+/// program that a condition, where it holds alike on every pixel of the iteration, makes
+/// compute nothing new (an escaped Julia orbit's remaining iterations): after the
+/// condition, a test of all lanes of all groups and a branch to the jump's landing block,
+/// whose parameters receive the values still read there: the ones the jump passes over as
+/// the analysis found them (an earlier value, a constant), the others as computed before
+/// the condition. Which divisions fold their clamp in ([`clamped_divisions`]) depends on
+/// where jumps land and stretches begin and end.
+fn lowering<'a, 'b>(b: FunctionBuilder<'b>, shaped: &'a Shaped, helpers: Helpers) -> Lowering<'a, 'b> {
+    let (program, facts): (&'a Program, _) = (&shaped.program, &shaped.facts);
+    let resumes: Vec<usize> = shaped
+        .jumps
+        .iter()
+        .map(|j| j.resume)
+        .chain(shaped.reused.iter().flat_map(|s| [s.start, s.end]))
+        .collect();
+    let (clamped_divs, clamps_done) = clamped_divisions(program, &facts.ranges, &resumes);
+    Lowering {
+        b,
+        program,
+        facts,
+        helpers,
+        splats: HashMap::new(),
+        splats64: HashMap::new(),
+        splats_f64: HashMap::new(),
+        raised: HashMap::new(),
+        bounds: HashMap::new(),
+        clamped_divs,
+        clamps_done,
+        entry_jump: None,
+        thresholds: HashMap::new(),
+        prepared_divisor: None,
+    }
+}
+
+/// Where each input a reused stretch depends on held the last iteration's pixels: `groups`
+/// groups of four back, or, in the first iteration (`later` false), this one's own.
+fn last_input_addrs(
+    l: &mut Lowering<'_, '_>,
+    reused: &[Stretch],
+    input_addrs: &PrimaryMap<InputId, ClValue>,
+    later: ClValue,
+    groups: usize,
+) -> HashMap<InputId, ClValue> {
+    let mut last_addrs = HashMap::new();
+    for x in reused.iter().flat_map(|s| s.inputs.iter().copied()) {
+        if let std::collections::hash_map::Entry::Vacant(e) = last_addrs.entry(x) {
+            let addr = input_addrs[x];
+            let back = l.b.ins().iadd_imm_s(addr, -16 * groups as i64);
+            e.insert(l.b.ins().select(later, back, addr));
+        }
+    }
+    last_addrs
+}
+
 impl<'a, 'b> Loop<'a, 'b> {
     /// The entry block (parameters loaded, uniform values computed) and the loop's frame;
     /// returns the entry block too.
@@ -126,10 +181,11 @@ impl<'a, 'b> Loop<'a, 'b> {
             unreachable!("the signature has four parameters")
         };
         let flags = MemFlagsData::new();
-        let input_bases: Vec<ClValue> =
-            (0..program.inputs.len()).map(|i| b.ins().load(ptr, flags, ins_ptr, (i * 8) as i32)).collect();
-        let output_bases: Vec<ClValue> =
-            (0..program.outputs.len()).map(|i| b.ins().load(ptr, flags, outs_ptr, (i * 8) as i32)).collect();
+        let bases = |b: &mut FunctionBuilder<'b>, base: ClValue, n: usize| -> Vec<ClValue> {
+            (0..n).map(|i| b.ins().load(ptr, flags, base, (i * 8) as i32)).collect()
+        };
+        let input_bases = bases(&mut b, ins_ptr, program.inputs.len());
+        let output_bases = bases(&mut b, outs_ptr, program.outputs.len());
         let params: Vec<ClValue> = (0..program.params.len())
             .map(|i| {
                 let raw = b.ins().load(types::I32, flags, params_ptr, (i * 4) as i32);
@@ -137,31 +193,7 @@ impl<'a, 'b> Loop<'a, 'b> {
             })
             .collect();
         let facts = &shaped.facts;
-        // The jumps (chosen above) pass over the parts of the program that a condition, where
-        // it holds alike on every pixel of the iteration, makes compute nothing new (an escaped
-        // Julia orbit's remaining iterations): after the condition, a test of all lanes of all
-        // groups and a branch to the jump's landing block, whose parameters receive the values
-        // still read there: the ones the jump passes over as the analysis found them (an
-        // earlier value, a constant), the others as computed before the condition.
-        let resumes: Vec<usize> =
-            all_jumps.iter().map(|j| j.resume).chain(reused.iter().flat_map(|s| [s.start, s.end])).collect();
-        let (clamped_divs, clamps_done) = clamped_divisions(program, &facts.ranges, &resumes);
-        let mut l = Lowering {
-            b,
-            program,
-            facts,
-            helpers,
-            splats: HashMap::new(),
-            splats64: HashMap::new(),
-            splats_f64: HashMap::new(),
-            raised: HashMap::new(),
-            bounds: HashMap::new(),
-            clamped_divs,
-            clamps_done,
-            entry_jump: None,
-            thresholds: HashMap::new(),
-            prepared_divisor: None,
-        };
+        let mut l = lowering(b, shaped, helpers);
         // Values that depend on no input are the same for every pixel: computed once per call,
         // before the loop (a fractal noise's octave frequencies and gains, a clamped duty cycle).
         let mut vals = Vals::with_default(None);
@@ -195,16 +227,7 @@ impl<'a, 'b> Loop<'a, 'b> {
         // Where each input a reused stretch depends on held the last iteration's pixels (in the
         // first iteration, this one's own: there the stretch is computed whatever they hold).
         let later = l.b.ins().icmp_imm_s(IntCC::NotEqual, i, 0);
-        let mut last_addrs: HashMap<InputId, ClValue> = HashMap::new();
-        for s in reused {
-            for &x in &s.inputs {
-                if let std::collections::hash_map::Entry::Vacant(e) = last_addrs.entry(x) {
-                    let addr = input_addrs[x];
-                    let back = l.b.ins().iadd_imm_s(addr, -16 * groups as i64);
-                    e.insert(l.b.ins().select(later, back, addr));
-                }
-            }
-        }
+        let last_addrs = last_input_addrs(&mut l, reused, &input_addrs, later, groups);
         let (divisors, reused_at, reuse_ends) = stretch_slots(&mut l, reused, groups);
         let landings = landings(&mut l, reused, all_jumps, groups);
         let lp = Loop {
