@@ -84,9 +84,9 @@ pub fn read_all(
                     return Ok(());
                 }
             }
-            Err((reply, reason)) => {
+            Err(Refused { answer, reason }) => {
                 let _ = writeln!(log, "tcasm lsp: {reason}");
-                if replies.send(reply).is_err() {
+                if replies.send(*answer).is_err() {
                     return Ok(());
                 }
             }
@@ -94,10 +94,16 @@ pub fn read_all(
     }
 }
 
+/// A message that could not be read: what to send back (an error response where there is
+/// an id to answer, else a log message), and why.
+struct Refused {
+    answer: Box<Message>,
+    reason: String,
+}
+
 /// The message a body holds: a request (a method and an id), a notification (a method
-/// alone) or a response (a result or an error). Otherwise the answer to send back (an
-/// error response where there is an id to answer, else a log message) and the reason.
-fn parse(body: &[u8]) -> Result<Message, (Message, String)> {
+/// alone) or a response (a result or an error); otherwise what to answer.
+fn parse(body: &[u8]) -> Result<Message, Refused> {
     let value: serde_json::Value = serde_json::from_slice(body)
         .map_err(|e| log_message(format!("dropped a message that is not JSON: {e}")))?;
     let id = value.get("id").and_then(|id| serde_json::from_value::<RequestId>(id.clone()).ok());
@@ -115,22 +121,20 @@ fn parse(body: &[u8]) -> Result<Message, (Message, String)> {
     parsed.map_err(|what| match id {
         Some(id) => {
             let reason = format!("refused a malformed request: {what}");
-            (
-                Message::Response(Response::new_err(id, ErrorCode::InvalidRequest as i32, reason.clone())),
-                reason,
-            )
+            let answer = Response::new_err(id, ErrorCode::InvalidRequest as i32, reason.clone());
+            Refused { answer: Box::new(Message::Response(answer)), reason }
         }
         None => log_message(format!("dropped a malformed message: {what}")),
     })
 }
 
 /// A `window/logMessage` error telling the client `reason`, and the reason.
-fn log_message(reason: String) -> (Message, String) {
+fn log_message(reason: String) -> Refused {
     let log = Notification::new(
         "window/logMessage".into(),
         serde_json::json!({ "type": 1, "message": format!("tcasm: {reason}") }),
     );
-    (Message::Notification(log), reason)
+    Refused { answer: Box::new(Message::Notification(log)), reason }
 }
 
 /// The body of the next framed message, or `None` at the end of the input.
