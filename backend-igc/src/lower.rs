@@ -551,6 +551,11 @@ impl Lower<'_> {
     /// `floor(sqrt(a · 2^(2 Fr − Fa)))`, zero for `a <= 0`, saturated.
     fn sqrt(&mut self, x: Val, ra: Range, ta: Type, tr: Type) -> Val {
         let r = fixed(tr);
+        // A type with no positive value (a signed one of one bit): every root saturates to
+        // 0, which no field of the root's (at least one bit, saturating to all ones) holds.
+        if r.max_raw() == 0 {
+            return Val::Lit(0, None);
+        }
         let pos = if ra.lo < 0 {
             let d = self.fresh(Range::new(0, ra.hi.max(0)));
             self.bin(BinOp::Max, d, x, Val::Lit(0, None));

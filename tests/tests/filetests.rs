@@ -60,7 +60,8 @@ fn run_file(path: &Path, source: &str) -> String {
     let program = text::parse(source).unwrap_or_else(|e| panic!("{name}: {e}"));
     let mut out = String::new();
     for test in header(source) {
-        let _ = writeln!(out, "; {}", test.kind);
+        let options: Vec<String> = test.options.iter().map(|(k, v)| format!(" {k}={v}")).collect();
+        let _ = writeln!(out, "; {}{}", test.kind, options.concat());
         let verified = || Verified::new(program.clone()).unwrap_or_else(|e| panic!("{name}: {e:?}"));
         let section = match test.kind {
             "verify" => match verify::verify(&program) {
