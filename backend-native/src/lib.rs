@@ -78,9 +78,11 @@ pub struct Kernel {
 const TILE: usize = 2048;
 
 /// How long the rest of a frame must take, judged by its first tile, for
-/// [`Kernel::run_parallel`] to wake other cores to share it: a wake costs tens of
-/// microseconds, so a frame shorter than this is quicker on the calling thread alone.
-const SHARE_ABOVE: Duration = Duration::from_micros(150);
+/// [`Kernel::run_parallel`] to wake other cores to share it. A wake costs tens of
+/// microseconds on a quiet machine and far more on a virtual one whose other core is
+/// descheduled (two cores ran a 0.23 ms frame in 0.32 ms there), so a frame shorter than
+/// this runs on the calling thread alone: at most this much is lost where waking is cheap.
+const SHARE_ABOVE: Duration = Duration::from_micros(500);
 
 /// How a program is compiled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -313,42 +315,57 @@ impl Kernel {
         inputs: &[&[i32]],
         outputs: &mut [&mut [i32]],
     ) -> Result<(), RunError> {
+        self.run_tiles(params, inputs, outputs, SHARE_ABOVE)
+    }
+
+    /// The first tile on the calling thread, timed; then the rest: on the calling thread
+    /// too, in one span, where it would take less than `share_above` at that rate, else in
+    /// tiles that the calling thread and the pool's threads each take in turn.
+    fn run_tiles(
+        &self,
+        params: &[i64],
+        inputs: &[&[i32]],
+        outputs: &mut [&mut [i32]],
+        share_above: Duration,
+    ) -> Result<(), RunError> {
         let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
-        // Split every output column into tiles; tile t of all columns runs together. The
-        // calling thread and the pool's threads each take the next tile not yet taken.
-        let mut tiles: Vec<Vec<&mut [i32]>> = (0..len.div_ceil(TILE)).map(|_| Vec::new()).collect();
+        let span = |outputs: &mut [&mut [i32]], start: usize, end: usize| {
+            if start == end {
+                return;
+            }
+            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
+            let mut outs: Vec<&mut [i32]> = outputs.iter_mut().map(|c| &mut c[start..end]).collect();
+            run_span(entry, &ins, &mut outs, &params, end - start);
+        };
+        let first = TILE.min(len);
+        let started = Instant::now();
+        span(outputs, 0, first);
+        let rest = len - first;
+        let tiles_left = rest.div_ceil(TILE);
+        let helpers = rayon::current_num_threads().min(tiles_left + 1).saturating_sub(1);
+        let estimate = started.elapsed().as_secs_f64() * rest as f64 / first.max(1) as f64;
+        if helpers == 0 || estimate < share_above.as_secs_f64() {
+            span(outputs, first, len);
+            return Ok(());
+        }
+        // Split the rest of every output column into tiles; tile t of all columns runs
+        // together, taken from an atomic counter.
+        let mut tiles: Vec<Vec<&mut [i32]>> = (0..tiles_left).map(|_| Vec::new()).collect();
         for column in outputs.iter_mut() {
-            for (t, chunk) in column.chunks_mut(TILE).enumerate() {
+            for (t, chunk) in column[first..].chunks_mut(TILE).enumerate() {
                 tiles[t].push(chunk);
             }
         }
         let tiles: Vec<Mutex<Vec<&mut [i32]>>> = tiles.into_iter().map(Mutex::new).collect();
-        let run_tile = |t: usize| {
-            let mut outputs = tiles[t].lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-            let (start, end) = (t * TILE, ((t + 1) * TILE).min(len));
-            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
-            run_span(entry, &ins, &mut outputs, &params, end - start);
-        };
-        // The calling thread runs the first tile and times it: where the rest would take
-        // less than a few wakes, it runs the rest too.
-        let started = Instant::now();
-        if !tiles.is_empty() {
-            run_tile(0);
-        }
-        let rest = tiles.len().saturating_sub(1);
-        let helpers = rayon::current_num_threads().min(rest);
-        if helpers == 0 || started.elapsed().saturating_mul(rest as u32) < SHARE_ABOVE {
-            (1..tiles.len()).for_each(run_tile);
-            return Ok(());
-        }
-        let next = AtomicUsize::new(1);
+        let next = AtomicUsize::new(0);
         let work = || loop {
             let t = next.fetch_add(1, Ordering::Relaxed);
-            if t >= tiles.len() {
-                break;
-            }
-            run_tile(t);
+            let Some(tile) = tiles.get(t) else { break };
+            let mut outs = tile.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            let (start, end) = (first + t * TILE, (first + (t + 1) * TILE).min(len));
+            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
+            run_span(entry, &ins, &mut outs, &params, end - start);
         };
         rayon::in_place_scope(|scope| {
             for _ in 0..helpers {
@@ -453,8 +470,11 @@ impl tcir::engine::Engine for Kernel {
 pub enum Cores {
     /// The calling thread alone ([`Kernel::run_canonical`]).
     One,
-    /// Tiles over all cores ([`Kernel::run_canonical_parallel`]).
+    /// Tiles over all cores ([`Kernel::run_canonical_parallel`]), where the frame is large
+    /// enough to share.
     All,
+    /// Tiles over all cores however small the frame: for testing the sharing itself.
+    Shared,
 }
 
 /// A kernel as an engine on a chosen number of cores (see [`Kernel::on`]).
@@ -476,6 +496,7 @@ impl tcir::engine::Engine for OnCores<'_> {
         match self.cores {
             Cores::One => "native on one core",
             Cores::All => "native on all cores",
+            Cores::Shared => "native shared over all cores",
         }
     }
 
@@ -488,6 +509,11 @@ impl tcir::engine::Engine for OnCores<'_> {
         Ok(match self.cores {
             Cores::One => self.kernel.run_canonical(params, inputs, len)?,
             Cores::All => self.kernel.run_canonical_parallel(params, inputs, len)?,
+            Cores::Shared => self.kernel.canonical(inputs, |cols| {
+                self.kernel.with_new_columns(len, |outputs| {
+                    self.kernel.run_tiles(params, cols, outputs, Duration::ZERO)
+                })
+            })?,
         })
     }
 }

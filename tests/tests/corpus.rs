@@ -60,7 +60,7 @@ fn the_hostile_corpus_agrees_on_every_engine() {
             .collect();
         let mut engines: Vec<&dyn Engine> = by_name.iter().map(|e| e.as_ref()).collect();
         let (k1, kn, q1, p1) =
-            (kernel.on(Cores::One), kernel.on(Cores::All), quick.on(Cores::One), plain.on(Cores::One));
+            (kernel.on(Cores::One), kernel.on(Cores::Shared), quick.on(Cores::One), plain.on(Cores::One));
         engines.extend([&k1 as &dyn Engine, &kn, &q1, &p1]);
         if let Some(case) = &own {
             tcasm_tests::agree_with_interp(&name, &p, &engines, &case.params, &case.inputs);

@@ -23,10 +23,12 @@ fn stdlib_textures_are_bit_exact_on_random_inputs() {
             let cols = tcasm_tests::texture_inputs(&mut rng, &p, len);
             // The last seed sets every parameter at random: kernels assume nothing of them.
             let params = if seed == 5 { tcir::random::params(&mut rng, &p) } else { p.default_params() };
-            // Optimized on one core and on all, the quick tier, and the program as written.
-            let engines: [&dyn Engine; 4] = [
+            // Optimized on one core and on all (shared however small the frame, and where
+            // large enough), the quick tier, and the program as written.
+            let engines: [&dyn Engine; 5] = [
                 &kernel.on(Cores::One),
                 &kernel.on(Cores::All),
+                &kernel.on(Cores::Shared),
                 &quick.on(Cores::One),
                 &plain.on(Cores::One),
             ];
@@ -58,7 +60,7 @@ fn stdlib_textures_reusing_values_along_rows_are_bit_exact() {
                 &kernel.on(Cores::One),
                 &kernel.on(Cores::All),
                 &quick.on(Cores::One),
-                &quick.on(Cores::All),
+                &quick.on(Cores::Shared),
             ];
             tcasm_tests::agree_with_interp(
                 &format!("{name}, {width}×{height}"),

@@ -32,7 +32,7 @@ fuzz_target!(|data: &[u8]| {
     let reference = Interp::new(&program);
     let analyzed = if seed >> 32 & 1 == 0 { Analyzed::optimized(&program) } else { Analyzed::new(program.clone()) };
     let tier = if seed >> 33 & 1 == 0 { Tier::Quick } else { Tier::Optimized };
-    let cores = if seed >> 34 & 1 == 0 { Cores::One } else { Cores::All };
+    let cores = if seed >> 34 & 1 == 0 { Cores::One } else { Cores::Shared };
     let kernel = backend_native::compile_with(&analyzed, Options { tier, ..Default::default() })
         .expect("every verified program compiles");
     if let Err(e) = tcir::harness::agree(&reference, &kernel.on(cores), &params, &cols, len) {
