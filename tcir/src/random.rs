@@ -222,7 +222,7 @@ impl Gen<'_> {
                 self.b.constant(ty, r);
             }
             1 => {
-                let op = UnaryOp::ALL[self.rng.below(4) as usize];
+                let op = UnaryOp::ALL[self.rng.below(UnaryOp::ALL.len() as u64) as usize];
                 match op {
                     UnaryOp::Sqrt => {
                         let a = self.fixed_value();
@@ -240,7 +240,7 @@ impl Gen<'_> {
                 }
             }
             2..=5 => {
-                let op = BinaryOp::ALL[self.rng.below(12) as usize];
+                let op = BinaryOp::ALL[self.rng.below(BinaryOp::ALL.len() as u64) as usize];
                 match op {
                     BinaryOp::Mul | BinaryOp::MulWrap | BinaryOp::Div => {
                         let a = self.fixed_value();
@@ -267,7 +267,7 @@ impl Gen<'_> {
                 self.b.shift(op, a, n);
             }
             7 | 8 => {
-                let op = CmpOp::ALL[self.rng.below(6) as usize];
+                let op = CmpOp::ALL[self.rng.below(CmpOp::ALL.len() as u64) as usize];
                 let a = self.fixed_value();
                 let b = self.of_type(self.b.ty(a));
                 self.b.cmp(op, a, b);
