@@ -230,9 +230,10 @@ fn the_checker_catches_a_broken_allocation() {
             Mutation::DroppedLoad => {
                 matches!(error, CheckError::WrongField { .. } | CheckError::LostBit { .. })
             }
-            // The command reads a field one bit off its operand's (or past the memory).
+            // The command reads a field one bit off its operand's (or past the memory); a
+            // copy carries the wrong bits on, and the command that reads them is named.
             Mutation::ShiftedRead => {
-                matches!(error, CheckError::WrongField { at, .. } | CheckError::OutOfBounds { at, .. } if at == k)
+                matches!(error, CheckError::WrongField { at, .. } | CheckError::OutOfBounds { at, .. } if at >= k)
             }
         };
         assert!(expected, "{mutation:?} of command {k} `{}` raised {error:?}", good.cmds[k]);

@@ -68,7 +68,20 @@ struct Optimizer {
 }
 
 fn commutative(op: BinaryOp) -> bool {
-    !matches!(op, BinaryOp::Sub | BinaryOp::SubWrap | BinaryOp::Div)
+    // Every operation named, so that a new one is a compile error here, not a silent
+    // swap of its operands.
+    match op {
+        BinaryOp::Add
+        | BinaryOp::AddWrap
+        | BinaryOp::Mul
+        | BinaryOp::MulWrap
+        | BinaryOp::Min
+        | BinaryOp::Max
+        | BinaryOp::And
+        | BinaryOp::Or
+        | BinaryOp::Xor => true,
+        BinaryOp::Sub | BinaryOp::SubWrap | BinaryOp::Div => false,
+    }
 }
 
 impl Optimizer {
