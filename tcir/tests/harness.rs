@@ -32,8 +32,13 @@ fn a_wrong_engine_is_found_shrunk_and_its_instruction_named() {
         let small = harness::shrink(case.clone(), &fails);
         assert!(fails(&small), "seed {seed}: the shrunk case still fails");
         assert_eq!(small.len(), 1, "seed {seed}: one pixel");
-        let computed =
-            small.program.insts.values().filter(|i| !matches!(i.op, Op::Input(_) | Op::Param(_))).count();
+        // What is left computes: the constants a chain of operations needs do not count.
+        let computed = small
+            .program
+            .insts
+            .values()
+            .filter(|i| !matches!(i.op, Op::Input(_) | Op::Param(_) | Op::Const(_)))
+            .count();
         assert!(computed <= 6, "seed {seed}: {computed} instructions left\n{}", small.program);
         assert!(
             small.program.insts.values().any(|i| matches!(i.op, Op::Binary(BinaryOp::Min, ..))),
