@@ -8,30 +8,16 @@
 
 use backend_igc::{CompileError, Level, Options, Pp5};
 use libfuzzer_sys::fuzz_target;
+use tcasm_fuzz::Case;
 use tcir::engine::Interp;
-use tcir::random::{self, Rng, Shape};
 use tcir::Analyzed;
 
 fuzz_target!(|data: &[u8]| {
-    let mut seed = [0u8; 8];
-    for (i, b) in data.iter().enumerate() {
-        seed[i % 8] ^= b.rotate_left(i as u32 / 8);
-    }
-    let seed = u64::from_le_bytes(seed);
-    let mut rng = Rng::new(seed);
-    let shape = Shape {
-        inputs: 1 + (seed as usize % 4),
-        params: (seed >> 8) as usize % 3,
-        insts: 1 + data.len() % 60,
-        outputs: 1 + (seed >> 16) as usize % 3,
-    };
-    let program =
-        if seed >> 20 & 1 == 0 { random::program(&mut rng, shape) } else { random::texture_program(&mut rng, shape) };
-    let len = 1 + (seed >> 24) as usize % 40;
-    let inputs = random::inputs(&mut rng, &program, len);
-    let params = random::params(&mut rng, &program);
-    let cols: Vec<&[i64]> = inputs.iter().map(|c| c.as_slice()).collect();
-    let analyzed = if seed >> 32 & 1 == 0 { Analyzed::optimized(&program) } else { Analyzed::new(program.clone()) };
+    let case = Case::new(data, 60, 40);
+    let (seed, program, params, len) = (case.seed, &case.program, &case.params, case.len);
+    let cols = case.columns();
+    let analyzed =
+        if seed >> 32 & 1 == 0 { Analyzed::optimized(program) } else { Analyzed::new(program.clone()) };
     let level = if seed >> 33 & 3 == 0 { Level::O0 } else { Level::O2 };
     let memory_bits = 16 + (seed >> 40) as usize % 193;
     let options = Options { memory_bits, level, check: true };
@@ -46,11 +32,15 @@ fuzz_target!(|data: &[u8]| {
         }
         // Beyond the machine (208 bits, 4096 of backing store, its columns): not the
         // allocator's to fix.
-        Err(CompileError::TooBig { fits: None, .. } | CompileError::BackingFull { .. } | CompileError::TooManyColumns { .. }) => return,
+        Err(
+            CompileError::TooBig { fits: None, .. }
+            | CompileError::BackingFull { .. }
+            | CompileError::TooManyColumns { .. },
+        ) => return,
         // The checker found the allocation wrong.
         Err(e @ CompileError::Check(_)) => panic!("seed {seed}, {memory_bits} bits, {level:?}: {e}"),
     };
-    if let Err(e) = tcir::harness::agree(&Interp::new(&program), &engine, &params, &cols, len) {
+    if let Err(e) = tcir::harness::agree(&Interp::new(program), &engine, params, &cols, len) {
         panic!("seed {seed}, {} bits, {level:?}: {e}", engine.compiled().stats().pixel_bits);
     }
 });
