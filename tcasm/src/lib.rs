@@ -18,6 +18,7 @@ pub mod lexer;
 pub mod lower;
 pub mod registers;
 pub mod render;
+pub mod scene;
 pub mod tcodes;
 
 #[allow(clippy::all, unused_parens, missing_debug_implementations)]
@@ -45,6 +46,9 @@ pub struct Compilation {
     pub includes: Vec<(diag::Loc, Option<FileId>)>,
     /// How the root file asks to be viewed (its `# view:` line), defaults filling in.
     pub view: render::View,
+    /// The pass of a frame the root file is written for (its `# pass:` line; a texture
+    /// where it has none).
+    pub pass: registers::Pass,
 }
 
 impl Compilation {
@@ -75,13 +79,14 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         format!("t{name}")
     };
     let view = file.map_or(render::View::DEFAULT, |file| read_view(&ex.files, file, &mut ex.diags));
+    let pass = file.map_or(registers::Pass::Texture, |file| read_pass(&ex.files, file, &mut ex.diags));
     let (program, writes) = match file {
         Some(_) => {
             let items = std::mem::take(&mut ex.items);
             let had_errors = ex.diags.has_errors();
             let names: Vec<String> =
                 (0..).map_while(|id| codespan_reporting::files::Files::name(&ex.files, id).ok()).collect();
-            let (program, writes) = lower::lower(&items, &name, &names, &mut ex.diags);
+            let (program, writes) = lower::lower(&items, &name, &names, pass, &mut ex.diags);
             (if had_errors { None } else { program }, writes)
         }
         None => (None, Vec::new()),
@@ -95,7 +100,38 @@ pub fn compile(loader: &mut dyn Loader, root: &str) -> Compilation {
         parsed: ex.parsed,
         includes: ex.includes,
         view,
+        pass,
     }
+}
+
+/// Reads the `# pass:` line of `file` (the first one): `texture` or `lighting`; another
+/// word is an error.
+fn read_pass(files: &Files, file: FileId, diags: &mut diag::Diags) -> registers::Pass {
+    let text = files.get(file).map(|f| f.source().as_str()).unwrap_or_default();
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        if let Some(rest) = trimmed.strip_prefix("# pass:") {
+            let word = rest.trim();
+            let start =
+                offset + (line.len() - trimmed.len()) + "# pass:".len() + rest.find(word).unwrap_or(0);
+            return match word {
+                "texture" => registers::Pass::Texture,
+                "lighting" => registers::Pass::Lighting,
+                _ => {
+                    let loc = diag::Loc::new(file, start..start + word.len());
+                    diags.error(
+                        &loc,
+                        format!("unknown pass `{word}`; a program is for `texture` or `lighting`"),
+                        "here",
+                    );
+                    registers::Pass::Texture
+                }
+            };
+        }
+        offset += line.len();
+    }
+    registers::Pass::Texture
 }
 
 /// Reads the `# view:` line of `file`: an unknown setting is a warning, a setting without

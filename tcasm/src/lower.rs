@@ -5,7 +5,7 @@
 use crate::ast::Arg;
 use crate::diag::{also, Diags, Loc};
 use crate::expand::{file_start, Expansion, Item, Lit, LitValue, Operand};
-use crate::registers::{self, Default};
+use crate::registers::{self, Default, Pass};
 use crate::tcodes;
 use std::collections::{HashMap, HashSet};
 use tcir::debug::{Origin, SourceSpan};
@@ -35,6 +35,7 @@ struct Lowerer<'d> {
     read: HashSet<String>,
     scratch: Vec<(String, Loc, Expansion)>,
     writes: Vec<Write>,
+    pass: Pass,
 }
 
 /// A register write, for an editor's hovers and inlay hints: which value of the program a
@@ -85,6 +86,9 @@ impl Lowerer<'_> {
             return Some(self.input(name));
         }
         let out = registers::output(name)?;
+        if self.pass == Pass::Lighting {
+            return Some(self.input(name));
+        }
         Some(match out.default {
             Default::Input(i) => self.input(i),
             Default::Raw(raw) => self.b.constant(TY, raw),
@@ -524,12 +528,13 @@ fn cmp_op(name: &str) -> Option<CmpOp> {
     }
 }
 
-/// Lowers expanded items to a verified program named `name`, with the register writes it
-/// makes. The program is `None` where any error was reported.
+/// Lowers expanded items to a verified program named `name`, for `pass`, with the register
+/// writes it makes. The program is `None` where any error was reported.
 pub fn lower(
     items: &[Item],
     name: &str,
     files: &[String],
+    pass: Pass,
     diags: &mut Diags,
 ) -> (Option<Verified>, Vec<Write>) {
     let mut l = Lowerer {
@@ -543,6 +548,7 @@ pub fn lower(
         read: HashSet::new(),
         scratch: Vec::new(),
         writes: Vec::new(),
+        pass,
     };
     for item in items {
         let before = l.b.program.insts.next_key();

@@ -38,6 +38,10 @@ pub const INPUTS: &[InputReg] = &[
     InputReg { name: "I_Red", doc: "intrinsic colour of the polygon, red" },
     InputReg { name: "I_Green", doc: "intrinsic colour, green" },
     InputReg { name: "I_Blue", doc: "intrinsic colour, blue" },
+    InputReg { name: "E_X", doc: "unit vector from the surface towards the eye, x (eye space)" },
+    InputReg { name: "E_Y", doc: "eye vector, y" },
+    InputReg { name: "E_Z", doc: "eye vector, z" },
+    InputReg { name: "Dist", doc: "distance from the eye to the surface, in scene units" },
 ];
 
 pub const OUTPUTS: &[OutputReg] = &[
@@ -53,6 +57,29 @@ pub const OUTPUTS: &[OutputReg] = &[
     OutputReg { name: "P_Y", default: Default::Input("N_Y"), doc: "perturbed normal, y" },
     OutputReg { name: "P_Z", default: Default::Input("N_Z"), doc: "perturbed normal, z" },
 ];
+
+/// What a program is for: the pass of the frame it runs in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Pass {
+    /// A texture program: it runs over the pixels of its texture-id, and each output
+    /// register starts at its [`Default`].
+    #[default]
+    Texture,
+    /// The lighting program: it runs over every covered pixel after the texture passes,
+    /// and each output register starts at what the pixel's texture program left in it
+    /// (an input of the same name). What it leaves in `D_Red`, `D_Green` and `D_Blue` is
+    /// the pixel's colour.
+    Lighting,
+}
+
+impl Pass {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pass::Texture => "texture",
+            Pass::Lighting => "lighting",
+        }
+    }
+}
 
 pub fn input(name: &str) -> Option<&'static InputReg> {
     INPUTS.iter().find(|r| r.name == name)

@@ -14,6 +14,7 @@ pub mod igc;
 pub mod ir;
 pub mod lsp;
 pub mod render;
+pub mod scene;
 #[cfg(feature = "wgsl")]
 pub mod wgsl;
 
@@ -179,6 +180,9 @@ pub struct Source {
 
 /// `tcasm check`: every diagnostic of a file.
 pub fn check(source: &Source) -> Result<()> {
+    if scene::is_scene(&source.file) {
+        return scene::check(&source.file, &source.include);
+    }
     compile_file(&source.file, &source.include).map(|_| ())
 }
 

@@ -12,9 +12,10 @@ pub struct Args {
     /// The PNG to write.
     #[arg(short, long, value_name = "PNG")]
     pub output: std::path::PathBuf,
-    /// Image size: `N` for N×N, or `WxH`.
-    #[arg(long, default_value = "256", value_parser = parse_size)]
-    pub size: (u32, u32),
+    /// Image size: `N` for N×N, or `WxH`. Default: 256 for a texture, the scene's camera's
+    /// for a scene.
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
     /// Texture units across the image's width (U runs from 0 to this; V likewise, with
     /// square pixels). D is this divided by the width. Default: the file's `# view:` line,
     /// else 4.
@@ -27,9 +28,10 @@ pub struct Args {
     /// Render this many frames, Time advancing 1/FPS each, into an animated PNG.
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
-    /// Frames per second of an animation.
-    #[arg(long, default_value = "12", value_name = "F")]
-    pub fps: u16,
+    /// Frames per second of an animation. Default: 12 for a texture, the scene's camera's
+    /// for a scene.
+    #[arg(long, value_name = "F")]
+    pub fps: Option<u16>,
     /// Set a uniform parameter: `NAME=VALUE` (see `tcasm ir` for the names).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -72,7 +74,8 @@ impl Args {
         if let Some(t) = &self.time {
             view.time = fixed("--time", t)?;
         }
-        Ok(view.surface(self.size.0, self.size.1))
+        let (w, h) = self.size.unwrap_or((256, 256));
+        Ok(view.surface(w, h))
     }
 
     fn sampling(&self) -> Result<Sampling, Error> {
@@ -85,15 +88,19 @@ impl Args {
     }
 }
 
-/// `tcasm render`: the texture on a flat surface, one PNG (animated for several frames).
+/// `tcasm render`: the texture on a flat surface (or a scene, for a `.toml` file), one PNG
+/// (animated for several frames).
 pub fn run(args: &Args) -> Result<(), Error> {
+    if super::scene::is_scene(&args.source.file) {
+        return super::scene::render(args);
+    }
     let loaded = load(&args.source.file, &args.source.include)?;
     let program = loaded.program;
     let params = params_with(&program, &args.set)?;
     let surface = args.surface(loaded.view)?;
     let sampling = args.sampling()?;
     let count = args.frames.unwrap_or(1);
-    let fps = args.fps;
+    let fps = args.fps.unwrap_or(12);
     if !(1..=10_000).contains(&count) || fps == 0 {
         return Err(Error::Argument("--frames: from 1 to 10000, at an --fps of at least 1".into()));
     }
@@ -115,7 +122,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
     write_animation(&args.output, &images, fps)?;
     let kind = if images[0].alpha { "RGBA" } else { "RGB" };
     let what = if count > 1 { format!("{count} frames at {fps} fps, ") } else { String::new() };
-    eprintln!("wrote {} ({}{}x{}, {kind})", args.output.display(), what, args.size.0, args.size.1);
+    eprintln!("wrote {} ({}{}x{}, {kind})", args.output.display(), what, surface.width, surface.height);
     if let tcir::engine::Report { cycles_per_pass: Some(cycles), clock_hz: Some(clock) } = engine.report() {
         report_machine(engine.name(), cycles, clock, engine.capacity().pixels_per_pass, args, samples);
     }
@@ -127,7 +134,8 @@ pub fn run(args: &Args) -> Result<(), Error> {
 /// Renderers.
 fn report_machine(name: &str, cycles: u64, clock: u64, pixels_per_pass: usize, args: &Args, samples: u32) {
     let side = (pixels_per_pass as f64).sqrt() as u32;
-    let regions = args.size.0.div_ceil(side) as u64 * args.size.1.div_ceil(side) as u64;
+    let (w, h) = args.size.unwrap_or((256, 256));
+    let regions = w.div_ceil(side) as u64 * h.div_ceil(side) as u64;
     let renderers = args.renderers.map_or(regions, u64::from);
     let passes = regions.div_ceil(renderers) * u64::from(samples);
     let secs = (cycles * passes) as f64 / clock as f64;

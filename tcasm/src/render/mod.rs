@@ -79,9 +79,9 @@ pub fn footprint(s: &Surface) -> i64 {
 }
 
 /// The value an input has where the surface does not vary it: full intensity for the
-/// lights and a normal facing the eye, zero for the rest.
+/// lights, a normal facing the eye, the eye straight ahead at distance 1, zero for the rest.
 fn flat_input(name: &str) -> i64 {
-    if name.starts_with("I_") || name == "N_Z" {
+    if name.starts_with("I_") || name == "N_Z" || name == "E_Z" || name == "Dist" {
         ONE
     } else {
         0

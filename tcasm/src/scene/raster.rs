@@ -1,0 +1,262 @@
+//! The G-buffer and its golden model, the reference rasterizer: each pixel keeps the
+//! fields of its front-most triangle, evaluated exactly from the triangle's integer
+//! expressions. Then the z-divide: the texture programs' inputs, derived per pixel in
+//! integers. docs/pipeline.md defines every field.
+
+use super::setup::{Triangle, Q_FRAC};
+use rayon::prelude::*;
+
+/// What a pixel holds after rasterization: its front-most triangle's fields.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct GBuffer {
+    pub width: u32,
+    pub height: u32,
+    /// The texture-id; 0 where no triangle covers the pixel.
+    pub id: Vec<u16>,
+    /// `q = near / w` ([`Q_FRAC`] fraction bits), at least 1 where covered, 0 elsewhere.
+    pub q: Vec<i64>,
+    pub uq: Vec<i64>,
+    pub vq: Vec<i64>,
+    /// The triangle's texture scale constant.
+    pub scale: Vec<i64>,
+    pub normal: [Vec<i32>; 3],
+    pub colour: [Vec<i32>; 3],
+}
+
+impl GBuffer {
+    pub fn new(width: u32, height: u32) -> GBuffer {
+        let n = width as usize * height as usize;
+        GBuffer {
+            width,
+            height,
+            id: vec![0; n],
+            q: vec![0; n],
+            uq: vec![0; n],
+            vq: vec![0; n],
+            scale: vec![0; n],
+            normal: [vec![0; n], vec![0; n], vec![0; n]],
+            colour: [vec![0; n], vec![0; n], vec![0; n]],
+        }
+    }
+
+    fn write(&mut self, p: usize, t: &Triangle, q: i64, (dx, dy): (i64, i64)) {
+        let c32 = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        self.id[p] = t.id;
+        self.q[p] = q;
+        self.uq[p] = t.uq.at(dx, dy);
+        self.vq[p] = t.vq.at(dx, dy);
+        self.scale[p] = t.scale;
+        for c in 0..3 {
+            self.normal[c][p] = c32(t.normal[c].at(dx, dy));
+            self.colour[c][p] = c32(t.colour[c].at(dx, dy));
+        }
+    }
+
+    /// Pixels covered.
+    pub fn covered(&self) -> usize {
+        self.id.iter().filter(|&&i| i != 0).count()
+    }
+}
+
+/// The reference rasterizer: each triangle in order, each pixel of its bounds; a pixel
+/// inside all three edges takes the triangle where its depth is in front of what the pixel
+/// holds (a larger q; on a tie the earlier triangle stays) and, given `behind`, in front
+/// of that too (a transparent layer is drawn in front of the opaque frame's depth).
+pub fn rasterize(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>) {
+    let w = g.width as usize;
+    for t in tris {
+        let [x0, y0, x1, y1] = t.bounds;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let d = (x - t.origin.0, y - t.origin.1);
+                if t.edges.iter().all(|e| e.raw(d.0, d.1) >= 0) {
+                    let p = y as usize * w + x as usize;
+                    let q = t.q.at(d.0, d.1).max(1);
+                    if q > g.q[p] && behind.is_none_or(|b| q > b[p]) {
+                        g.write(p, t, q, d);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Rows of pixels a band of the fast rasterizer owns.
+const BAND: usize = 16;
+
+/// The fast rasterizer: the same G-buffer as [`rasterize`], bit for bit (the tests hold
+/// it to that), with the image cut into bands of rows shared among cores, and each row's
+/// run of covered pixels found from the edges' values at its start (each edge is monotone
+/// along a row) instead of by testing every pixel.
+pub fn rasterize_fast(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>) {
+    let (w, h) = (g.width as usize, g.height as usize);
+    if w == 0 || h == 0 {
+        return;
+    }
+    let bands = h.div_ceil(BAND);
+    // Bin triangles by band, in order, so that each band sees its triangles in the
+    // reference's order.
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands];
+    for (k, t) in tris.iter().enumerate() {
+        let (b0, b1) = (t.bounds[1] as usize / BAND, (t.bounds[3] as usize).div_ceil(BAND));
+        for bin in &mut bins[b0..b1.min(bands)] {
+            bin.push(k as u32);
+        }
+    }
+    let mut parts: Vec<GBuffer> = (0..bands)
+        .into_par_iter()
+        .map(|b| {
+            let rows = (b * BAND)..((b + 1) * BAND).min(h);
+            let mut part = GBuffer::new(g.width, rows.len() as u32);
+            for &k in &bins[b] {
+                band(
+                    &tris[k as usize],
+                    &mut part,
+                    rows.start,
+                    behind.map(|s| &s[rows.start * w..rows.end * w]),
+                );
+            }
+            part
+        })
+        .collect();
+    for (b, part) in parts.iter_mut().enumerate() {
+        let at = b * BAND * w;
+        let n = part.id.len();
+        g.id[at..at + n].copy_from_slice(&part.id);
+        g.q[at..at + n].copy_from_slice(&part.q);
+        g.uq[at..at + n].copy_from_slice(&part.uq);
+        g.vq[at..at + n].copy_from_slice(&part.vq);
+        g.scale[at..at + n].copy_from_slice(&part.scale);
+        for c in 0..3 {
+            g.normal[c][at..at + n].copy_from_slice(&part.normal[c]);
+            g.colour[c][at..at + n].copy_from_slice(&part.colour[c]);
+        }
+    }
+}
+
+/// One triangle over the rows of a band (`part` starts at image row `top`).
+fn band(t: &Triangle, part: &mut GBuffer, top: usize, behind: Option<&[i64]>) {
+    let w = part.width as usize;
+    let [x0, y0, x1, y1] = t.bounds;
+    let (r0, r1) = ((y0 as usize).max(top), (y1 as usize).min(top + part.height as usize));
+    for y in r0..r1 {
+        let dy = y as i64 - t.origin.1;
+        let dx0 = x0 - t.origin.0;
+        // Edge values at the row's first pixel; each is exact in i64 (sub-pixel positions
+        // are bounded by the guard band, so |A·x + B·y + C| < 2^40).
+        let e = t.edges.map(|e| e.a * dx0 + e.b * dy + e.c);
+        let step = t.edges.map(|e| e.a);
+        // The span of x where all edges are non-negative, found without a per-pixel test
+        // on the long runs: each edge is monotone along the row.
+        let (mut lo, mut hi) = (x0, x1);
+        for k in 0..3 {
+            let (v, a) = (e[k], step[k]);
+            if a == 0 {
+                if v < 0 {
+                    hi = lo;
+                }
+            } else if a > 0 {
+                // v + a·i >= 0  <=>  i >= ceil(-v / a)
+                if v < 0 {
+                    lo = lo.max(x0 + (-v + a - 1) / a);
+                }
+            } else if v < 0 {
+                hi = lo;
+            } else {
+                // v + a·i >= 0  <=>  i <= v / (-a)
+                hi = hi.min(x0 + v / (-a) + 1);
+            }
+        }
+        if lo >= hi {
+            continue;
+        }
+        let row = (y - top) * w;
+        for x in lo..hi {
+            let d = (x - t.origin.0, dy);
+            let q = t.q.at(d.0, d.1).max(1);
+            let p = row + x as usize;
+            if q > part.q[p] && behind.is_none_or(|b| q > b[p]) {
+                part.write(p, t, q, d);
+            }
+        }
+    }
+}
+
+/// What a frame's z-divide needs beyond the G-buffer: constants of the camera and time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Divide {
+    /// The Time register, raw s15.16.
+    pub time: i64,
+    /// The near plane's distance, raw s15.16.
+    pub near: i64,
+    /// Twice the focal length in pixels, 8 fraction bits: the eye vector's z in the units
+    /// its x and y are counted in.
+    pub focal2: i64,
+}
+
+/// A pixel input a program may read, as the z-divide derives it from the G-buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    U,
+    V,
+    D,
+    Time,
+    Normal(usize),
+    Colour(usize),
+    Eye(usize),
+    Dist,
+}
+
+impl Field {
+    /// The field an input register names; `None` for a name that is not a pixel input.
+    pub fn from_name(name: &str) -> Option<Field> {
+        Some(match name {
+            "U" => Field::U,
+            "V" => Field::V,
+            "D" => Field::D,
+            "Time" => Field::Time,
+            "N_X" => Field::Normal(0),
+            "N_Y" => Field::Normal(1),
+            "N_Z" => Field::Normal(2),
+            "I_Red" => Field::Colour(0),
+            "I_Green" => Field::Colour(1),
+            "I_Blue" => Field::Colour(2),
+            "E_X" => Field::Eye(0),
+            "E_Y" => Field::Eye(1),
+            "E_Z" => Field::Eye(2),
+            "Dist" => Field::Dist,
+            _ => return None,
+        })
+    }
+
+    /// The register's value at pixel `p`: U, V and D are the stored products divided by q,
+    /// rounded down (the z-divide); the eye vector is the pixel centre's direction,
+    /// normalized in integers; the distance is `w·|e|/e_z` with `w = near / q`. All clamped
+    /// to the registers' 32 bits.
+    pub fn at(self, g: &GBuffer, d: &Divide, p: usize) -> i64 {
+        let c32 = |v: i128| v.clamp(i32::MIN as i128, i32::MAX as i128) as i64;
+        let q = g.q[p].max(1) as i128;
+        let eye = || {
+            let (x, y) = ((p % g.width as usize) as i64, (p / g.width as usize) as i64);
+            let e = [(i64::from(g.width) - 2 * x - 1) << 8, (2 * y + 1 - i64::from(g.height)) << 8, d.focal2];
+            let len = e.iter().map(|&c| (c as i128 * c as i128) as u128).sum::<u128>().isqrt().max(1) as i128;
+            (e, len)
+        };
+        match self {
+            Field::U => c32((g.uq[p] as i128).div_euclid(q)),
+            Field::V => c32((g.vq[p] as i128).div_euclid(q)),
+            Field::D => c32((g.scale[p] as i128).div_euclid(q)).max(0),
+            Field::Time => d.time,
+            Field::Normal(c) => i64::from(g.normal[c][p]),
+            Field::Colour(c) => i64::from(g.colour[c][p]),
+            Field::Eye(c) => {
+                let (e, len) = eye();
+                c32((e[c] as i128 * (1 << 16)).div_euclid(len))
+            }
+            Field::Dist => {
+                let (_, len) = eye();
+                c32((d.near as i128 * (1 << Q_FRAC) * len).div_euclid(q * d.focal2.max(1) as i128))
+            }
+        }
+    }
+}
