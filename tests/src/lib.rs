@@ -1,6 +1,7 @@
 //! Helpers shared by the cross-crate tests.
 
 pub mod front_end;
+pub mod scenes;
 
 use std::path::{Path, PathBuf};
 use tcir::{Analyzed, Verified};

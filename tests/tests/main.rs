@@ -11,6 +11,7 @@ mod filetests;
 mod native;
 mod pp5;
 mod robustness;
+mod scenes;
 mod spans;
 mod stdlib;
 mod tcodes;

@@ -58,6 +58,13 @@ impl GBuffer {
     }
 }
 
+/// Whether pixel `(x, y)`'s centre is inside triangle `t`: all three edge expressions at
+/// least zero (their constants carry the tie rule).
+pub fn covers(t: &Triangle, x: i64, y: i64) -> bool {
+    let d = (x - t.origin.0, y - t.origin.1);
+    t.edges.iter().all(|e| e.raw(d.0, d.1) >= 0)
+}
+
 /// The reference rasterizer: each triangle in order, each pixel of its bounds; a pixel
 /// inside all three edges takes the triangle where its depth is in front of what the pixel
 /// holds (a larger q; on a tie the earlier triangle stays) and, given `behind`, in front
@@ -68,8 +75,8 @@ pub fn rasterize(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>) {
         let [x0, y0, x1, y1] = t.bounds;
         for y in y0..y1 {
             for x in x0..x1 {
-                let d = (x - t.origin.0, y - t.origin.1);
-                if t.edges.iter().all(|e| e.raw(d.0, d.1) >= 0) {
+                if covers(t, x, y) {
+                    let d = (x - t.origin.0, y - t.origin.1);
                     let p = y as usize * w + x as usize;
                     let q = t.q.at(d.0, d.1).max(1);
                     if q > g.q[p] && behind.is_none_or(|b| q > b[p]) {

@@ -252,7 +252,20 @@ pub fn polygon(
             (sub_lo(s.iter().map(|p| p[0]).max().unwrap_or(0)) + 1).clamp(0, w),
             (sub_lo(s.iter().map(|p| p[1]).max().unwrap_or(0)) + 1).clamp(0, h),
         ];
-        if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
+        // No pixel centre (at 16·i + 8) within the triangle's extent: it covers nothing.
+        let centre_within = |lo: i64, hi: i64| {
+            (hi - SUBPIXEL / 2).div_euclid(SUBPIXEL)
+                >= (lo - SUBPIXEL / 2 + SUBPIXEL - 1).div_euclid(SUBPIXEL)
+        };
+        let (xs, ys) = (s.map(|p| p[0]), s.map(|p| p[1]));
+        let extent =
+            |v: [i64; 3]| (v.iter().copied().min().unwrap_or(0), v.iter().copied().max().unwrap_or(0));
+        let ((x_lo, x_hi), (y_lo, y_hi)) = (extent(xs), extent(ys));
+        if bounds[0] >= bounds[2]
+            || bounds[1] >= bounds[3]
+            || !centre_within(x_lo, x_hi)
+            || !centre_within(y_lo, y_hi)
+        {
             continue;
         }
         let origin = (sub_lo(s[0][0]), sub_lo(s[0][1]));
