@@ -131,6 +131,7 @@ pub fn random_scene(rng: &mut Rng, programs: &[SceneProgram], size: [u32; 2]) ->
             params: programs[1 + k].program.default_params(),
             layer: if k == 1 { 1 + rng.below(2) as u8 } else { 0 },
             two_sided: rng.chance(50),
+            lit: !rng.chance(20),
             colour: v3(rng, 0.0, 1.0),
             mapping: [Mapping::Mesh, Mapping::Planar(0, 1), Mapping::Cylindrical, Mapping::Spherical]
                 [rng.below(4) as usize],

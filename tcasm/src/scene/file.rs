@@ -115,10 +115,16 @@ struct MaterialDef {
     layer: Spanned<u8>,
     #[serde(default)]
     two_sided: bool,
+    #[serde(default = "yes")]
+    lit: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn grey() -> Spanned<Vec3> {
-    Spanned::new(0..0, [0.8; 3])
+    Spanned::new(0..0, [1.0; 3])
 }
 
 #[derive(Deserialize, Debug, Clone, Copy)]
@@ -665,6 +671,7 @@ fn material(
         params,
         layer: *m.layer.get_ref(),
         two_sided: m.two_sided,
+        lit: m.lit,
         colour: *m.colour.get_ref(),
         mapping,
         uv_scale,
@@ -744,8 +751,10 @@ fn shape(
             };
         }
         (Some(s), None) => match s.get_ref().as_str() {
-            "quad" => nums(&o.size, 2, &[1.0, 1.0]).map(|v| (mesh::quad(v[0], v[1]), false)),
-            "box" => nums(&o.size, 3, &[1.0, 1.0, 1.0]).map(|v| (mesh::cuboid([v[0], v[1], v[2]]), false)),
+            "quad" => nums(&o.size, 2, &[1.0, 1.0])
+                .and_then(|v| segs(2, &[1, 1]).map(|s| (mesh::quad(v[0], v[1], [s[0], s[1]]), false))),
+            "box" => nums(&o.size, 3, &[1.0, 1.0, 1.0])
+                .and_then(|v| segs(1, &[1]).map(|s| (mesh::cuboid([v[0], v[1], v[2]], s[0]), false))),
             "sphere" => positive(&o.radius, 1.0).and_then(|rad| {
                 segs(2, &[24, 12]).map(|s| (mesh::sphere(rad, [s[0].max(3), s[1].max(2)]), false))
             }),

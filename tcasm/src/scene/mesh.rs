@@ -78,17 +78,20 @@ impl Mesh {
     }
 }
 
-/// A `w`×`h` rectangle in the xy plane centred on the origin, facing +z; uv from its
-/// lower left corner.
-pub fn quad(w: f64, h: f64) -> Mesh {
+/// A `w`×`h` rectangle in the xy plane centred on the origin, facing +z, cut into
+/// `seg[0]`×`seg[1]` quads (radiosity's elements); uv from its lower left corner.
+pub fn quad(w: f64, h: f64, seg: [u32; 2]) -> Mesh {
     let mut m = Mesh::default();
-    m.grid(1, 1, |s, t| ([(s - 0.5) * w, (t - 0.5) * h, 0.0], [0.0, 0.0, 1.0], [s * w, t * h]));
+    m.grid(seg[0].max(1), seg[1].max(1), |s, t| {
+        ([(s - 0.5) * w, (t - 0.5) * h, 0.0], [0.0, 0.0, 1.0], [s * w, t * h])
+    });
     m
 }
 
-/// A box of size `[w, h, d]` centred on the origin: six faces, flat normals; each face's uv
-/// are its two in-plane coordinates from its lower corner.
-pub fn cuboid([w, h, d]: Vec3) -> Mesh {
+/// A box of size `[w, h, d]` centred on the origin: six faces, each cut into `seg`×`seg`
+/// quads, flat normals; each face's uv are its two in-plane coordinates from its lower
+/// corner.
+pub fn cuboid([w, h, d]: Vec3, seg: u32) -> Mesh {
     let mut m = Mesh::default();
     // Each face: its normal, and the axes its s and t run along (s × t = normal).
     let faces: [(Vec3, Vec3, Vec3); 6] = [
@@ -103,7 +106,7 @@ pub fn cuboid([w, h, d]: Vec3) -> Mesh {
     let ext = |a: Vec3| a[0].abs() * w + a[1].abs() * h + a[2].abs() * d;
     for (n, s_axis, t_axis) in faces {
         let (sw, tw) = (ext(s_axis), ext(t_axis));
-        m.grid(1, 1, |s, t| {
+        m.grid(seg.max(1), seg.max(1), |s, t| {
             let mut p = [0.0; 3];
             for k in 0..3 {
                 p[k] = n[k] * half[k] + s_axis[k] * (s - 0.5) * sw + t_axis[k] * (t - 0.5) * tw;
@@ -313,10 +316,10 @@ mod tests {
     #[test]
     fn built_in_shapes_are_wound_outwards() {
         for (name, m) in [
-            ("box", cuboid([1.0, 2.0, 3.0])),
+            ("box", cuboid([1.0, 2.0, 3.0], 2)),
             ("sphere", sphere(1.0, [12, 8])),
             ("cylinder", cylinder(1.0, 2.0, 10)),
-            ("quad", quad(2.0, 1.0)),
+            ("quad", quad(2.0, 1.0, [3, 2])),
         ] {
             for k in 0..m.polygons() {
                 let vs = m.polygon(k);

@@ -134,6 +134,9 @@ pub struct Material {
     /// 0: opaque; 1 and up: a transparent layer, blended in this order.
     pub layer: u8,
     pub two_sided: bool,
+    /// Whether the lighting pass runs on its pixels; where not, the texture's diffuse
+    /// colour is the pixel's (a sky, a flame: what gives light rather than takes it).
+    pub lit: bool,
     pub colour: Vec3,
     pub mapping: Mapping,
     pub uv_scale: [f64; 2],
@@ -469,8 +472,9 @@ pub fn render(
     Ok(Frame { width: w, height: h, rgb, gbuffers, stats, timings })
 }
 
-/// The texture passes and the lighting pass over one G-buffer: each covered pixel's lit
-/// colour (clamped to [0, 1]) and the Opacity its texture left, in pixel order.
+/// The texture passes and the lighting pass over one G-buffer: each covered pixel's
+/// colour (lit, or the texture's own for an unlit material; clamped to [0, 1]) and the
+/// Opacity its texture left.
 #[allow(clippy::type_complexity)]
 fn shade(
     scene: &Scene,
@@ -537,9 +541,11 @@ fn shade(
         }
         timings.textures.push((mat.name.clone(), start.elapsed()));
     }
-    // The lighting pass, over every covered pixel.
+    // The lighting pass, over every covered pixel of a lit material.
     let start = Instant::now();
-    let covered: Vec<u32> = (0..n).filter(|&p| g.id[p] != 0).map(|p| p as u32).collect();
+    let lit_id = |id: u16| id != 0 && scene.materials.get(id as usize - 1).is_some_and(|m| m.lit);
+    let covered: Vec<u32> = (0..n).filter(|&p| lit_id(g.id[p])).map(|p| p as u32).collect();
+    let unlit: Vec<u32> = (0..n).filter(|&p| g.id[p] != 0 && !lit_id(g.id[p])).map(|p| p as u32).collect();
     let program = &scene.programs[scene.lighting].program;
     let output_index = |name: &str| registers::OUTPUTS.iter().position(|o| o.name == name);
     let cols: Vec<Vec<i64>> = program
@@ -561,12 +567,18 @@ fn shade(
     };
     let (r, gr, b) = (channel("D_Red", 0), channel("D_Green", 1), channel("D_Blue", 2));
     let opacity_k = output_index("Opacity").unwrap_or(0);
-    let opacity = covered.iter().map(|&p| shading.columns[opacity_k][p as usize]).collect();
-    let lit = covered
+    let opacity: Vec<i64> = covered.iter().map(|&p| shading.columns[opacity_k][p as usize]).collect();
+    let mut lit: Vec<(usize, [i64; 3])> = covered
         .iter()
         .enumerate()
         .map(|(i, &p)| (p as usize, [r[i], gr[i], b[i]].map(|c| c.clamp(0, ONE))))
         .collect();
+    let mut opacity: Vec<i64> = opacity;
+    for &p in &unlit {
+        let p = p as usize;
+        lit.push((p, [0, 1, 2].map(|k| shading.columns[k][p].clamp(0, ONE))));
+        opacity.push(shading.columns[opacity_k][p]);
+    }
     timings.lighting += start.elapsed();
     Ok((lit, opacity))
 }
