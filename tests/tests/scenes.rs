@@ -481,3 +481,299 @@ fn polygons_behind_the_eye_or_not_finite_draw_nothing_and_are_counted() {
     let _ = mesh::normalize([0.0; 3]);
     let _ = SUBPIXEL;
 }
+
+/// The stdlib's scene files.
+fn stdlib_scenes() -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(tcasm_tests::root().join("stdlib/scenes"))
+        .expect("stdlib/scenes")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn load(path: &std::path::Path) -> sc::Scene {
+    let loaded = sc::load(path, &[]);
+    match loaded.scene {
+        Some(s) => s,
+        None => panic!("{}: {}", path.display(), tcasm::diag::render(&loaded.files, &loaded.diagnostics)),
+    }
+}
+
+/// Every stdlib scene, a still and two later frames of its animation, at an eighth of its
+/// size: the same G-buffers and bytes on every engine as on the interpreter.
+#[test]
+fn stdlib_scenes_are_bit_exact_on_every_engine() {
+    let scenes = stdlib_scenes();
+    assert!(scenes.len() >= 5, "the room, fireplace, environment map, water and terrain");
+    for path in scenes {
+        let scene = load(&path);
+        let size = scene.camera.size.map(|c| (c / 8).max(8));
+        let reference = engines(Kind::Interp, &scene.programs);
+        let reference: Vec<&dyn Engine> = reference.iter().map(|e| e.as_ref()).collect();
+        let kinds: Vec<Kind> = Kind::ALL.iter().copied().filter(|k| matches!(k.name(), "native" | "wgsl" | "pp5")).collect();
+        assert!(kinds.len() >= 2);
+        let built: Vec<Vec<Box<dyn Engine>>> = kinds.iter().map(|k| engines(*k, &scene.programs)).collect();
+        for k in [0, 5, 17] {
+            let shot = sc::Shot { size, ..scene.shot(k) };
+            let want = sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
+            assert!(want.gbuffers[0].covered() > 0, "{}: nothing in view", path.display());
+            for (kind, built) in kinds.iter().zip(&built) {
+                let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
+                let got = sc::render(&scene, &e, &shot, Rasterizer::Fast).expect("runs");
+                assert!(got.gbuffers == want.gbuffers, "{} frame {k}: {} G-buffer differs", path.display(), kind.name());
+                assert!(got.rgb == want.rgb, "{} frame {k}: {} frame differs", path.display(), kind.name());
+            }
+        }
+    }
+}
+
+/// Each stdlib scene's G-buffer at 160 pixels across: the pixels of each material and the
+/// depth range, for review when setup or a scene changes.
+#[test]
+fn stdlib_scene_gbuffer_statistics() {
+    for path in stdlib_scenes() {
+        let scene = load(&path);
+        let [w, h] = scene.camera.size;
+        let size = [160, 160 * h / w];
+        let progs = engines(Kind::Interp, &scene.programs);
+        let e: Vec<&dyn Engine> = progs.iter().map(|e| e.as_ref()).collect();
+        // Texture passes are not needed for the G-buffer: render with the reference rasterizer
+        // and keep only the G-buffers.
+        let frame = sc::render(&scene, &e, &sc::Shot { size, ..scene.shot(0) }, Rasterizer::Reference).expect("runs");
+        let mut text = format!("{} at {}x{}: {} polygons, {} triangles drawn\n", path.file_name().unwrap().to_string_lossy(), size[0], size[1], frame.stats.polygons, frame.stats.triangles);
+        for (layer, g) in frame.gbuffers.iter().enumerate() {
+            text.push_str(&format!("layer {layer}: {} of {} pixels covered\n", g.covered(), g.id.len()));
+            for (m, mat) in scene.materials.iter().enumerate() {
+                let n = g.id.iter().filter(|&&i| i as usize == m + 1).count();
+                if n > 0 {
+                    let qs: Vec<i64> = (0..g.id.len()).filter(|&p| g.id[p] as usize == m + 1).map(|p| g.q[p]).collect();
+                    let (lo, hi) = (qs.iter().min().unwrap(), qs.iter().max().unwrap());
+                    // w = near / q: the nearest and farthest eye distances along the view axis.
+                    let w = |q: i64| scene.camera.near * f64::from(1u32 << setup::Q_FRAC) / q as f64;
+                    text.push_str(&format!("  {:<12} {n:>6} pixels, depth {:.2} to {:.2}\n", mat.name, w(*hi), w(*lo)));
+                }
+            }
+        }
+        insta::assert_snapshot!(path.file_stem().unwrap().to_string_lossy().into_owned(), text);
+    }
+}
+
+/// A sphere under ambient, directional and point light, its texture a plain grey with a
+/// white highlight: every pixel's colour against Phong in floating point (the same model:
+/// Blinn's half vector, Schlick's power, the normal interpolated and normalized), within
+/// 3/255.
+#[test]
+fn lighting_agrees_with_phong_in_floating_point() {
+    let texture = "set D_Red; 0.6\nset D_Green; 0.5\nset D_Blue; 0.4\nset S_Red; 1\nset S_Green; 1\nset S_Blue; 1\nset Sharpness; 20\n";
+    let c = tcasm::compile_str("grey.tc", texture, &[]);
+    let mut progs = programs();
+    progs.truncate(1);
+    progs.push(sc::SceneProgram { path: "grey.tc".into(), program: c.program.expect("compiles"), pass: tcasm::registers::Pass::Texture });
+    let (ambient, sun, sun_dir, lamp, lamp_pos) = ([0.2, 0.2, 0.25], [0.6, 0.6, 0.5], [-0.4, -0.6, -0.7], [0.5, 0.4, 0.3], [1.5, 1.0, 1.0]);
+    let scene = sc::Scene {
+        camera: sc::Camera { position: [0.3, 0.4, 4.0], target: [0.0; 3], fov: 40.0, size: [96, 80], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        background: [0.0; 3],
+        lights: vec![
+            sc::Light::Ambient(ambient),
+            sc::Light::Directional { colour: sun, direction: sun_dir },
+            sc::Light::Point { colour: lamp, position: lamp_pos },
+        ],
+        lighting: 0,
+        programs: progs.clone(),
+        materials: vec![sc::Material {
+            name: "grey".into(),
+            program: 1,
+            params: progs[1].program.default_params(),
+            layer: 0,
+            two_sided: false,
+            lit: true,
+            colour: [1.0, 0.9, 0.8],
+            mapping: sc::Mapping::Mesh,
+            uv_scale: [1.0; 2],
+            uv_offset: [0.0; 2],
+        }],
+        objects: vec![sc::Object { mesh: 0, position: [0.0; 3], rotate: [0.0; 3], scale: [1.0; 3], material: 0, two_sided: false, shade: [1.0; 2], y_range: [-1.0, 1.0] }],
+        meshes: vec![mesh::sphere(1.0, [48, 24])],
+    };
+    let built = engines(Kind::Interp, &scene.programs);
+    let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
+    let shot = scene.shot(0);
+    let frame = sc::render(&scene, &e, &shot, Rasterizer::Reference).expect("runs");
+    let eye = scene.eye(&shot);
+    let g = &frame.gbuffers[0];
+    let div = Divide { time: 0, near: 6554, focal2: (eye.focal * 512.0).round() as i64 };
+    let norm = |v: Vec3| {
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        v.map(|c| c / l)
+    };
+    let dot = |a: Vec3, b: Vec3| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let (sun_to, lamp_at) = (norm(eye.direction(sun_dir.map(|c| -c))), eye.point(lamp_pos));
+    let mut worst = 0i32;
+    let mut count = 0;
+    for p in 0..g.id.len() {
+        if g.id[p] == 0 {
+            continue;
+        }
+        let f = |field: Field| field.at(g, &div, p) as f64 / 65536.0;
+        let n = norm([f(Field::Normal(0)), f(Field::Normal(1)), f(Field::Normal(2))]);
+        let (x, y) = ((p % 96) as f64 + 0.5, (p / 96) as f64 + 0.5);
+        let e_dir = norm([48.0 - x, y - 40.0, eye.focal]);
+        let n = if dot(n, e_dir) < 0.0 { n.map(|c| -c) } else { n };
+        let dist = f(Field::Dist);
+        let surface = e_dir.map(|c| -c * dist);
+        let mut light = ambient;
+        let mut spec = [0.0; 3];
+        for (to, colour) in [(sun_to, sun), (norm([0, 1, 2].map(|k| lamp_at[k] - surface[k])), lamp)] {
+            let ndl = dot(n, to).max(0.0);
+            let h = norm([0, 1, 2].map(|k| to[k] + e_dir[k]));
+            let nh = dot(n, h).clamp(0.0, 1.0);
+            let s = if ndl > 0.0 { nh / (20.0 - 20.0 * nh + nh) } else { 0.0 };
+            for k in 0..3 {
+                light[k] += colour[k] * ndl;
+                spec[k] += colour[k] * s;
+            }
+        }
+        let (d, i) = ([0.6, 0.5, 0.4], [f(Field::Colour(0)), f(Field::Colour(1)), f(Field::Colour(2))]);
+        for k in 0..3 {
+            let want = ((d[k] * i[k] * light[k] + spec[k]).clamp(0.0, 1.0) * 255.0).round() as i32;
+            worst = worst.max((i32::from(frame.rgb[p * 3 + k]) - want).abs());
+        }
+        count += 1;
+    }
+    assert!(count > 1500, "the sphere covers {count} pixels");
+    assert!(worst <= 3, "the lighting differs from floating point by {worst}/255");
+}
+
+/// The environment-mapped texture on a sphere, seen from two places: wherever the camera
+/// is, each pixel shows the square of the world-fixed checkerboard room that its reflected
+/// eye vector (in world space, from floating point) points at.
+#[test]
+fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
+    let mut progs = programs();
+    progs.truncate(1);
+    progs.push(sc::SceneProgram { path: "envmap.tc".into(), program: tcasm_tests::compile_stdlib("envmap.tc"), pass: tcasm::registers::Pass::Texture });
+    let mut scene = sc::Scene {
+        camera: sc::Camera { position: [0.0, 0.5, 4.0], target: [0.0; 3], fov: 40.0, size: [96, 96], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        background: [0.0; 3],
+        lights: vec![],
+        lighting: 0,
+        programs: progs.clone(),
+        materials: vec![sc::Material {
+            name: "chrome".into(),
+            program: 1,
+            params: progs[1].program.default_params(),
+            layer: 0,
+            two_sided: false,
+            lit: false,
+            colour: [1.0; 3],
+            mapping: sc::Mapping::Mesh,
+            uv_scale: [1.0; 2],
+            uv_offset: [0.0; 2],
+        }],
+        objects: vec![sc::Object { mesh: 0, position: [0.0; 3], rotate: [0.0; 3], scale: [1.0; 3], material: 0, two_sided: false, shade: [1.0; 2], y_range: [-1.0, 1.0] }],
+        meshes: vec![mesh::sphere(1.0, [64, 32])],
+    };
+    let built = engines(Kind::Native, &scene.programs);
+    let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
+    for position in [[0.0, 0.5, 4.0], [3.0, 1.5, -2.0]] {
+        scene.camera.position = position;
+        let shot = scene.shot(0);
+        let frame = sc::render(&scene, &e, &shot, Rasterizer::Fast).expect("runs");
+        let eye = scene.eye(&shot);
+        let g = &frame.gbuffers[0];
+        let div = Divide { time: 0, near: 6554, focal2: (eye.focal * 512.0).round() as i64 };
+        let (mut agree, mut total) = (0, 0);
+        for p in 0..g.id.len() {
+            if g.id[p] == 0 {
+                continue;
+            }
+            let f = |field: Field| field.at(g, &div, p) as f64 / 65536.0;
+            let n = [f(Field::Normal(0)), f(Field::Normal(1)), f(Field::Normal(2))];
+            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let n = n.map(|c| c / l);
+            let (x, y) = ((p % 96) as f64 + 0.5, (p / 96) as f64 + 0.5);
+            let ed = [48.0 - x, y - 48.0, eye.focal];
+            let el = (ed[0] * ed[0] + ed[1] * ed[1] + ed[2] * ed[2]).sqrt();
+            let ed = ed.map(|c| c / el);
+            let k = 2.0 * (n[0] * ed[0] + n[1] * ed[1] + n[2] * ed[2]);
+            let r = [0, 1, 2].map(|i| k * n[i] - ed[i]);
+            // Eye space to world: the eye's axes are the world's right, up and back.
+            let world = [0, 1, 2].map(|i| eye.axes[0][i] * r[0] + eye.axes[1][i] * r[1] + eye.axes[2][i] * r[2]);
+            let m = world.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+            let hit = world.map(|c| c / m);
+            // Away from the squares' edges and the room's corners.
+            let near_edge = hit.iter().any(|c| {
+                let t = (c * 2.0 + 0.25).rem_euclid(1.0);
+                t.min((t - 0.5).abs()).min(1.0 - t) < 0.06
+            });
+            let mut sorted = world.map(f64::abs);
+            sorted.sort_by(f64::total_cmp);
+            if near_edge || sorted[2] - sorted[1] < 0.05 {
+                continue;
+            }
+            let square = |c: f64| if (c * 2.0 + 0.25).rem_euclid(1.0) < 0.5 { 1 } else { 0 };
+            let light = (square(hit[0]) + square(hit[1]) + square(hit[2])) % 2 == 1;
+            let bright = frame.rgb[p * 3 + 1] > 60;
+            agree += usize::from(light == bright);
+            total += 1;
+        }
+        assert!(total > 1000, "only {total} pixels checked");
+        assert!(agree as f64 >= total as f64 * 0.99, "from {position:?}: {agree} of {total} pixels show the world's square");
+    }
+}
+
+/// Two transparent layers over a white background, red then blue, each half opaque: the
+/// frame is blue over (red over white), exactly; swapping the layers swaps the order; and a
+/// layer behind an opaque polygon is not drawn.
+#[test]
+fn transparent_layers_blend_in_layer_order() {
+    let colour = |name: &str, rgb: [f64; 3]| {
+        let text = format!("set D_Red; {}\nset D_Green; {}\nset D_Blue; {}\nset Opacity; 0.5\n", rgb[0], rgb[1], rgb[2]);
+        sc::SceneProgram { path: name.into(), program: tcasm::compile_str(name, &text, &[]).program.expect("compiles"), pass: tcasm::registers::Pass::Texture }
+    };
+    let mut progs = programs();
+    progs.truncate(1);
+    progs.extend([colour("red.tc", [1.0, 0.0, 0.0]), colour("blue.tc", [0.0, 0.0, 1.0]), colour("black.tc", [0.0; 3])]);
+    let material = |program: usize, layer: u8| sc::Material {
+        name: format!("m{program}"),
+        program,
+        params: progs[program].program.default_params(),
+        layer,
+        two_sided: true,
+        lit: false,
+        colour: [1.0; 3],
+        mapping: sc::Mapping::Mesh,
+        uv_scale: [1.0; 2],
+        uv_offset: [0.0; 2],
+    };
+    let object = |material: usize, x: f64, z: f64| sc::Object { mesh: 0, position: [x, 0.0, z], rotate: [0.0; 3], scale: [1.0; 3], material, two_sided: true, shade: [1.0; 2], y_range: [0.0; 2] };
+    let scene = |red_layer: u8, blue_layer: u8| sc::Scene {
+        camera: sc::Camera { position: [0.0, 0.0, 5.0], target: [0.0; 3], fov: 40.0, size: [64, 32], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        background: [1.0; 3],
+        lights: vec![],
+        lighting: 0,
+        programs: progs.clone(),
+        materials: vec![material(1, red_layer), material(2, blue_layer), material(3, 0)],
+        // Red on the left, blue on the right, overlapping in the middle, the blue one behind;
+        // an opaque black square in front of the red one's left end.
+        objects: vec![object(0, -0.4, 0.5), object(1, 0.4, 0.0), object(2, -1.3, 1.0)],
+        meshes: vec![mesh::quad(1.2, 1.0, [1, 1])],
+    };
+    let built = engines(Kind::Interp, &progs);
+    let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
+    let pixel = |s: &sc::Scene, x: usize| {
+        let f = sc::render(s, &e, &s.shot(0), Rasterizer::Reference).expect("runs");
+        let p = (16 * 64 + x) * 3;
+        [f.rgb[p], f.rgb[p + 1], f.rgb[p + 2]]
+    };
+    // The middle: red (layer 1) then blue (layer 2) over white, exact integer blends.
+    assert_eq!(pixel(&scene(1, 2), 32), [128, 64, 191]);
+    // The other order: blue first, then red.
+    assert_eq!(pixel(&scene(2, 1), 32), [191, 64, 128]);
+    // Red alone over white, and behind the opaque black square nothing of it.
+    assert_eq!(pixel(&scene(1, 2), 26), [255, 128, 128]);
+    assert_eq!(pixel(&scene(1, 2), 23), [0, 0, 0]);
+    assert_eq!(pixel(&scene(1, 2), 2), [255, 255, 255]);
+}
