@@ -37,9 +37,11 @@ fn tris(e: &Eye, polys: &[(u16, Vec<Vertex>)]) -> Vec<Triangle> {
 /// for a pixel centre, the barycentric coordinates of each triangle of each polygon, the
 /// front-most by interpolated 1/w, and its perspective-correct u and v.
 struct Float {
-    /// Per triangle: id, screen positions, 1/w, u/w, v/w at its vertices.
-    tris: Vec<(u16, [[f64; 2]; 3], [f64; 3], [f64; 3], [f64; 3])>,
+    tris: Vec<FloatTriangle>,
 }
+
+/// A triangle's id, screen positions, and 1/w, u/w and v/w at its vertices.
+type FloatTriangle = (u16, [[f64; 2]; 3], [f64; 3], [f64; 3], [f64; 3]);
 
 impl Float {
     fn new(e: &Eye, polys: &[(u16, Vec<Vertex>)]) -> Float {
@@ -240,7 +242,6 @@ fn shared_edges_are_covered_exactly_once() {
     for seed in 0..40 {
         let mut rng = Rng::new(1000 + seed);
         let n = rng.below(12) as usize + 2;
-        let z = -3.0;
         // Laid out on the image (the border straight, so that the outline is the grid's
         // rectangle; inner points moved by at most a fifth of a cell, so that no triangle
         // folds over), then each point pushed to a random depth along its ray.
@@ -512,17 +513,24 @@ fn stdlib_scenes_are_bit_exact_on_every_engine() {
         let size = scene.camera.size.map(|c| (c / 8).max(8));
         let reference = engines(Kind::Interp, &scene.programs);
         let reference: Vec<&dyn Engine> = reference.iter().map(|e| e.as_ref()).collect();
-        let kinds: Vec<Kind> = Kind::ALL.iter().copied().filter(|k| matches!(k.name(), "native" | "wgsl" | "pp5")).collect();
+        let kinds: Vec<Kind> =
+            Kind::ALL.iter().copied().filter(|k| matches!(k.name(), "native" | "wgsl" | "pp5")).collect();
         assert!(kinds.len() >= 2);
         let built: Vec<Vec<Box<dyn Engine>>> = kinds.iter().map(|k| engines(*k, &scene.programs)).collect();
         for k in [0, 5, 17] {
             let shot = sc::Shot { size, ..scene.shot(k) };
-            let want = sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
+            let want =
+                sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
             assert!(want.gbuffers[0].covered() > 0, "{}: nothing in view", path.display());
             for (kind, built) in kinds.iter().zip(&built) {
                 let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
                 let got = sc::render(&scene, &e, &shot, Rasterizer::Fast).expect("runs");
-                assert!(got.gbuffers == want.gbuffers, "{} frame {k}: {} G-buffer differs", path.display(), kind.name());
+                assert!(
+                    got.gbuffers == want.gbuffers,
+                    "{} frame {k}: {} G-buffer differs",
+                    path.display(),
+                    kind.name()
+                );
                 assert!(got.rgb == want.rgb, "{} frame {k}: {} frame differs", path.display(), kind.name());
             }
         }
@@ -541,18 +549,32 @@ fn stdlib_scene_gbuffer_statistics() {
         let e: Vec<&dyn Engine> = progs.iter().map(|e| e.as_ref()).collect();
         // Texture passes are not needed for the G-buffer: render with the reference rasterizer
         // and keep only the G-buffers.
-        let frame = sc::render(&scene, &e, &sc::Shot { size, ..scene.shot(0) }, Rasterizer::Reference).expect("runs");
-        let mut text = format!("{} at {}x{}: {} polygons, {} triangles drawn\n", path.file_name().unwrap().to_string_lossy(), size[0], size[1], frame.stats.polygons, frame.stats.triangles);
+        let frame =
+            sc::render(&scene, &e, &sc::Shot { size, ..scene.shot(0) }, Rasterizer::Reference).expect("runs");
+        let mut text = format!(
+            "{} at {}x{}: {} polygons, {} triangles drawn\n",
+            path.file_name().unwrap().to_string_lossy(),
+            size[0],
+            size[1],
+            frame.stats.polygons,
+            frame.stats.triangles
+        );
         for (layer, g) in frame.gbuffers.iter().enumerate() {
             text.push_str(&format!("layer {layer}: {} of {} pixels covered\n", g.covered(), g.id.len()));
             for (m, mat) in scene.materials.iter().enumerate() {
                 let n = g.id.iter().filter(|&&i| i as usize == m + 1).count();
                 if n > 0 {
-                    let qs: Vec<i64> = (0..g.id.len()).filter(|&p| g.id[p] as usize == m + 1).map(|p| g.q[p]).collect();
+                    let qs: Vec<i64> =
+                        (0..g.id.len()).filter(|&p| g.id[p] as usize == m + 1).map(|p| g.q[p]).collect();
                     let (lo, hi) = (qs.iter().min().unwrap(), qs.iter().max().unwrap());
                     // w = near / q: the nearest and farthest eye distances along the view axis.
                     let w = |q: i64| scene.camera.near * f64::from(1u32 << setup::Q_FRAC) / q as f64;
-                    text.push_str(&format!("  {:<12} {n:>6} pixels, depth {:.2} to {:.2}\n", mat.name, w(*hi), w(*lo)));
+                    text.push_str(&format!(
+                        "  {:<12} {n:>6} pixels, depth {:.2} to {:.2}\n",
+                        mat.name,
+                        w(*hi),
+                        w(*lo)
+                    ));
                 }
             }
         }
@@ -570,10 +592,24 @@ fn lighting_agrees_with_phong_in_floating_point() {
     let c = tcasm::compile_str("grey.tc", texture, &[]);
     let mut progs = programs();
     progs.truncate(1);
-    progs.push(sc::SceneProgram { path: "grey.tc".into(), program: c.program.expect("compiles"), pass: tcasm::registers::Pass::Texture });
-    let (ambient, sun, sun_dir, lamp, lamp_pos) = ([0.2, 0.2, 0.25], [0.6, 0.6, 0.5], [-0.4, -0.6, -0.7], [0.5, 0.4, 0.3], [1.5, 1.0, 1.0]);
+    progs.push(sc::SceneProgram {
+        path: "grey.tc".into(),
+        program: c.program.expect("compiles"),
+        pass: tcasm::registers::Pass::Texture,
+    });
+    let (ambient, sun, sun_dir, lamp, lamp_pos) =
+        ([0.2, 0.2, 0.25], [0.6, 0.6, 0.5], [-0.4, -0.6, -0.7], [0.5, 0.4, 0.3], [1.5, 1.0, 1.0]);
     let scene = sc::Scene {
-        camera: sc::Camera { position: [0.3, 0.4, 4.0], target: [0.0; 3], fov: 40.0, size: [96, 80], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        camera: sc::Camera {
+            position: [0.3, 0.4, 4.0],
+            target: [0.0; 3],
+            fov: 40.0,
+            size: [96, 80],
+            near: 0.1,
+            time: 0.0,
+            fps: 12,
+            path: vec![],
+        },
         background: [0.0; 3],
         lights: vec![
             sc::Light::Ambient(ambient),
@@ -594,7 +630,16 @@ fn lighting_agrees_with_phong_in_floating_point() {
             uv_scale: [1.0; 2],
             uv_offset: [0.0; 2],
         }],
-        objects: vec![sc::Object { mesh: 0, position: [0.0; 3], rotate: [0.0; 3], scale: [1.0; 3], material: 0, two_sided: false, shade: [1.0; 2], y_range: [-1.0, 1.0] }],
+        objects: vec![sc::Object {
+            mesh: 0,
+            position: [0.0; 3],
+            rotate: [0.0; 3],
+            scale: [1.0; 3],
+            material: 0,
+            two_sided: false,
+            shade: [1.0; 2],
+            y_range: [-1.0, 1.0],
+        }],
         meshes: vec![mesh::sphere(1.0, [48, 24])],
     };
     let built = engines(Kind::Interp, &scene.programs);
@@ -653,9 +698,22 @@ fn lighting_agrees_with_phong_in_floating_point() {
 fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
     let mut progs = programs();
     progs.truncate(1);
-    progs.push(sc::SceneProgram { path: "envmap.tc".into(), program: tcasm_tests::compile_stdlib("envmap.tc"), pass: tcasm::registers::Pass::Texture });
+    progs.push(sc::SceneProgram {
+        path: "envmap.tc".into(),
+        program: tcasm_tests::compile_stdlib("envmap.tc"),
+        pass: tcasm::registers::Pass::Texture,
+    });
     let mut scene = sc::Scene {
-        camera: sc::Camera { position: [0.0, 0.5, 4.0], target: [0.0; 3], fov: 40.0, size: [96, 96], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        camera: sc::Camera {
+            position: [0.0, 0.5, 4.0],
+            target: [0.0; 3],
+            fov: 40.0,
+            size: [96, 96],
+            near: 0.1,
+            time: 0.0,
+            fps: 12,
+            path: vec![],
+        },
         background: [0.0; 3],
         lights: vec![],
         lighting: 0,
@@ -672,7 +730,16 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
             uv_scale: [1.0; 2],
             uv_offset: [0.0; 2],
         }],
-        objects: vec![sc::Object { mesh: 0, position: [0.0; 3], rotate: [0.0; 3], scale: [1.0; 3], material: 0, two_sided: false, shade: [1.0; 2], y_range: [-1.0, 1.0] }],
+        objects: vec![sc::Object {
+            mesh: 0,
+            position: [0.0; 3],
+            rotate: [0.0; 3],
+            scale: [1.0; 3],
+            material: 0,
+            two_sided: false,
+            shade: [1.0; 2],
+            y_range: [-1.0, 1.0],
+        }],
         meshes: vec![mesh::sphere(1.0, [64, 32])],
     };
     let built = engines(Kind::Native, &scene.programs);
@@ -700,7 +767,8 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
             let k = 2.0 * (n[0] * ed[0] + n[1] * ed[1] + n[2] * ed[2]);
             let r = [0, 1, 2].map(|i| k * n[i] - ed[i]);
             // Eye space to world: the eye's axes are the world's right, up and back.
-            let world = [0, 1, 2].map(|i| eye.axes[0][i] * r[0] + eye.axes[1][i] * r[1] + eye.axes[2][i] * r[2]);
+            let world =
+                [0, 1, 2].map(|i| eye.axes[0][i] * r[0] + eye.axes[1][i] * r[1] + eye.axes[2][i] * r[2]);
             let m = world.iter().fold(0.0f64, |a, c| a.max(c.abs()));
             let hit = world.map(|c| c / m);
             // Away from the squares' edges and the room's corners.
@@ -720,7 +788,10 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
             total += 1;
         }
         assert!(total > 1000, "only {total} pixels checked");
-        assert!(agree as f64 >= total as f64 * 0.99, "from {position:?}: {agree} of {total} pixels show the world's square");
+        assert!(
+            agree as f64 >= total as f64 * 0.99,
+            "from {position:?}: {agree} of {total} pixels show the world's square"
+        );
     }
 }
 
@@ -730,12 +801,23 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
 #[test]
 fn transparent_layers_blend_in_layer_order() {
     let colour = |name: &str, rgb: [f64; 3]| {
-        let text = format!("set D_Red; {}\nset D_Green; {}\nset D_Blue; {}\nset Opacity; 0.5\n", rgb[0], rgb[1], rgb[2]);
-        sc::SceneProgram { path: name.into(), program: tcasm::compile_str(name, &text, &[]).program.expect("compiles"), pass: tcasm::registers::Pass::Texture }
+        let text = format!(
+            "set D_Red; {}\nset D_Green; {}\nset D_Blue; {}\nset Opacity; 0.5\n",
+            rgb[0], rgb[1], rgb[2]
+        );
+        sc::SceneProgram {
+            path: name.into(),
+            program: tcasm::compile_str(name, &text, &[]).program.expect("compiles"),
+            pass: tcasm::registers::Pass::Texture,
+        }
     };
     let mut progs = programs();
     progs.truncate(1);
-    progs.extend([colour("red.tc", [1.0, 0.0, 0.0]), colour("blue.tc", [0.0, 0.0, 1.0]), colour("black.tc", [0.0; 3])]);
+    progs.extend([
+        colour("red.tc", [1.0, 0.0, 0.0]),
+        colour("blue.tc", [0.0, 0.0, 1.0]),
+        colour("black.tc", [0.0; 3]),
+    ]);
     let material = |program: usize, layer: u8| sc::Material {
         name: format!("m{program}"),
         program,
@@ -748,9 +830,27 @@ fn transparent_layers_blend_in_layer_order() {
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
-    let object = |material: usize, x: f64, z: f64| sc::Object { mesh: 0, position: [x, 0.0, z], rotate: [0.0; 3], scale: [1.0; 3], material, two_sided: true, shade: [1.0; 2], y_range: [0.0; 2] };
+    let object = |material: usize, x: f64, z: f64| sc::Object {
+        mesh: 0,
+        position: [x, 0.0, z],
+        rotate: [0.0; 3],
+        scale: [1.0; 3],
+        material,
+        two_sided: true,
+        shade: [1.0; 2],
+        y_range: [0.0; 2],
+    };
     let scene = |red_layer: u8, blue_layer: u8| sc::Scene {
-        camera: sc::Camera { position: [0.0, 0.0, 5.0], target: [0.0; 3], fov: 40.0, size: [64, 32], near: 0.1, time: 0.0, fps: 12, path: vec![] },
+        camera: sc::Camera {
+            position: [0.0, 0.0, 5.0],
+            target: [0.0; 3],
+            fov: 40.0,
+            size: [64, 32],
+            near: 0.1,
+            time: 0.0,
+            fps: 12,
+            path: vec![],
+        },
         background: [1.0; 3],
         lights: vec![],
         lighting: 0,

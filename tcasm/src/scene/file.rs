@@ -199,6 +199,9 @@ struct Resolver {
     camera: Option<(FileId, Spanned<CameraDef>)>,
     background: Option<(FileId, Spanned<Vec3>)>,
     lighting: Option<(FileId, Spanned<String>, PathBuf)>,
+    /// A file that could not be read or parsed: what it would have defined is not
+    /// reported missing.
+    incomplete: bool,
 }
 
 impl Resolver {
@@ -258,6 +261,7 @@ impl Resolver {
             Err(e) => {
                 let span = e.span().unwrap_or(0..0);
                 self.error(file, span, format!("this scene file is not valid: {}", e.message()), "here");
+                self.incomplete = true;
                 return;
             }
         };
@@ -374,6 +378,7 @@ pub fn load(path: &Path, include: &[PathBuf]) -> Loaded {
         camera: None,
         background: None,
         lighting: None,
+        incomplete: false,
     };
     r.file(path, None);
     let scene = resolve(&mut r);
@@ -414,13 +419,44 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
         Some((_, b)) => *b.get_ref(),
         None => [0.0; 3],
     };
-    let lights = std::mem::take(&mut r.lights).into_iter().filter_map(|(f, l)| light(r, f, l)).collect();
+    let mut lights = Vec::new();
+    let (mut suns, mut lamps) = (0, 0);
+    for (f, l) in std::mem::take(&mut r.lights) {
+        let span = l.span();
+        let Some(light) = light(r, f, l) else { continue };
+        // Lights beyond the lighting program's slots would be left out: say so.
+        if let Some(&i) = lighting.as_ref() {
+            let p = &r.programs[i].program;
+            let (slot, n) = match light {
+                super::Light::Directional { .. } => (format!("sun{suns}.0"), &mut suns),
+                super::Light::Point { .. } => (format!("lamp{lamps}.0"), &mut lamps),
+                super::Light::Ambient(_) => (String::new(), &mut 0),
+            };
+            *n += 1;
+            if !slot.is_empty() && p.param_id(&slot).is_none() {
+                let what = if slot.starts_with("sun") { "directional" } else { "point" };
+                r.warning(
+                    f,
+                    span,
+                    format!("the lighting program has no slot for another {what} light (`{slot}`)"),
+                    "this light is left out",
+                );
+            }
+        }
+        lights.push(light);
+    }
     let mut materials = Vec::new();
     let mut index = HashMap::new();
+    let mut failed = std::collections::HashSet::new();
     for (name, f, m, dir) in std::mem::take(&mut r.materials) {
-        if let Some(mat) = material(r, &name, f, m, &dir) {
-            index.insert(name, materials.len());
-            materials.push(mat);
+        match material(r, &name, f, m, &dir) {
+            Some(mat) => {
+                index.insert(name, materials.len());
+                materials.push(mat);
+            }
+            None => {
+                failed.insert(name);
+            }
         }
     }
     let mut meshes = Vec::new();
@@ -430,6 +466,9 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
         let span = o.span();
         let o = o.into_inner();
         let Some(&m) = index.get(o.material.get_ref()) else {
+            if failed.contains(o.material.get_ref()) || r.incomplete {
+                continue;
+            }
             let known: Vec<&str> = index.keys().map(String::as_str).collect();
             let msg = format!("no material `{}`; this scene has: {}", o.material.get_ref(), known.join(", "));
             r.error(f, o.material.span(), msg, "named here");
@@ -502,7 +541,9 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
 
 fn camera(r: &mut Resolver) -> Option<Camera> {
     let Some((f, c)) = r.camera.take() else {
-        r.error(0, 0..0, "the scene has no camera", "add a [camera] table with a position and a target");
+        if !r.incomplete {
+            r.error(0, 0..0, "the scene has no camera", "add a [camera] table with a position and a target");
+        }
         return None;
     };
     let c = c.into_inner();

@@ -429,3 +429,140 @@ fn json_diagnostics_on_the_error_corpus() {
         }
     }
 }
+
+/// A scene file in the scratch folder, naming stdlib textures by absolute path.
+fn scene_file(name: &str, body: &str) -> PathBuf {
+    let stdlib = Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
+    let text = body.replace("STDLIB", &stdlib.to_string_lossy());
+    let path = scratch(name);
+    std::fs::write(&path, text).expect("writes");
+    path
+}
+
+const CAMERA: &str = "[camera]\nposition = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nsize = [48, 32]\n";
+
+#[test]
+fn render_draws_a_scene_and_its_animation() {
+    let out = scratch("room.png");
+    let r = tcasm(&["render", "stdlib/scenes/room.toml", "-o", out.to_str().unwrap(), "--size", "80x64"]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let err = text(&r.stderr);
+    assert!(err.contains("80x64, RGB") && err.contains("polygons"), "{err}");
+    let (info, _) = read_png(&out);
+    assert_eq!((info.width, info.height), (80, 64));
+    let anim = scratch("fire.png");
+    let r = tcasm(&[
+        "render",
+        "stdlib/scenes/fireplace.toml",
+        "-o",
+        anim.to_str().unwrap(),
+        "--size",
+        "40x32",
+        "--frames",
+        "3",
+        "--backend",
+        "interp",
+    ]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&anim).unwrap()));
+    let reader = decoder.read_info().expect("a PNG");
+    assert_eq!(reader.info().animation_control().map(|a| a.num_frames), Some(3));
+    // Every engine, the same bytes.
+    let mut images = Vec::new();
+    for engine in ["interp", "native", "wgsl", "pp5"] {
+        let path = scratch(&format!("envmap-{engine}.png"));
+        let r = tcasm(&[
+            "render",
+            "stdlib/scenes/envmap.toml",
+            "-o",
+            path.to_str().unwrap(),
+            "--size",
+            "40x32",
+            "--time",
+            "1.5",
+            "--backend",
+            engine,
+        ]);
+        assert!(r.status.success(), "{engine}: {}", text(&r.stderr));
+        images.push(read_png(&path).1);
+    }
+    assert!(images.windows(2).all(|w| w[0] == w[1]), "the engines' frames differ");
+}
+
+#[test]
+fn check_reads_a_scene_and_every_program_it_names() {
+    let ok = tcasm(&["check", "stdlib/scenes/room.toml"]);
+    assert!(ok.status.success(), "{}", text(&ok.stderr));
+    let bad_texture = scene_file(
+        "bad_texture.toml",
+        &format!(
+            "{CAMERA}[material.m]\ntexture = \"{}\"\n[[object]]\nshape = \"box\"\nmaterial = \"m\"\n",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/errors/many_errors.tc").display()
+        ),
+    );
+    let r = tcasm(&["check", bad_texture.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = text(&r.stderr);
+    assert!(err.contains("unknown T-code `frob`") && err.contains("has errors"), "{err}");
+}
+
+/// Hostile scene files end in a diagnostic at the place that is wrong, or in a frame —
+/// never a panic — in bounded time.
+#[test]
+fn hostile_scenes_end_in_a_diagnostic_or_a_frame() {
+    let material = "[material.m]\ntexture = \"STDLIB/checker.tc\"\n";
+    let cases: &[(&str, String, Option<&str>)] = &[
+        ("missing_obj.toml", format!("{CAMERA}{material}[[object]]\nmesh = \"no-such.obj\"\nmaterial = \"m\"\n"), Some("cannot read the mesh")),
+        ("missing_texture.toml", format!("{CAMERA}[material.m]\ntexture = \"no-such.tc\"\n[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("no such file")),
+        ("no_param.toml", format!("{CAMERA}{material}set = {{ frequency = 2.0 }}\n[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("has no parameter `frequency`")),
+        ("no_material.toml", format!("{CAMERA}{material}[[object]]\nshape = \"box\"\nmaterial = \"mm\"\n"), Some("no material `mm`")),
+        ("cycle_a.toml", format!("include = [\"cycle_b.toml\"]\n{CAMERA}"), Some("makes a cycle")),
+        ("syntax.toml", format!("{CAMERA}[[object]\nshape = 1\n"), Some("not valid")),
+        ("typo.toml", format!("{CAMERA}{material}[[object]]\nshap = \"box\"\nmaterial = \"m\"\n"), Some("unknown field `shap`")),
+        ("nan.toml", format!("{CAMERA}{material}[[object]]\nshape = \"box\"\nposition = [nan, 0.0, 0.0]\nmaterial = \"m\"\n"), Some("not a finite number")),
+        ("no_camera.toml", format!("{material}[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("no camera")),
+        ("too_many.toml", format!("{CAMERA}{material}[[object]]\nshape = \"terrain\"\nsegments = [2048, 2048]\nmaterial = \"m\"\n"), Some("polygons")),
+        ("lighting_as_texture.toml", format!("{CAMERA}[material.m]\ntexture = \"STDLIB/lighting/phong.tc\"\n[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("is a lighting program")),
+        ("bad_shape.toml", format!("{CAMERA}{material}[[object]]\nshape = \"donut\"\nmaterial = \"m\"\n"), Some("no shape `donut`")),
+        // A million polygons, a mesh with coordinates that are not finite or are huge: frames.
+        ("million.toml", format!("{CAMERA}{material}[[object]]\nshape = \"terrain\"\nsegments = [1000, 1000]\nmaterial = \"m\"\nposition = [0.0, -3.0, 0.0]\n"), None),
+        ("nan_obj.toml", format!("{CAMERA}{material}[[object]]\nmesh = \"nan.obj\"\nmaterial = \"m\"\n"), None),
+        ("huge_obj.toml", format!("{CAMERA}{material}[[object]]\nmesh = \"huge.obj\"\nmaterial = \"m\"\n"), None),
+    ];
+    std::fs::write(scratch("cycle_b.toml"), "include = [\"cycle_a.toml\"]\n").unwrap();
+    std::fs::write(scratch("nan.obj"), "v 0 0 0\nv 1 0 0\nv nan 1 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n").unwrap();
+    std::fs::write(
+        scratch("huge.obj"),
+        "v -1e30 -1e30 -1\nv 1e30 -1e30 -1\nv 0 1e30 -1\nv 1e38 0 0\nv 0 0 0\nf 1 2 3\nf 3 4 5\n",
+    )
+    .unwrap();
+    for (name, body, want) in cases {
+        let path = scene_file(name, body);
+        let png = scratch(&format!("{name}.png"));
+        let start = std::time::Instant::now();
+        let r = tcasm(&["render", path.to_str().unwrap(), "-o", png.to_str().unwrap()]);
+        let err = text(&r.stderr);
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(start.elapsed() < std::time::Duration::from_secs(60), "{name} took {:?}", start.elapsed());
+        match want {
+            Some(message) => {
+                assert_eq!(r.status.code(), Some(1), "{name}: {err}");
+                assert!(err.contains(message), "{name}: {err}");
+                // Each diagnostic of the file points into it (a line and column).
+                assert!(err.contains(".toml:") || err.contains("no camera"), "{name} has no span: {err}");
+            }
+            None => {
+                assert!(r.status.success(), "{name}: {err}");
+                assert!(png.exists(), "{name}: no frame");
+            }
+        }
+    }
+    // The mesh whose vertex is not a number is drawn without it, and the user is told.
+    let r = tcasm(&[
+        "render",
+        scratch("nan_obj.toml").to_str().unwrap(),
+        "-o",
+        scratch("nan.png").to_str().unwrap(),
+    ]);
+    assert!(text(&r.stderr).contains("not finite numbers were left out"), "{}", text(&r.stderr));
+}
