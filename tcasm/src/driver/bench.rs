@@ -35,6 +35,12 @@ pub struct Args {
     /// Measure only the Pixel-Planes 5 backend (its table).
     #[arg(long)]
     pub pp5: bool,
+    /// Measure scenes instead (the files are scene files; default: every stdlib scene):
+    /// each frame's time split into setup, rasterization, texture passes, lighting and
+    /// transparent layers, on the native backend on one core and all, and on WGSL. With
+    /// `--size W`, frames W pixels wide instead of each scene's own size.
+    #[arg(long)]
+    pub scenes: bool,
 }
 
 /// One texture's figures: seconds per frame are medians.
@@ -66,6 +72,10 @@ struct Wgsl {
 }
 
 pub fn run(args: &Args) -> Result<()> {
+    if args.scenes {
+        let size = (args.size != 256).then_some(args.size);
+        return super::scene_bench::run(&args.files, size, args.runs);
+    }
     let files = if args.files.is_empty() { stdlib_textures() } else { args.files.clone() };
     if !args.pp5 {
         engines_table(&files, args)?;

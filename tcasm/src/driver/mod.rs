@@ -22,6 +22,8 @@ pub mod wgsl;
 pub mod asm;
 #[cfg(feature = "native")]
 pub mod bench;
+#[cfg(feature = "native")]
+pub mod scene_bench;
 
 use crate::diag::Files;
 use crate::expand::FsLoader;

@@ -24,7 +24,7 @@ pub use file::{load, Loaded, MAX_POLYGONS, PHONG};
 
 use crate::registers::{self, Default};
 use mesh::{dot, normalize, Mesh, Vec3};
-use raster::{Divide, Field, GBuffer};
+use raster::{Divide, GBuffer};
 use rayon::prelude::*;
 use setup::{Eye, SetupStats, Triangle};
 use std::path::PathBuf;
@@ -406,11 +406,6 @@ pub fn material_params(scene: &Scene, m: &Material, eye: &Eye) -> Vec<i64> {
     params
 }
 
-/// The texture outputs a pass leaves per pixel, in [`registers::OUTPUTS`] order.
-struct Shading {
-    columns: Vec<Vec<i64>>,
-}
-
 /// Renders one frame through `engines` (`engines[k]` runs `scene.programs[k]`).
 pub fn render(
     scene: &Scene,
@@ -474,7 +469,9 @@ pub fn render(
 
 /// The texture passes and the lighting pass over one G-buffer: each covered pixel's
 /// colour (lit, or the texture's own for an unlit material; clamped to [0, 1]) and the
-/// Opacity its texture left.
+/// Opacity its texture left. Pixels go through the passes grouped by texture-id (every
+/// engine computes each pixel on its own, so the order changes no bit), and each pass's
+/// outputs stay in that order for the lighting pass to read.
 #[allow(clippy::type_complexity)]
 fn shade(
     scene: &Scene,
@@ -491,14 +488,14 @@ fn shade(
             v.push(p as u32);
         }
     }
-    let n = g.id.len();
-    let mut shading = Shading { columns: vec![Vec::new(); registers::OUTPUTS.len()] };
-    for c in &mut shading.columns {
-        c.resize(n, 0);
-    }
-    let gather = |pixels: &[u32], field: Field| -> Vec<i64> {
-        pixels.iter().map(|&p| field.at(g, divide, p as usize)).collect()
-    };
+    // The lit pixels in material order, and every texture output for each, in
+    // [`registers::OUTPUTS`] order.
+    let outputs_n = registers::OUTPUTS.len();
+    let mut lit_pixels: Vec<u32> = Vec::new();
+    let mut lit_out: Vec<Vec<i64>> = vec![Vec::new(); outputs_n];
+    let mut result: Vec<(usize, [i64; 3])> = Vec::new();
+    let mut opacity: Vec<i64> = Vec::new();
+    let opacity_k = registers::OUTPUTS.iter().position(|o| o.name == "Opacity").unwrap_or(0);
     for (m, mat) in scene.materials.iter().enumerate() {
         let pixels = &by_id[m + 1];
         if pixels.is_empty() {
@@ -506,79 +503,65 @@ fn shade(
         }
         let start = Instant::now();
         let program = &scene.programs[mat.program].program;
-        let cols: Vec<Vec<i64>> = program
-            .inputs
-            .values()
-            .map(|i| match Field::from_name(&i.name) {
-                Some(f) => gather(pixels, f),
-                None => vec![0; pixels.len()],
-            })
-            .collect();
+        let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
+        let cols = raster::columns(g, divide, pixels, &names);
         let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
         let out = engines[mat.program].run(&material_params(scene, mat, eye), &refs, pixels.len())?;
-        for (k, reg) in registers::OUTPUTS.iter().enumerate() {
-            let column = &mut shading.columns[k];
-            match out.get(reg.name) {
-                Some(values) => {
-                    for (&p, &v) in pixels.iter().zip(values) {
-                        column[p as usize] = v;
-                    }
-                }
+        let mut columns: Vec<Vec<i64>> = Vec::with_capacity(outputs_n);
+        for reg in registers::OUTPUTS {
+            columns.push(match out.get(reg.name) {
+                Some(values) => values.to_vec(),
                 None => match reg.default {
-                    Default::Input(name) => {
-                        let f = Field::from_name(name).unwrap_or(Field::Time);
-                        for &p in pixels {
-                            column[p as usize] = f.at(g, divide, p as usize);
-                        }
-                    }
-                    Default::Raw(v) => {
-                        for &p in pixels {
-                            column[p as usize] = v;
-                        }
-                    }
+                    Default::Input(name) => match names.iter().position(|n| *n == name) {
+                        Some(k) => cols[k].clone(),
+                        None => raster::columns(g, divide, pixels, &[name]).pop().unwrap_or_default(),
+                    },
+                    Default::Raw(v) => vec![v; pixels.len()],
                 },
+            });
+        }
+        if mat.lit {
+            lit_pixels.extend_from_slice(pixels);
+            for (all, c) in lit_out.iter_mut().zip(&columns) {
+                all.extend_from_slice(c);
             }
+        } else {
+            for (i, &p) in pixels.iter().enumerate() {
+                result.push((p as usize, [0, 1, 2].map(|k| columns[k][i].clamp(0, ONE))));
+            }
+            opacity.extend_from_slice(&columns[opacity_k]);
         }
         timings.textures.push((mat.name.clone(), start.elapsed()));
     }
     // The lighting pass, over every covered pixel of a lit material.
     let start = Instant::now();
-    let lit_id = |id: u16| id != 0 && scene.materials.get(id as usize - 1).is_some_and(|m| m.lit);
-    let covered: Vec<u32> = (0..n).filter(|&p| lit_id(g.id[p])).map(|p| p as u32).collect();
-    let unlit: Vec<u32> = (0..n).filter(|&p| g.id[p] != 0 && !lit_id(g.id[p])).map(|p| p as u32).collect();
     let program = &scene.programs[scene.lighting].program;
     let output_index = |name: &str| registers::OUTPUTS.iter().position(|o| o.name == name);
-    let cols: Vec<Vec<i64>> = program
-        .inputs
-        .values()
-        .map(|i| match (output_index(&i.name), Field::from_name(&i.name)) {
-            (Some(k), _) => covered.iter().map(|&p| shading.columns[k][p as usize]).collect(),
-            (None, Some(f)) => gather(&covered, f),
-            (None, None) => vec![0; covered.len()],
+    let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
+    let fields: Vec<&str> = names.iter().copied().filter(|n| output_index(n).is_none()).collect();
+    let lit_opacity = lit_out[opacity_k].clone();
+    let mut gathered = raster::columns(g, divide, &lit_pixels, &fields).into_iter();
+    let cols: Vec<Vec<i64>> = names
+        .iter()
+        .map(|n| match output_index(n) {
+            Some(k) => std::mem::take(&mut lit_out[k]),
+            None => gathered.next().unwrap_or_default(),
         })
         .collect();
     let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
-    let out = engines[scene.lighting].run(lighting, &refs, covered.len())?;
-    let channel = |name: &str, k: usize| -> Vec<i64> {
-        match out.get(name) {
-            Some(v) => v.to_vec(),
-            None => covered.iter().map(|&p| shading.columns[k][p as usize]).collect(),
+    let out = engines[scene.lighting].run(lighting, &refs, lit_pixels.len())?;
+    let channel = |name: &str| -> &[i64] {
+        match (out.get(name), names.iter().position(|n| *n == name)) {
+            (Some(v), _) => v,
+            (None, Some(k)) => &cols[k],
+            (None, None) => &[],
         }
     };
-    let (r, gr, b) = (channel("D_Red", 0), channel("D_Green", 1), channel("D_Blue", 2));
-    let opacity_k = output_index("Opacity").unwrap_or(0);
-    let opacity: Vec<i64> = covered.iter().map(|&p| shading.columns[opacity_k][p as usize]).collect();
-    let mut lit: Vec<(usize, [i64; 3])> = covered
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| (p as usize, [r[i], gr[i], b[i]].map(|c| c.clamp(0, ONE))))
-        .collect();
-    let mut opacity: Vec<i64> = opacity;
-    for &p in &unlit {
-        let p = p as usize;
-        lit.push((p, [0, 1, 2].map(|k| shading.columns[k][p].clamp(0, ONE))));
-        opacity.push(shading.columns[opacity_k][p]);
+    let rgb = [channel("D_Red"), channel("D_Green"), channel("D_Blue")];
+    for (i, &p) in lit_pixels.iter().enumerate() {
+        result.push((p as usize, [0, 1, 2].map(|k| rgb[k].get(i).copied().unwrap_or(0).clamp(0, ONE))));
     }
+    opacity.extend(lit_opacity);
     timings.lighting += start.elapsed();
-    Ok((lit, opacity))
+    Ok((result, opacity))
 }

@@ -114,14 +114,21 @@ pub fn rasterize_fast(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>
         .into_par_iter()
         .map(|b| {
             let rows = (b * BAND)..((b + 1) * BAND).min(h);
-            let mut part = GBuffer::new(g.width, rows.len() as u32);
+            let n = rows.len() * w;
+            // Visibility first: each pixel's depth and front-most triangle; then the fields of
+            // that triangle alone, so that overdrawn pixels cost no field evaluations.
+            let (mut q, mut front) = (vec![0i64; n], vec![u32::MAX; n]);
+            let behind = behind.map(|s| &s[rows.start * w..rows.end * w]);
             for &k in &bins[b] {
-                band(
-                    &tris[k as usize],
-                    &mut part,
-                    rows.start,
-                    behind.map(|s| &s[rows.start * w..rows.end * w]),
-                );
+                band(&tris[k as usize], k, &mut q, &mut front, w, rows.start, rows.len(), behind);
+            }
+            let mut part = GBuffer::new(g.width, rows.len() as u32);
+            for (i, &k) in front.iter().enumerate() {
+                if k != u32::MAX {
+                    let t = &tris[k as usize];
+                    let (x, y) = ((i % w) as i64, (rows.start + i / w) as i64);
+                    part.write(i, t, q[i], (x - t.origin.0, y - t.origin.1));
+                }
             }
             part
         })
@@ -141,11 +148,12 @@ pub fn rasterize_fast(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>
     }
 }
 
-/// One triangle over the rows of a band (`part` starts at image row `top`).
-fn band(t: &Triangle, part: &mut GBuffer, top: usize, behind: Option<&[i64]>) {
-    let w = part.width as usize;
+/// One triangle (number `k`) over the rows of a band starting at image row `top`: where
+/// it covers a pixel in front of what the pixel holds, its depth and number.
+#[allow(clippy::too_many_arguments)]
+fn band(t: &Triangle, k: u32, q: &mut [i64], front: &mut [u32], w: usize, top: usize, rows: usize, behind: Option<&[i64]>) {
     let [x0, y0, x1, y1] = t.bounds;
-    let (r0, r1) = ((y0 as usize).max(top), (y1 as usize).min(top + part.height as usize));
+    let (r0, r1) = ((y0 as usize).max(top), (y1 as usize).min(top + rows));
     for y in r0..r1 {
         let dy = y as i64 - t.origin.1;
         let dx0 = x0 - t.origin.0;
@@ -153,8 +161,8 @@ fn band(t: &Triangle, part: &mut GBuffer, top: usize, behind: Option<&[i64]>) {
         // are bounded by the guard band, so |A·x + B·y + C| < 2^40).
         let e = t.edges.map(|e| e.a * dx0 + e.b * dy + e.c);
         let step = t.edges.map(|e| e.a);
-        // The span of x where all edges are non-negative, found without a per-pixel test
-        // on the long runs: each edge is monotone along the row.
+        // The span of x where all edges are non-negative, found without a per-pixel test:
+        // each edge is monotone along the row.
         let (mut lo, mut hi) = (x0, x1);
         for k in 0..3 {
             let (v, a) = (e[k], step[k]);
@@ -178,12 +186,16 @@ fn band(t: &Triangle, part: &mut GBuffer, top: usize, behind: Option<&[i64]>) {
             continue;
         }
         let row = (y - top) * w;
+        // q along the row, stepped exactly: the raw value at lo, then plus a per pixel.
+        let mut raw = t.q.raw(lo - t.origin.0, dy);
+        let a = t.q.a as i128;
         for x in lo..hi {
-            let d = (x - t.origin.0, dy);
-            let q = t.q.at(d.0, d.1).max(1);
+            let depth = ((raw >> super::setup::LINEAR_FRAC).clamp(i64::MIN as i128, i64::MAX as i128) as i64).max(1);
+            raw += a;
             let p = row + x as usize;
-            if q > part.q[p] && behind.is_none_or(|b| q > b[p]) {
-                part.write(p, t, q, d);
+            if depth > q[p] && behind.is_none_or(|b| depth > b[p]) {
+                q[p] = depth;
+                front[p] = k;
             }
         }
     }
@@ -244,10 +256,8 @@ impl Field {
         let c32 = |v: i128| v.clamp(i32::MIN as i128, i32::MAX as i128) as i64;
         let q = g.q[p].max(1) as i128;
         let eye = || {
-            let (x, y) = ((p % g.width as usize) as i64, (p / g.width as usize) as i64);
-            let e = [(i64::from(g.width) - 2 * x - 1) << 8, (2 * y + 1 - i64::from(g.height)) << 8, d.focal2];
-            let len = e.iter().map(|&c| (c as i128 * c as i128) as u128).sum::<u128>().isqrt().max(1) as i128;
-            (e, len)
+            let (e, len) = eye(g, d, p);
+            (e, len as i128)
         };
         match self {
             Field::U => c32((g.uq[p] as i128).div_euclid(q)),
@@ -266,4 +276,51 @@ impl Field {
             }
         }
     }
+}
+
+/// The input columns `names` (pixel input registers; another name gives zeros) for the
+/// pixels `pixels`, in that order: what [`Field::at`] gives, computed a column at a time.
+pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<Vec<i64>> {
+    let c32 = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64);
+    let fields: Vec<Option<Field>> = names.iter().map(|n| Field::from_name(n)).collect();
+    // The eye vector and its length, once a pixel, where any column needs them.
+    let needs_eye = fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
+    let eyes: Vec<([i64; 3], i64)> = if needs_eye { pixels.iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
+    fields
+        .iter()
+        .map(|f| {
+            let each = |f: &dyn Fn(usize, usize) -> i64| -> Vec<i64> { pixels.iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect() };
+            match f {
+                None => vec![0; pixels.len()],
+                // Both operands fit an i64 (the fields are clamped to it): the quotient is the
+                // i128 one of `Field::at`.
+                Some(Field::U) => each(&|_, p| c32(g.uq[p].div_euclid(g.q[p].max(1)))),
+                Some(Field::V) => each(&|_, p| c32(g.vq[p].div_euclid(g.q[p].max(1)))),
+                Some(Field::D) => each(&|_, p| c32(g.scale[p].div_euclid(g.q[p].max(1))).max(0)),
+                Some(Field::Time) => vec![d.time; pixels.len()],
+                Some(Field::Normal(c)) => each(&|_, p| i64::from(g.normal[*c][p])),
+                Some(Field::Colour(c)) => each(&|_, p| i64::from(g.colour[*c][p])),
+                Some(Field::Eye(c)) => each(&|i, _| {
+                    let (e, len) = eyes[i];
+                    c32((e[*c] << 16).div_euclid(len))
+                }),
+                Some(Field::Dist) => each(&|i, p| {
+                    let (_, len) = eyes[i];
+                    let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
+                    num.div_euclid(g.q[p].max(1) as i128 * d.focal2.max(1) as i128).clamp(i32::MIN as i128, i32::MAX as i128) as i64
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The eye vector of pixel `p` (unnormalized: x and y in half pixels, 8 fraction bits)
+/// and its length, rounded down.
+fn eye(g: &GBuffer, d: &Divide, p: usize) -> ([i64; 3], i64) {
+    let (x, y) = ((p % g.width as usize) as i64, (p / g.width as usize) as i64);
+    let e = [(i64::from(g.width) - 2 * x - 1) << 8, (2 * y + 1 - i64::from(g.height)) << 8, d.focal2];
+    // Each component is under 2^29 (a focal length under 2^20 pixels), so the sum of
+    // squares fits a u64.
+    let len = e.iter().map(|&c| (c * c) as u64).sum::<u64>().isqrt().max(1) as i64;
+    (e, len)
 }
