@@ -46,12 +46,19 @@ fn measure(scene: &Scene, engines: &[&dyn Engine], shot: &Shot, runs: usize) -> 
         let frame = scene::render(scene, engines, shot, Rasterizer::Fast)?;
         all.push((t.elapsed().as_secs_f64(), frame.timings));
     }
-    let secs = |f: &dyn Fn(&Timings) -> Duration| median(all.iter().map(|(_, t)| f(t).as_secs_f64()).collect());
+    let secs =
+        |f: &dyn Fn(&Timings) -> Duration| median(all.iter().map(|(_, t)| f(t).as_secs_f64()).collect());
     let textures = |t: &Timings| t.textures.iter().map(|(_, d)| *d).sum::<Duration>();
     let mut slowest = (String::new(), 0.0);
     if let Some((_, t)) = all.first() {
         for (name, _) in &t.textures {
-            let s = median(all.iter().map(|(_, t)| t.textures.iter().filter(|(n, _)| n == name).map(|(_, d)| d.as_secs_f64()).sum()).collect());
+            let s = median(
+                all.iter()
+                    .map(|(_, t)| {
+                        t.textures.iter().filter(|(n, _)| n == name).map(|(_, d)| d.as_secs_f64()).sum()
+                    })
+                    .collect(),
+            );
             if s > slowest.1 {
                 slowest = (name.clone(), s);
             }
@@ -72,9 +79,22 @@ pub fn run(files: &[PathBuf], size: Option<u32>, runs: usize) -> Result<()> {
     let files = if files.is_empty() { stdlib_scenes() } else { files.to_vec() };
     say!(
         "{:<10} {:>9} {:>8} {:<8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>7} {:>7}  slowest texture",
-        "scene", "size", "polygons", "engine", "frame ms", "frames/s", "setup", "raster", "textures", "light", "transp"
+        "scene",
+        "size",
+        "polygons",
+        "engine",
+        "frame ms",
+        "frames/s",
+        "setup",
+        "raster",
+        "textures",
+        "light",
+        "transp"
     );
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| super::Error::Argument(e.to_string()))?;
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| super::Error::Argument(e.to_string()))?;
     for file in &files {
         let scene = load(file, &[])?;
         let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -86,7 +106,12 @@ pub fn run(files: &[PathBuf], size: Option<u32>, runs: usize) -> Result<()> {
         let kernels: Vec<Kernel> = scene
             .programs
             .iter()
-            .map(|p| backend_native::compile_with(&tcir::Analyzed::optimized(&p.program), backend_native::Options::default()))
+            .map(|p| {
+                backend_native::compile_with(
+                    &tcir::Analyzed::optimized(&p.program),
+                    backend_native::Options::default(),
+                )
+            })
             .collect::<std::result::Result<_, _>>()
             .map_err(|e| super::Error::Engine(e.into()))?;
         let (e1, en): (Vec<_>, Vec<_>) = kernels.iter().map(|k| (k.on(Cores::One), k.on(Cores::All))).unzip();

@@ -245,8 +245,19 @@ impl Frame {
 
 /// Sets up every object's polygons for `eye`: the triangles of each layer, in object order.
 pub fn setup_scene(scene: &Scene, eye: &Eye) -> (Vec<(u8, Vec<Triangle>)>, SetupStats) {
+    // Work in pieces of at most CHUNK polygons, so that one big object shares the cores;
+    // the pieces keep the objects' order.
+    const CHUNK: usize = 2048;
+    let pieces: Vec<(&Object, std::ops::Range<usize>)> = scene
+        .objects
+        .iter()
+        .flat_map(|o| {
+            let n = scene.meshes[o.mesh].polygons();
+            (0..n.div_ceil(CHUNK)).map(move |k| (o, k * CHUNK..((k + 1) * CHUNK).min(n)))
+        })
+        .collect();
     let per_object: Vec<(u8, Vec<Triangle>, SetupStats)> =
-        scene.objects.par_iter().map(|o| setup_object(scene, o, eye)).collect();
+        pieces.into_par_iter().map(|(o, range)| setup_object(scene, o, range, eye)).collect();
     let mut layers: Vec<(u8, Vec<Triangle>)> = Vec::new();
     let mut stats = SetupStats::default();
     for (layer, tris, s) in per_object {
@@ -279,7 +290,13 @@ fn apply(m: &[Vec3; 3], v: Vec3) -> Vec3 {
     [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
 }
 
-fn setup_object(scene: &Scene, o: &Object, eye: &Eye) -> (u8, Vec<Triangle>, SetupStats) {
+/// Sets up polygons `range` of object `o`.
+fn setup_object(
+    scene: &Scene,
+    o: &Object,
+    range: std::ops::Range<usize>,
+    eye: &Eye,
+) -> (u8, Vec<Triangle>, SetupStats) {
     let mesh = &scene.meshes[o.mesh];
     let mat = &scene.materials[o.material];
     let r = rotation(o.rotate);
@@ -291,7 +308,7 @@ fn setup_object(scene: &Scene, o: &Object, eye: &Eye) -> (u8, Vec<Triangle>, Set
     let id = (o.material + 1) as u16;
     // Mirroring scales reverse the winding.
     let mirrored = o.scale.iter().filter(|&&s| s < 0.0).count() % 2 == 1;
-    for k in 0..mesh.polygons() {
+    for k in range {
         vs.clear();
         let mut poly: Vec<u32> = mesh.polygon(k).to_vec();
         if mirrored {

@@ -40,15 +40,15 @@ impl GBuffer {
     }
 
     fn write(&mut self, p: usize, t: &Triangle, q: i64, (dx, dy): (i64, i64)) {
-        let c32 = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        let f = Fields::of(t, dx, dy);
         self.id[p] = t.id;
         self.q[p] = q;
-        self.uq[p] = t.uq.at(dx, dy);
-        self.vq[p] = t.vq.at(dx, dy);
+        self.uq[p] = f.uq;
+        self.vq[p] = f.vq;
         self.scale[p] = t.scale;
         for c in 0..3 {
-            self.normal[c][p] = c32(t.normal[c].at(dx, dy));
-            self.colour[c][p] = c32(t.colour[c].at(dx, dy));
+            self.normal[c][p] = f.normal[c];
+            self.colour[c][p] = f.colour[c];
         }
     }
 
@@ -110,40 +110,92 @@ pub fn rasterize_fast(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>
             bin.push(k as u32);
         }
     }
-    let mut parts: Vec<GBuffer> = (0..bands)
-        .into_par_iter()
-        .map(|b| {
-            let rows = (b * BAND)..((b + 1) * BAND).min(h);
-            let n = rows.len() * w;
-            // Visibility first: each pixel's depth and front-most triangle; then the fields of
-            // that triangle alone, so that overdrawn pixels cost no field evaluations.
-            let (mut q, mut front) = (vec![0i64; n], vec![u32::MAX; n]);
-            let behind = behind.map(|s| &s[rows.start * w..rows.end * w]);
-            for &k in &bins[b] {
-                band(&tris[k as usize], k, &mut q, &mut front, w, rows.start, rows.len(), behind);
+    // Each band's rows of every field, to be written by one core.
+    let n = BAND * w;
+    let mut rows: Vec<Rows> = Vec::with_capacity(bands);
+    {
+        let [n0, n1, n2] = &mut g.normal;
+        let [c0, c1, c2] = &mut g.colour;
+        let mut id = g.id.chunks_mut(n);
+        let mut q = g.q.chunks_mut(n);
+        let mut uq = g.uq.chunks_mut(n);
+        let mut vq = g.vq.chunks_mut(n);
+        let mut scale = g.scale.chunks_mut(n);
+        let mut nm = [n0.chunks_mut(n), n1.chunks_mut(n), n2.chunks_mut(n)];
+        let mut cl = [c0.chunks_mut(n), c1.chunks_mut(n), c2.chunks_mut(n)];
+        while let (Some(id), Some(q), Some(uq), Some(vq), Some(scale)) =
+            (id.next(), q.next(), uq.next(), vq.next(), scale.next())
+        {
+            let normal = nm.each_mut().map(|c| c.next().unwrap_or_default());
+            let colour = cl.each_mut().map(|c| c.next().unwrap_or_default());
+            rows.push(Rows { id, q, uq, vq, scale, normal, colour });
+        }
+    }
+    rows.into_par_iter().enumerate().for_each(|(b, mut out)| {
+        if bins[b].is_empty() {
+            return;
+        }
+        let rows = (b * BAND)..((b + 1) * BAND).min(h);
+        let n = rows.len() * w;
+        // Visibility first: each pixel's depth and front-most triangle; then the fields of
+        // that triangle alone, so that overdrawn pixels cost no field evaluations.
+        let (mut q, mut front) = (vec![0i64; n], vec![u32::MAX; n]);
+        let behind = behind.map(|s| &s[rows.start * w..rows.end * w]);
+        for &k in &bins[b] {
+            band(&tris[k as usize], k, &mut q, &mut front, w, rows.start, rows.len(), behind);
+        }
+        for (i, &k) in front.iter().enumerate() {
+            if k != u32::MAX {
+                let t = &tris[k as usize];
+                let (x, y) = ((i % w) as i64, (rows.start + i / w) as i64);
+                out.write(i, t, q[i], (x - t.origin.0, y - t.origin.1));
             }
-            let mut part = GBuffer::new(g.width, rows.len() as u32);
-            for (i, &k) in front.iter().enumerate() {
-                if k != u32::MAX {
-                    let t = &tris[k as usize];
-                    let (x, y) = ((i % w) as i64, (rows.start + i / w) as i64);
-                    part.write(i, t, q[i], (x - t.origin.0, y - t.origin.1));
-                }
-            }
-            part
-        })
-        .collect();
-    for (b, part) in parts.iter_mut().enumerate() {
-        let at = b * BAND * w;
-        let n = part.id.len();
-        g.id[at..at + n].copy_from_slice(&part.id);
-        g.q[at..at + n].copy_from_slice(&part.q);
-        g.uq[at..at + n].copy_from_slice(&part.uq);
-        g.vq[at..at + n].copy_from_slice(&part.vq);
-        g.scale[at..at + n].copy_from_slice(&part.scale);
+        }
+    });
+}
+
+/// One band's rows of each G-buffer field.
+struct Rows<'a> {
+    id: &'a mut [u16],
+    q: &'a mut [i64],
+    uq: &'a mut [i64],
+    vq: &'a mut [i64],
+    scale: &'a mut [i64],
+    normal: [&'a mut [i32]; 3],
+    colour: [&'a mut [i32]; 3],
+}
+
+impl Rows<'_> {
+    fn write(&mut self, p: usize, t: &Triangle, q: i64, (dx, dy): (i64, i64)) {
+        let f = Fields::of(t, dx, dy);
+        self.id[p] = t.id;
+        self.q[p] = q;
+        self.uq[p] = f.uq;
+        self.vq[p] = f.vq;
+        self.scale[p] = t.scale;
         for c in 0..3 {
-            g.normal[c][at..at + n].copy_from_slice(&part.normal[c]);
-            g.colour[c][at..at + n].copy_from_slice(&part.colour[c]);
+            self.normal[c][p] = f.normal[c];
+            self.colour[c][p] = f.colour[c];
+        }
+    }
+}
+
+/// A triangle's fields at a pixel (all but q, which the depth test has).
+struct Fields {
+    uq: i64,
+    vq: i64,
+    normal: [i32; 3],
+    colour: [i32; 3],
+}
+
+impl Fields {
+    fn of(t: &Triangle, dx: i64, dy: i64) -> Fields {
+        let c32 = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        Fields {
+            uq: t.uq.at(dx, dy),
+            vq: t.vq.at(dx, dy),
+            normal: [0, 1, 2].map(|c| c32(t.normal[c].at(dx, dy))),
+            colour: [0, 1, 2].map(|c| c32(t.colour[c].at(dx, dy))),
         }
     }
 }
@@ -151,7 +203,16 @@ pub fn rasterize_fast(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>
 /// One triangle (number `k`) over the rows of a band starting at image row `top`: where
 /// it covers a pixel in front of what the pixel holds, its depth and number.
 #[allow(clippy::too_many_arguments)]
-fn band(t: &Triangle, k: u32, q: &mut [i64], front: &mut [u32], w: usize, top: usize, rows: usize, behind: Option<&[i64]>) {
+fn band(
+    t: &Triangle,
+    k: u32,
+    q: &mut [i64],
+    front: &mut [u32],
+    w: usize,
+    top: usize,
+    rows: usize,
+    behind: Option<&[i64]>,
+) {
     let [x0, y0, x1, y1] = t.bounds;
     let (r0, r1) = ((y0 as usize).max(top), (y1 as usize).min(top + rows));
     for y in r0..r1 {
@@ -190,7 +251,8 @@ fn band(t: &Triangle, k: u32, q: &mut [i64], front: &mut [u32], w: usize, top: u
         let mut raw = t.q.raw(lo - t.origin.0, dy);
         let a = t.q.a as i128;
         for x in lo..hi {
-            let depth = ((raw >> super::setup::LINEAR_FRAC).clamp(i64::MIN as i128, i64::MAX as i128) as i64).max(1);
+            let depth =
+                ((raw >> super::setup::LINEAR_FRAC).clamp(i64::MIN as i128, i64::MAX as i128) as i64).max(1);
             raw += a;
             let p = row + x as usize;
             if depth > q[p] && behind.is_none_or(|b| depth > b[p]) {
@@ -285,11 +347,14 @@ pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<V
     let fields: Vec<Option<Field>> = names.iter().map(|n| Field::from_name(n)).collect();
     // The eye vector and its length, once a pixel, where any column needs them.
     let needs_eye = fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
-    let eyes: Vec<([i64; 3], i64)> = if needs_eye { pixels.iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
+    let eyes: Vec<([i64; 3], i64)> =
+        if needs_eye { pixels.par_iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
     fields
         .iter()
         .map(|f| {
-            let each = |f: &dyn Fn(usize, usize) -> i64| -> Vec<i64> { pixels.iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect() };
+            let each = |f: &(dyn Fn(usize, usize) -> i64 + Sync)| -> Vec<i64> {
+                pixels.par_iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
+            };
             match f {
                 None => vec![0; pixels.len()],
                 // Both operands fit an i64 (the fields are clamped to it): the quotient is the
@@ -307,7 +372,8 @@ pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<V
                 Some(Field::Dist) => each(&|i, p| {
                     let (_, len) = eyes[i];
                     let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
-                    num.div_euclid(g.q[p].max(1) as i128 * d.focal2.max(1) as i128).clamp(i32::MIN as i128, i32::MAX as i128) as i64
+                    num.div_euclid(g.q[p].max(1) as i128 * d.focal2.max(1) as i128)
+                        .clamp(i32::MIN as i128, i32::MAX as i128) as i64
                 }),
             }
         })
@@ -321,6 +387,33 @@ fn eye(g: &GBuffer, d: &Divide, p: usize) -> ([i64; 3], i64) {
     let e = [(i64::from(g.width) - 2 * x - 1) << 8, (2 * y + 1 - i64::from(g.height)) << 8, d.focal2];
     // Each component is under 2^29 (a focal length under 2^20 pixels), so the sum of
     // squares fits a u64.
-    let len = e.iter().map(|&c| (c * c) as u64).sum::<u64>().isqrt().max(1) as i64;
-    (e, len)
+    let sum = e.iter().map(|&c| (c * c) as u64).sum::<u64>();
+    (e, isqrt(sum).max(1) as i64)
+}
+
+/// The square root of `v`, rounded down: from the floating-point root, corrected to the
+/// exact integer (what `u64::isqrt` gives, faster).
+fn isqrt(v: u64) -> u64 {
+    let mut r = (v as f64).sqrt() as u64;
+    while r.checked_mul(r).is_none_or(|s| s > v) {
+        r -= 1;
+    }
+    while (r + 1).checked_mul(r + 1).is_some_and(|s| s <= v) {
+        r += 1;
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn isqrt_is_the_exact_root() {
+        let mut x = 1u64;
+        for k in 0..20_000u64 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            for v in [k, x >> (k % 64), (x >> 34).pow(2), (x >> 34).pow(2).saturating_sub(1), u64::MAX - k] {
+                assert_eq!(super::isqrt(v), v.isqrt(), "{v}");
+            }
+        }
+    }
 }
