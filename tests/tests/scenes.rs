@@ -703,6 +703,9 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
         program: tcasm_tests::compile_stdlib("envmap.tc"),
         pass: tcasm::registers::Pass::Texture,
     });
+    // A smooth mirror: no hammering.
+    let mut params = progs[1].program.default_params();
+    params[tcir::EntityRef::index(progs[1].program.param_id("ripple").expect("a parameter"))] = 0;
     let mut scene = sc::Scene {
         camera: sc::Camera {
             position: [0.0, 0.5, 4.0],
@@ -721,7 +724,7 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
         materials: vec![sc::Material {
             name: "chrome".into(),
             program: 1,
-            params: progs[1].program.default_params(),
+            params,
             layer: 0,
             two_sided: false,
             lit: false,

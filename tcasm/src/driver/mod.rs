@@ -136,6 +136,17 @@ pub fn fixed(what: &str, text: &str) -> Result<i64> {
         .map_err(|e| Error::Argument(format!("{what}: {e}")))
 }
 
+/// Every stdlib scene file, in name order.
+pub fn stdlib_scenes() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../stdlib/scenes");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| p.extension().is_some_and(|e| e == "toml"));
+    files.sort();
+    files
+}
+
 /// Every stdlib texture file (not the macro libraries), in name order.
 pub fn stdlib_textures() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../stdlib");

@@ -5,20 +5,9 @@ use super::{scene::load, Result};
 use crate::say;
 use crate::scene::{self, Rasterizer, Scene, Shot, Timings};
 use backend_native::{Cores, Kernel};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 use tcir::engine::Engine;
-
-/// The stdlib's scene files, sorted.
-pub fn stdlib_scenes() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib/scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    v.retain(|p| p.extension().is_some_and(|e| e == "toml"));
-    v.sort();
-    v
-}
 
 /// One configuration's medians, in seconds: the frame and each stage.
 struct Split {
@@ -76,7 +65,7 @@ fn measure(scene: &Scene, engines: &[&dyn Engine], shot: &Shot, runs: usize) -> 
 }
 
 pub fn run(files: &[PathBuf], size: Option<u32>, runs: usize) -> Result<()> {
-    let files = if files.is_empty() { stdlib_scenes() } else { files.to_vec() };
+    let files = if files.is_empty() { super::stdlib_scenes() } else { files.to_vec() };
     say!(
         "{:<10} {:>9} {:>8} {:<8} {:>9} {:>8} {:>7} {:>7} {:>8} {:>7} {:>7}  slowest texture",
         "scene",

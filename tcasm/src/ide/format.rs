@@ -140,10 +140,12 @@ mod tests {
     #[test]
     fn the_stdlib_is_canonical() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib");
-        let files: Vec<(String, String)> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| {
-                let path = e.unwrap().path();
+        let files: Vec<(String, String)> = [dir.clone(), dir.join("lighting")]
+            .iter()
+            .flat_map(|d| std::fs::read_dir(d).unwrap())
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "tc"))
+            .map(|path| {
                 (
                     path.file_name().unwrap().to_string_lossy().into_owned(),
                     std::fs::read_to_string(&path).unwrap(),

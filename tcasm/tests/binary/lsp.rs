@@ -508,7 +508,11 @@ fn random_edit_sequences() {
     };
     request(&client, "initialize", json!({ "capabilities": {} }));
     client.sender.send(Message::Notification(Notification::new("initialized".into(), json!({})))).unwrap();
-    let files: Vec<PathBuf> = std::fs::read_dir(stdlib()).unwrap().map(|e| e.unwrap().path()).collect();
+    let files: Vec<PathBuf> = std::fs::read_dir(stdlib())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "tc"))
+        .collect();
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let pieces = [
         "mul ",
