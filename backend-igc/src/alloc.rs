@@ -101,7 +101,11 @@ pub fn allocate(code: &VCode, memory_bits: usize, homes: bool) -> Result<Allocat
     }
     let mut home = SecondaryMap::default();
     let mut copy = SecondaryMap::default();
-    let gbuffer = code.inputs.len() + code.outputs.len();
+    // The G-buffer's blocks: every input's and output's, numbered by the program's inputs
+    // then outputs. Inputs that come from elsewhere (the expression evaluator, a broadcast)
+    // are not in `code.inputs`, but their blocks still precede the outputs': spills go
+    // above all of them, never into an output's home.
+    let gbuffer = code.inputs.iter().chain(&code.outputs).map(|&(_, b)| b as usize + 1).max().unwrap_or(0);
     for &(r, b) in &code.inputs {
         home[r] = Some(b);
         copy[r] = Some(vec![b]);

@@ -231,3 +231,28 @@ fn listings_of_the_smallest_stdlib_textures_match_their_snapshots() {
         insta::assert_snapshot!(format!("igc_stdlib_{name}"), listing);
     }
 }
+
+/// A heavy texture whose inputs come in any mix from the G-buffer, the expression
+/// evaluator and broadcasts: the checker passes every allocation. (Spills once went into
+/// the blocks just above the G-buffer's inputs, counted as if every input were there, and
+/// so into outputs' homes, where storing an output destroyed a spilled value.)
+#[test]
+fn inputs_from_the_evaluator_leave_the_outputs_blocks_to_the_outputs() {
+    let p = tcasm_tests::compile_stdlib("pond.tc");
+    let text = std::fs::read_to_string(tcasm_tests::root().join("stdlib/pond.tc")).unwrap();
+    let (view, _) = tcasm::render::View::parse(&text);
+    let full = flat_sources(&p, &view.surface(256, 256));
+    assert!(full.iter().filter(|s| !matches!(s, Source::GBuffer)).count() >= 4, "{full:?}");
+    let analyzed = Analyzed::optimized(&p);
+    let options = Options { check: true, ..Options::default() };
+    for mask in 0..(1u32 << full.len()) {
+        let sources: Vec<Source> = full
+            .iter()
+            .enumerate()
+            .map(|(i, s)| if mask & (1 << i) != 0 { *s } else { Source::GBuffer })
+            .collect();
+        if let Err(e) = backend_igc::compile_with(&analyzed, &options, &sources) {
+            panic!("sources {sources:?}: {e}");
+        }
+    }
+}
