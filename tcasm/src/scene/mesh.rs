@@ -311,6 +311,23 @@ pub fn dot(a: Vec3, b: Vec3) -> f64 {
 mod tests {
     use super::*;
 
+    /// An OBJ file's faces, triangulated, with face normals where it gives none.
+    #[test]
+    fn an_obj_file_reads_into_triangles() {
+        let path = std::env::temp_dir().join(format!("tcasm-mesh-{}.obj", std::process::id()));
+        std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n").unwrap();
+        let m = obj(&path).expect("reads");
+        assert_eq!(m.polygons(), 2, "the quad in two triangles");
+        for k in 0..2 {
+            for &i in m.polygon(k) {
+                assert_eq!(m.normals[i as usize], [0.0, 0.0, 1.0]);
+            }
+        }
+        assert!(m.uvs.contains(&[1.0, 1.0]));
+        assert!(obj(&path.with_extension("missing")).is_err());
+        let _ = std::fs::remove_file(&path);
+    }
+
     /// Every polygon of a closed shape faces out: its winding's normal agrees with the
     /// direction from the centre.
     #[test]
