@@ -418,6 +418,20 @@ fn the_fast_rasterizer_equals_the_reference() {
             raster::rasterize(t, &mut a, None);
             raster::rasterize_fast(t, &mut b, None);
             assert!(a == b, "seed {seed}: the fast rasterizer differs");
+            // The z-divide a column at a time gives each pixel's `Field::at`.
+            let div = Divide { time: 77, near: 6554, focal2: (e.focal * 512.0).round() as i64 };
+            let pixels: Vec<u32> = (0..a.id.len() as u32).filter(|&p| a.id[p as usize] != 0).collect();
+            let names = [
+                "U", "V", "D", "Time", "N_X", "N_Y", "N_Z", "I_Red", "I_Green", "I_Blue", "E_X", "E_Y",
+                "E_Z", "Dist",
+            ];
+            let cols = raster::columns(&a, &div, &pixels, &names);
+            for (name, col) in names.iter().zip(&cols) {
+                let f = Field::from_name(name).expect("an input");
+                for (&p, &v) in pixels.iter().zip(col) {
+                    assert_eq!(v, f.at(&a, &div, p as usize), "seed {seed}: {name} at pixel {p}");
+                }
+            }
         }
     }
 }

@@ -315,7 +315,11 @@ mod tests {
     #[test]
     fn an_obj_file_reads_into_triangles() {
         let path = std::env::temp_dir().join(format!("tcasm-mesh-{}.obj", std::process::id()));
-        std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n").unwrap();
+        std::fs::write(
+            &path,
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n",
+        )
+        .unwrap();
         let m = obj(&path).expect("reads");
         assert_eq!(m.polygons(), 2, "the quad in two triangles");
         for k in 0..2 {
