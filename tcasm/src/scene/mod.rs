@@ -308,39 +308,42 @@ fn setup_object(
     let id = (o.material + 1) as u16;
     // Mirroring scales reverse the winding.
     let mirrored = o.scale.iter().filter(|&&s| s < 0.0).count() % 2 == 1;
+    // Each vertex transformed once, where a polygon of this piece first needs it.
+    let mut cache: Vec<Option<setup::Vertex>> = vec![None; mesh.positions.len()];
+    let vertex = |i: usize| {
+        let local = mesh.positions[i];
+        let scaled = [0, 1, 2].map(|c| local[c] * o.scale[c]);
+        let world = apply(&r, scaled);
+        let world = [0, 1, 2].map(|c| world[c] + o.position[c]);
+        let n = mesh.normals[i];
+        let n = normalize(apply(&r, [0, 1, 2].map(|c| n[c] * inv_s[c])));
+        let uv = match mat.mapping {
+            Mapping::Mesh => mesh.uvs[i],
+            Mapping::Planar(a, b) => [scaled[a], scaled[b]],
+            Mapping::Cylindrical => [scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5, scaled[1]],
+            Mapping::Spherical => {
+                let l = dot(scaled, scaled).sqrt().max(1e-12);
+                [
+                    scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5,
+                    (scaled[1] / l).clamp(-1.0, 1.0).acos() / std::f64::consts::PI,
+                ]
+            }
+        };
+        let t = ((local[1] - o.y_range[0]) / height).clamp(0.0, 1.0);
+        let shade = o.shade[0] + (o.shade[1] - o.shade[0]) * t;
+        setup::Vertex {
+            position: eye.point(world),
+            normal: eye.direction(n),
+            uv,
+            colour: mat.colour.map(|c| c * shade),
+        }
+    };
     for k in range {
         vs.clear();
-        let mut poly: Vec<u32> = mesh.polygon(k).to_vec();
-        if mirrored {
-            poly.reverse();
-        }
-        for &i in &poly {
-            let local = mesh.positions[i as usize];
-            let scaled = [0, 1, 2].map(|c| local[c] * o.scale[c]);
-            let world = apply(&r, scaled);
-            let world = [0, 1, 2].map(|c| world[c] + o.position[c]);
-            let n = mesh.normals[i as usize];
-            let n = normalize(apply(&r, [0, 1, 2].map(|c| n[c] * inv_s[c])));
-            let uv = match mat.mapping {
-                Mapping::Mesh => mesh.uvs[i as usize],
-                Mapping::Planar(a, b) => [scaled[a], scaled[b]],
-                Mapping::Cylindrical => [scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5, scaled[1]],
-                Mapping::Spherical => {
-                    let l = dot(scaled, scaled).sqrt().max(1e-12);
-                    [
-                        scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5,
-                        (scaled[1] / l).clamp(-1.0, 1.0).acos() / std::f64::consts::PI,
-                    ]
-                }
-            };
-            let t = ((local[1] - o.y_range[0]) / height).clamp(0.0, 1.0);
-            let shade = o.shade[0] + (o.shade[1] - o.shade[0]) * t;
-            vs.push(setup::Vertex {
-                position: eye.point(world),
-                normal: eye.direction(n),
-                uv,
-                colour: mat.colour.map(|c| c * shade),
-            });
+        let poly = mesh.polygon(k);
+        for j in 0..poly.len() {
+            let i = poly[if mirrored { poly.len() - 1 - j } else { j }] as usize;
+            vs.push(*cache[i].get_or_insert_with(|| vertex(i)));
         }
         // Around the seam of an angle mapping, one polygon's u must not jump by a turn.
         if matches!(mat.mapping, Mapping::Cylindrical | Mapping::Spherical) {

@@ -209,8 +209,16 @@ pub fn polygon(
             return;
         }
     }
+    let planes = eye.planes();
+    let side = |plane: &[f64; 4], v: &Vertex| dot([plane[0], plane[1], plane[2]], v.position) + plane[3];
+    // Most polygons are wholly inside every plane, or wholly outside one: no clipping.
+    if planes.iter().any(|pl| vs.iter().all(|v| side(pl, v) < 0.0)) {
+        stats.clipped += 1;
+        return;
+    }
+    let inside = planes.iter().all(|pl| vs.iter().all(|v| side(pl, v) >= 0.0));
     let mut poly: Vec<Vertex> = vs.to_vec();
-    for plane in eye.planes() {
+    for plane in planes.iter().filter(|_| !inside) {
         let d = |v: &Vertex| dot([plane[0], plane[1], plane[2]], v.position) + plane[3];
         let mut next = Vec::with_capacity(poly.len() + 2);
         for i in 0..poly.len() {
