@@ -459,7 +459,10 @@ fn random_scenes_are_bit_exact_on_every_engine() {
         covered += want.gbuffers[0].covered();
         for (kind, engines) in &built {
             let e: Vec<&dyn Engine> = engines.iter().map(|e| e.as_ref()).collect();
-            let got = sc::render(&scene, &e, &shot, Rasterizer::Fast)
+            // Small batches on the CPU, so that the batches' seams are crossed.
+            let batch = (kind.name() == "native").then_some(7 + seed as usize % 50);
+            let options = sc::Options { rasterizer: Rasterizer::Fast, batch };
+            let got = sc::render_with(&scene, &e, &shot, &options)
                 .unwrap_or_else(|err| panic!("seed {seed}: {err}"));
             assert!(got.gbuffers == want.gbuffers, "seed {seed}: {} G-buffer differs", kind.name());
             assert!(got.rgb == want.rgb, "seed {seed}: {} frame differs", kind.name());
@@ -538,7 +541,8 @@ fn stdlib_scenes_are_bit_exact_on_every_engine() {
             assert!(want.gbuffers[0].covered() > 0, "{}: nothing in view", path.display());
             for (kind, built) in kinds.iter().zip(&built) {
                 let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
-                let got = sc::render(&scene, &e, &shot, Rasterizer::Fast).expect("runs");
+                let got =
+                    sc::render_with(&scene, &e, &shot, &tcasm::driver::scene::options(*kind)).expect("runs");
                 assert!(
                     got.gbuffers == want.gbuffers,
                     "{} frame {k}: {} G-buffer differs",

@@ -3,7 +3,7 @@
 //! library's [`crate::scene`].
 
 use super::{engines, Error, Result};
-use crate::scene::{self, Rasterizer, Scene, Shot};
+use crate::scene::{self, Scene, Shot};
 use std::path::{Path, PathBuf};
 use tcir::engine::Engine;
 
@@ -26,6 +26,15 @@ pub fn load(path: &Path, include: &[PathBuf]) -> Result<Scene> {
 /// One engine for each of the scene's programs.
 pub fn build(kind: engines::Kind, scene: &Scene) -> Result<Vec<Box<dyn Engine>>> {
     scene.programs.iter().map(|p| Ok(engines::build(kind, &p.program)?)).collect()
+}
+
+/// How a frame runs on `kind`: in batches over cores on the CPU's engines, in one run a
+/// pass where each run has a fixed cost (a GPU's dispatch, a simulated machine's passes).
+pub fn options(kind: engines::Kind) -> scene::Options {
+    match kind.name() {
+        "wgsl" | "pp5" => scene::Options::WHOLE,
+        _ => scene::Options::CPU,
+    }
 }
 
 /// `tcasm render SCENE.toml`.
@@ -61,7 +70,7 @@ pub fn render(args: &super::render::Args) -> Result<()> {
     let mut last = None;
     for k in 0..count {
         let shot = Shot { time: start + f64::from(k) / f64::from(fps.max(1)), size };
-        let frame = scene::render(&scene, &engines, &shot, Rasterizer::Fast)?;
+        let frame = scene::render_with(&scene, &engines, &shot, &options(kind))?;
         images.push(frame.image());
         bar.set_position(u64::from(k) + 1);
         last = Some(frame);

@@ -3,7 +3,7 @@
 
 use super::{scene::load, Result};
 use crate::say;
-use crate::scene::{self, Rasterizer, Scene, Shot, Timings};
+use crate::scene::{self, Options, Scene, Shot, Timings};
 use backend_native::{Cores, Kernel};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -27,12 +27,18 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Renders `runs` frames (after one to warm up), the medians of each stage.
-fn measure(scene: &Scene, engines: &[&dyn Engine], shot: &Shot, runs: usize) -> Result<Split> {
-    scene::render(scene, engines, shot, Rasterizer::Fast)?;
+fn measure(
+    scene: &Scene,
+    engines: &[&dyn Engine],
+    shot: &Shot,
+    options: &Options,
+    runs: usize,
+) -> Result<Split> {
+    scene::render_with(scene, engines, shot, options)?;
     let mut all: Vec<(f64, Timings)> = Vec::new();
     for _ in 0..runs.max(1) {
         let t = std::time::Instant::now();
-        let frame = scene::render(scene, engines, shot, Rasterizer::Fast)?;
+        let frame = scene::render_with(scene, engines, shot, options)?;
         all.push((t.elapsed().as_secs_f64(), frame.timings));
     }
     let secs =
@@ -106,12 +112,12 @@ pub fn run(files: &[PathBuf], size: Option<u32>, runs: usize) -> Result<()> {
         let (e1, en): (Vec<_>, Vec<_>) = kernels.iter().map(|k| (k.on(Cores::One), k.on(Cores::All))).unzip();
         let r1: Vec<&dyn Engine> = e1.iter().map(|e| e as &dyn Engine).collect();
         let rn: Vec<&dyn Engine> = en.iter().map(|e| e as &dyn Engine).collect();
-        let mut rows = vec![("native1", one.install(|| measure(&scene, &r1, &shot, runs))?)];
-        rows.push(("nativeN", measure(&scene, &rn, &shot, runs)?));
+        let mut rows = vec![("native1", one.install(|| measure(&scene, &r1, &shot, &Options::CPU, runs))?)];
+        rows.push(("nativeN", measure(&scene, &rn, &shot, &Options::CPU, runs)?));
         #[cfg(feature = "wgsl")]
         if let Ok(built) = super::scene::build(super::engines::Kind::Wgsl, &scene) {
             let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
-            rows.push(("wgsl", measure(&scene, &e, &shot, runs)?));
+            rows.push(("wgsl", measure(&scene, &e, &shot, &Options::WHOLE, runs)?));
         }
         for (engine, s) in rows {
             let ms = |x: f64| format!("{:.2}", x * 1e3);

@@ -426,13 +426,43 @@ pub fn material_params(scene: &Scene, m: &Material, eye: &Eye) -> Vec<i64> {
     params
 }
 
-/// Renders one frame through `engines` (`engines[k]` runs `scene.programs[k]`).
+/// How a frame is computed; every choice gives the same bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    pub rasterizer: Rasterizer,
+    /// Run each pass's pixels through the engine in batches of this many, the batches
+    /// shared among cores, each gathered, run and kept while it is in cache; `None`: one
+    /// run of all of them (for engines whose every run has a fixed cost: a GPU's).
+    pub batch: Option<usize>,
+}
+
+impl Options {
+    /// For engines on the CPU (the native kernels, the interpreter): the fast rasterizer and
+    /// batches of 4,096 pixels.
+    pub const CPU: Options = Options { rasterizer: Rasterizer::Fast, batch: Some(4096) };
+    /// For engines where a run has a fixed cost: the fast rasterizer, one run a pass.
+    pub const WHOLE: Options = Options { rasterizer: Rasterizer::Fast, batch: None };
+}
+
+/// Renders one frame through `engines` (`engines[k]` runs `scene.programs[k]`), in one run
+/// a pass.
 pub fn render(
     scene: &Scene,
     engines: &[&dyn Engine],
     shot: &Shot,
     rasterizer: Rasterizer,
 ) -> Result<Frame, RunError> {
+    render_with(scene, engines, shot, &Options { rasterizer, batch: None })
+}
+
+/// Renders one frame through `engines`, as `options` ask.
+pub fn render_with(
+    scene: &Scene,
+    engines: &[&dyn Engine],
+    shot: &Shot,
+    options: &Options,
+) -> Result<Frame, RunError> {
+    let rasterizer = options.rasterizer;
     let mut timings = Timings::default();
     let eye = scene.eye(shot);
     let start = Instant::now();
@@ -459,7 +489,7 @@ pub fn render(
     let mut g = GBuffer::new(w, h);
     raster(opaque, &mut g, None);
     timings.raster = start.elapsed();
-    let (lit, _) = shade(scene, engines, &g, &divide, &eye, &lighting, &mut timings)?;
+    let (lit, _) = shade(scene, engines, &g, &divide, &eye, &lighting, options.batch, &mut timings)?;
     for (p, c) in lit {
         for k in 0..3 {
             colour[k][p] = c[k];
@@ -471,7 +501,7 @@ pub fn render(
         let mut layer = GBuffer::new(w, h);
         raster(tris, &mut layer, Some(&gbuffers[0].q));
         let mut t = Timings::default();
-        let (lit, opacity) = shade(scene, engines, &layer, &divide, &eye, &lighting, &mut t)?;
+        let (lit, opacity) = shade(scene, engines, &layer, &divide, &eye, &lighting, options.batch, &mut t)?;
         for ((p, c), a) in lit.into_iter().zip(opacity) {
             let a = a.clamp(0, ONE);
             for k in 0..3 {
@@ -487,6 +517,41 @@ pub fn render(
     Ok(Frame { width: w, height: h, rgb, gbuffers, stats, timings })
 }
 
+/// Runs `engine` over `n` pixels whose input columns `inputs` gathers for a range of them:
+/// in one run, or in batches of `batch` shared among cores. The output columns, in the
+/// program's output order.
+fn run_batched(
+    engine: &dyn Engine,
+    params: &[i64],
+    n: usize,
+    batch: Option<usize>,
+    inputs: &(dyn Fn(std::ops::Range<usize>) -> Vec<Vec<i64>> + Sync),
+) -> Result<Vec<Vec<i64>>, RunError> {
+    let program: &tcir::Program = engine.program();
+    let names: Vec<&str> = program.outputs.iter().map(|o| o.name.as_str()).collect();
+    let run = |r: std::ops::Range<usize>| -> Result<Vec<Vec<i64>>, RunError> {
+        let cols = inputs(r.clone());
+        let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
+        let out = engine.run(params, &refs, r.len())?;
+        Ok(names.iter().map(|name| out.get(name).map(<[i64]>::to_vec).unwrap_or_default()).collect())
+    };
+    let size = batch.unwrap_or(n).max(1);
+    if n <= size {
+        return run(0..n);
+    }
+    let parts: Vec<Vec<Vec<i64>>> = (0..n.div_ceil(size))
+        .into_par_iter()
+        .map(|b| run(b * size..((b + 1) * size).min(n)))
+        .collect::<Result<_, _>>()?;
+    let mut columns: Vec<Vec<i64>> = names.iter().map(|_| Vec::with_capacity(n)).collect();
+    for part in parts {
+        for (c, p) in columns.iter_mut().zip(part) {
+            c.extend(p);
+        }
+    }
+    Ok(columns)
+}
+
 /// The texture passes and the lighting pass over one G-buffer: each covered pixel's
 /// colour (lit, or the texture's own for an unlit material; clamped to [0, 1]) and the
 /// Opacity its texture left. Pixels go through the passes grouped by texture-id (every
@@ -500,6 +565,7 @@ fn shade(
     divide: &Divide,
     eye: &Eye,
     lighting: &[i64],
+    batch: Option<usize>,
     timings: &mut Timings,
 ) -> Result<(Vec<(usize, [i64; 3])>, Vec<i64>), RunError> {
     let mut by_id: Vec<Vec<u32>> = vec![Vec::new(); scene.materials.len() + 1];
@@ -524,18 +590,19 @@ fn shade(
         let start = Instant::now();
         let program = &scene.programs[mat.program].program;
         let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
-        let cols = raster::columns(g, divide, pixels, &names);
-        let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
-        let out = engines[mat.program].run(&material_params(scene, mat, eye), &refs, pixels.len())?;
+        let params = material_params(scene, mat, eye);
+        let out = run_batched(engines[mat.program], &params, pixels.len(), batch, &|r| {
+            raster::columns(g, divide, &pixels[r], &names)
+        })?;
         let mut columns: Vec<Vec<i64>> = Vec::with_capacity(outputs_n);
         for reg in registers::OUTPUTS {
-            columns.push(match out.get(reg.name) {
-                Some(values) => values.to_vec(),
+            let written = program.outputs.iter().position(|o| o.name == reg.name);
+            columns.push(match written {
+                Some(k) => out[k].clone(),
                 None => match reg.default {
-                    Default::Input(name) => match names.iter().position(|n| *n == name) {
-                        Some(k) => cols[k].clone(),
-                        None => raster::columns(g, divide, pixels, &[name]).pop().unwrap_or_default(),
-                    },
+                    Default::Input(name) => {
+                        raster::columns(g, divide, pixels, &[name]).pop().unwrap_or_default()
+                    }
                     Default::Raw(v) => vec![v; pixels.len()],
                 },
             });
@@ -560,20 +627,22 @@ fn shade(
     let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
     let fields: Vec<&str> = names.iter().copied().filter(|n| output_index(n).is_none()).collect();
     let lit_opacity = lit_out[opacity_k].clone();
-    let mut gathered = raster::columns(g, divide, &lit_pixels, &fields).into_iter();
-    let cols: Vec<Vec<i64>> = names
-        .iter()
-        .map(|n| match output_index(n) {
-            Some(k) => std::mem::take(&mut lit_out[k]),
-            None => gathered.next().unwrap_or_default(),
-        })
-        .collect();
-    let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
-    let out = engines[scene.lighting].run(lighting, &refs, lit_pixels.len())?;
+    let out = run_batched(engines[scene.lighting], lighting, lit_pixels.len(), batch, &|r| {
+        let mut gathered = raster::columns(g, divide, &lit_pixels[r.clone()], &fields).into_iter();
+        names
+            .iter()
+            .map(|n| match output_index(n) {
+                Some(k) => lit_out[k][r.clone()].to_vec(),
+                None => gathered.next().unwrap_or_default(),
+            })
+            .collect()
+    })?;
+    // What the lighting program leaves in a colour register, or, where it does not write
+    // it, what the texture left there.
     let channel = |name: &str| -> &[i64] {
-        match (out.get(name), names.iter().position(|n| *n == name)) {
-            (Some(v), _) => v,
-            (None, Some(k)) => &cols[k],
+        match (program.outputs.iter().position(|o| o.name == name), output_index(name)) {
+            (Some(k), _) => &out[k],
+            (None, Some(k)) => &lit_out[k],
             (None, None) => &[],
         }
     };
