@@ -475,6 +475,7 @@ pub fn render_with(
         focal2: (eye.focal * 2.0 * 256.0).round() as i64,
     };
     let lighting = lighting_params(scene, &eye);
+    let passes = Passes { scene, engines, divide, eye, lighting, batch: options.batch };
     let bg = scene.background.map(|c| raw(c).clamp(0, ONE));
     let n = w as usize * h as usize;
     let mut colour: [Vec<i64>; 3] = [vec![bg[0]; n], vec![bg[1]; n], vec![bg[2]; n]];
@@ -489,7 +490,7 @@ pub fn render_with(
     let mut g = GBuffer::new(w, h);
     raster(opaque, &mut g, None);
     timings.raster = start.elapsed();
-    let (lit, _) = shade(scene, engines, &g, &divide, &eye, &lighting, options.batch, &mut timings)?;
+    let (lit, _) = shade(&passes, &g, &mut timings)?;
     for (p, c) in lit {
         for k in 0..3 {
             colour[k][p] = c[k];
@@ -501,7 +502,7 @@ pub fn render_with(
         let mut layer = GBuffer::new(w, h);
         raster(tris, &mut layer, Some(&gbuffers[0].q));
         let mut t = Timings::default();
-        let (lit, opacity) = shade(scene, engines, &layer, &divide, &eye, &lighting, options.batch, &mut t)?;
+        let (lit, opacity) = shade(&passes, &layer, &mut t)?;
         for ((p, c), a) in lit.into_iter().zip(opacity) {
             let a = a.clamp(0, ONE);
             for k in 0..3 {
@@ -557,17 +558,25 @@ fn run_batched(
 /// Opacity its texture left. Pixels go through the passes grouped by texture-id (every
 /// engine computes each pixel on its own, so the order changes no bit), and each pass's
 /// outputs stay in that order for the lighting pass to read.
+/// What every shading pass of a frame shares.
+struct Passes<'a> {
+    scene: &'a Scene,
+    engines: &'a [&'a dyn Engine],
+    divide: Divide,
+    eye: Eye,
+    /// The lighting program's parameters.
+    lighting: Vec<i64>,
+    batch: Option<usize>,
+}
+
 #[allow(clippy::type_complexity)]
 fn shade(
-    scene: &Scene,
-    engines: &[&dyn Engine],
+    f: &Passes,
     g: &GBuffer,
-    divide: &Divide,
-    eye: &Eye,
-    lighting: &[i64],
-    batch: Option<usize>,
     timings: &mut Timings,
 ) -> Result<(Vec<(usize, [i64; 3])>, Vec<i64>), RunError> {
+    let (scene, engines, divide, eye, lighting, batch) =
+        (f.scene, f.engines, &f.divide, &f.eye, &f.lighting[..], f.batch);
     let mut by_id: Vec<Vec<u32>> = vec![Vec::new(); scene.materials.len() + 1];
     for (p, &id) in g.id.iter().enumerate() {
         if let Some(v) = by_id.get_mut(id as usize) {
