@@ -600,14 +600,14 @@ fn shade(
         let program = &scene.programs[mat.program].program;
         let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
         let params = material_params(scene, mat, eye);
-        let out = run_batched(engines[mat.program], &params, pixels.len(), batch, &|r| {
+        let mut out = run_batched(engines[mat.program], &params, pixels.len(), batch, &|r| {
             raster::columns(g, divide, &pixels[r], &names)
         })?;
         let mut columns: Vec<Vec<i64>> = Vec::with_capacity(outputs_n);
         for reg in registers::OUTPUTS {
             let written = program.outputs.iter().position(|o| o.name == reg.name);
             columns.push(match written {
-                Some(k) => out[k].clone(),
+                Some(k) => std::mem::take(&mut out[k]),
                 None => match reg.default {
                     Default::Input(name) => {
                         raster::columns(g, divide, pixels, &[name]).pop().unwrap_or_default()

@@ -343,41 +343,97 @@ impl Field {
 /// The input columns `names` (pixel input registers; another name gives zeros) for the
 /// pixels `pixels`, in that order: what [`Field::at`] gives, computed a column at a time.
 pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<Vec<i64>> {
-    let c32 = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64);
     let fields: Vec<Option<Field>> = names.iter().map(|n| Field::from_name(n)).collect();
     // The eye vector and its length, once a pixel, where any column needs them.
     let needs_eye = fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
-    let eyes: Vec<([i64; 3], i64)> =
-        if needs_eye { pixels.par_iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
+    // Long runs are shared among cores here; a batch (already one of many run in parallel)
+    // is computed on its own core.
+    let parallel = pixels.len() >= 1 << 16;
+    let eyes: Vec<([i64; 3], i64)> = match (needs_eye, parallel) {
+        (false, _) => Vec::new(),
+        (true, true) => pixels.par_iter().map(|&p| eye(g, d, p as usize)).collect(),
+        (true, false) => pixels.iter().map(|&p| eye(g, d, p as usize)).collect(),
+    };
     fields
         .iter()
-        .map(|f| {
-            let each = |f: &(dyn Fn(usize, usize) -> i64 + Sync)| -> Vec<i64> {
-                pixels.par_iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
-            };
-            match f {
-                None => vec![0; pixels.len()],
-                // Both operands fit an i64 (the fields are clamped to it): the quotient is the
-                // i128 one of `Field::at`.
-                Some(Field::U) => each(&|_, p| c32(g.uq[p].div_euclid(g.q[p].max(1)))),
-                Some(Field::V) => each(&|_, p| c32(g.vq[p].div_euclid(g.q[p].max(1)))),
-                Some(Field::D) => each(&|_, p| c32(g.scale[p].div_euclid(g.q[p].max(1))).max(0)),
-                Some(Field::Time) => vec![d.time; pixels.len()],
-                Some(Field::Normal(c)) => each(&|_, p| i64::from(g.normal[*c][p])),
-                Some(Field::Colour(c)) => each(&|_, p| i64::from(g.colour[*c][p])),
-                Some(Field::Eye(c)) => each(&|i, _| {
-                    let (e, len) = eyes[i];
-                    c32((e[*c] << 16).div_euclid(len))
-                }),
-                Some(Field::Dist) => each(&|i, p| {
-                    let (_, len) = eyes[i];
-                    let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
-                    num.div_euclid(g.q[p].max(1) as i128 * d.focal2.max(1) as i128)
-                        .clamp(i32::MIN as i128, i32::MAX as i128) as i64
-                }),
-            }
+        .map(|f| match f {
+            None => vec![0; pixels.len()],
+            Some(Field::U) => each(pixels, parallel, |_, p| div32_64(g.uq[p], g.q[p].max(1))),
+            Some(Field::V) => each(pixels, parallel, |_, p| div32_64(g.vq[p], g.q[p].max(1))),
+            Some(Field::D) => each(pixels, parallel, |_, p| div32_64(g.scale[p], g.q[p].max(1)).max(0)),
+            Some(Field::Time) => vec![d.time; pixels.len()],
+            Some(Field::Normal(c)) => each(pixels, parallel, |_, p| i64::from(g.normal[*c][p])),
+            Some(Field::Colour(c)) => each(pixels, parallel, |_, p| i64::from(g.colour[*c][p])),
+            Some(Field::Eye(c)) => each(pixels, parallel, |i, _| {
+                let (e, len) = eyes[i];
+                div32_64(e[*c] << 16, len)
+            }),
+            Some(Field::Dist) => each(pixels, parallel, |i, p| {
+                let (_, len) = eyes[i];
+                let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
+                div32(num, g.q[p].max(1) as i128 * d.focal2.max(1) as i128)
+            }),
         })
         .collect()
+}
+
+/// `f(i, pixels[i])` for each pixel, shared among cores where asked.
+fn each<F: Fn(usize, usize) -> i64 + Sync>(pixels: &[u32], parallel: bool, f: F) -> Vec<i64> {
+    if parallel {
+        pixels.par_iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
+    } else {
+        pixels.iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
+    }
+}
+
+/// [`div32`] in i64 arithmetic, for `0 < d < 2^31` (q, an eye vector's length): then
+/// `d·2^31`, and the quotient times `d` within the clamp, fit an i64.
+fn div32_64(n: i64, d: i64) -> i64 {
+    let (lo, hi) = (i32::MIN as i64, i32::MAX as i64);
+    if d >= 1 << 31 {
+        return div32(n as i128, d as i128);
+    }
+    if n >= d * (hi + 1) {
+        return hi;
+    }
+    if n < d * lo {
+        return lo;
+    }
+    let mut q = (n as f64 / d as f64) as i64;
+    while q * d > n {
+        q -= 1;
+    }
+    while (q + 1) * d <= n {
+        q += 1;
+    }
+    q
+}
+
+/// `floor(n / d)` for `d > 0`, clamped to the registers' 32 bits: exactly what
+/// `n.div_euclid(d)` then a clamp give, from a floating-point quotient corrected by a step
+/// or two (the clamp bounds the quotient, so the estimate is within 2 of it), since a
+/// 128-bit division is slow.
+fn div32(n: i128, d: i128) -> i64 {
+    let (lo, hi) = (i32::MIN as i128, i32::MAX as i128);
+    if n >= d * (hi + 1) {
+        return hi as i64;
+    }
+    if n < d * lo {
+        return lo as i64;
+    }
+    // The estimate in hardware conversions where both fit an i64 (all but Dist's).
+    let estimate = match (i64::try_from(n), i64::try_from(d)) {
+        (Ok(a), Ok(b)) => a as f64 / b as f64,
+        _ => n as f64 / d as f64,
+    };
+    let mut q = estimate as i64 as i128;
+    while q * d > n {
+        q -= 1;
+    }
+    while (q + 1) * d <= n {
+        q += 1;
+    }
+    q as i64
 }
 
 /// The eye vector of pixel `p` (unnormalized: x and y in half pixels, 8 fraction bits)
@@ -406,6 +462,21 @@ fn isqrt(v: u64) -> u64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn div32_is_the_clamped_floor() {
+        let mut x = 7u64;
+        for k in 0..200_000u64 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let n = ((x as i64 >> (k % 40)) as i128) << (k % 50);
+            let d = ((x >> (k % 60 + 3)) as i128).max(1);
+            let want = n.div_euclid(d).clamp(i32::MIN as i128, i32::MAX as i128) as i64;
+            assert_eq!(super::div32(n, d), want, "{n} / {d}");
+            if let (Ok(n), Ok(d)) = (i64::try_from(n), i64::try_from(d)) {
+                assert_eq!(super::div32_64(n, d), want, "{n} / {d} in i64");
+            }
+        }
+    }
+
     #[test]
     fn isqrt_is_the_exact_root() {
         let mut x = 1u64;
