@@ -419,13 +419,31 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
         Some((_, b)) => *b.get_ref(),
         None => [0.0; 3],
     };
+    let lights = lights(r, lighting);
+    let (materials, index, failed) = materials(r);
+    let (objects, meshes) = objects(r, &materials, &index, &failed)?;
+    let lighting = lighting?;
+    Some(Scene {
+        camera,
+        background,
+        lights,
+        lighting,
+        programs: std::mem::take(&mut r.programs),
+        materials,
+        objects,
+        meshes,
+    })
+}
+
+/// The scene's lights; a light beyond the lighting program's slots is a warning.
+fn lights(r: &mut Resolver, lighting: Option<usize>) -> Vec<Light> {
     let mut lights = Vec::new();
     let (mut suns, mut lamps) = (0, 0);
     for (f, l) in std::mem::take(&mut r.lights) {
         let span = l.span();
         let Some(light) = light(r, f, l) else { continue };
         // Lights beyond the lighting program's slots would be left out: say so.
-        if let Some(&i) = lighting.as_ref() {
+        if let Some(i) = lighting {
             let p = &r.programs[i].program;
             let (slot, n) = match light {
                 super::Light::Directional { .. } => (format!("sun{suns}.0"), &mut suns),
@@ -445,6 +463,12 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
         }
         lights.push(light);
     }
+    lights
+}
+
+/// The scene's materials, their indices by name, and the names of those that failed (an
+/// object naming one is not reported again).
+fn materials(r: &mut Resolver) -> (Vec<Material>, HashMap<String, usize>, std::collections::HashSet<String>) {
     let mut materials = Vec::new();
     let mut index = HashMap::new();
     let mut failed = std::collections::HashSet::new();
@@ -459,6 +483,17 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
             }
         }
     }
+    (materials, index, failed)
+}
+
+/// The scene's objects (each `repeat` copy one) and their meshes; `None` past the limit on
+/// polygons.
+fn objects(
+    r: &mut Resolver,
+    materials: &[Material],
+    index: &HashMap<String, usize>,
+    failed: &std::collections::HashSet<String>,
+) -> Option<(Vec<Object>, Vec<Mesh>)> {
     let mut meshes = Vec::new();
     let mut objects = Vec::new();
     let mut total = 0u64;
@@ -477,8 +512,8 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
         let Some((mesh, two_sided)) = shape(r, f, &o, span.clone(), &dir) else { continue };
         let (count, step) =
             o.repeat.as_ref().map_or(([1, 1, 1], [0.0; 3]), |rep| (rep.get_ref().count, rep.get_ref().step));
-        let copies = count.iter().map(|&c| u64::from(c)).product::<u64>();
-        total += copies * mesh.polygons() as u64;
+        let copies = count.iter().fold(1u64, |a, &c| a.saturating_mul(u64::from(c)));
+        total = total.saturating_add(copies.saturating_mul(mesh.polygons() as u64));
         if total > MAX_POLYGONS {
             r.error(
                 f,
@@ -526,17 +561,7 @@ fn resolve(r: &mut Resolver) -> Option<Scene> {
             }
         }
     }
-    let lighting = lighting?;
-    Some(Scene {
-        camera,
-        background,
-        lights,
-        lighting,
-        programs: std::mem::take(&mut r.programs),
-        materials,
-        objects,
-        meshes,
-    })
+    Some((objects, meshes))
 }
 
 fn camera(r: &mut Resolver) -> Option<Camera> {

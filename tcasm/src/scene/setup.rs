@@ -237,78 +237,83 @@ pub fn polygon(
             return;
         }
     }
-    let near = eye.camera.near;
     let screen: Vec<[i64; 2]> =
         poly.iter().map(|v| eye.project(v.position).map(|c| (c * SUBPIXEL as f64).round() as i64)).collect();
     // The paper's "middle of the polygon", for the texture scale factor.
     let mid = screen.iter().fold([0.0; 2], |m, s| [m[0] + s[0] as f64, m[1] + s[1] as f64]);
     let mid = mid.map(|c| c / screen.len() as f64 / SUBPIXEL as f64);
-    let (w, h) = (i64::from(eye.camera.width), i64::from(eye.camera.height));
     for i in 1..poly.len() - 1 {
-        let k = [0, i, i + 1];
-        let s = k.map(|j| screen[j]);
-        let area = (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[2][0] - s[0][0]) * (s[1][1] - s[0][1]);
-        if area == 0 {
-            continue;
-        }
-        // Positive area: each edge's inside is where its expression is positive.
-        let (k, s) = if area > 0 { (k, s) } else { ([k[0], k[2], k[1]], [s[0], s[2], s[1]]) };
-        let sub_lo = |c: i64| c.div_euclid(SUBPIXEL);
-        let bounds = [
-            sub_lo(s.iter().map(|p| p[0]).min().unwrap_or(0)).clamp(0, w),
-            sub_lo(s.iter().map(|p| p[1]).min().unwrap_or(0)).clamp(0, h),
-            (sub_lo(s.iter().map(|p| p[0]).max().unwrap_or(0)) + 1).clamp(0, w),
-            (sub_lo(s.iter().map(|p| p[1]).max().unwrap_or(0)) + 1).clamp(0, h),
-        ];
-        // No pixel centre (at 16·i + 8) within the triangle's extent: it covers nothing.
-        let centre_within = |lo: i64, hi: i64| {
-            (hi - SUBPIXEL / 2).div_euclid(SUBPIXEL)
-                >= (lo - SUBPIXEL / 2 + SUBPIXEL - 1).div_euclid(SUBPIXEL)
-        };
-        let (xs, ys) = (s.map(|p| p[0]), s.map(|p| p[1]));
-        let extent =
-            |v: [i64; 3]| (v.iter().copied().min().unwrap_or(0), v.iter().copied().max().unwrap_or(0));
-        let ((x_lo, x_hi), (y_lo, y_hi)) = (extent(xs), extent(ys));
-        if bounds[0] >= bounds[2]
-            || bounds[1] >= bounds[3]
-            || !centre_within(x_lo, x_hi)
-            || !centre_within(y_lo, y_hi)
+        if let Some(t) =
+            triangle(eye, id, [&poly[0], &poly[i], &poly[i + 1]], [screen[0], screen[i], screen[i + 1]], mid)
         {
-            continue;
+            out.push(t);
+            stats.triangles += 1;
         }
-        let origin = (sub_lo(s[0][0]), sub_lo(s[0][1]));
-        let edges = [0, 1, 2].map(|e| edge(s[e], s[(e + 1) % 3], origin));
-        let v = k.map(|j| &poly[j]);
-        let pos = s.map(|p| [p[0] as f64 / SUBPIXEL as f64, p[1] as f64 / SUBPIXEL as f64]);
-        let plane = Plane::new(pos, origin);
-        let qs = v.map(|v| near / (-v.position[2]).max(near));
-        let uv = |c: usize| v.map(|v| v.uv[c].clamp(-UV_LIMIT, UV_LIMIT));
-        let (us, vvs) = (uv(0), uv(1));
-        let uqs = [0, 1, 2].map(|j| us[j] * qs[j]);
-        let vqs = [0, 1, 2].map(|j| vvs[j] * qs[j]);
-        // The texture scale factor, as the paper computes it: derivatives of u·z at the
-        // polygon's middle, with u taken there.
-        let (gq, guq, gvq) = (plane.gradient(qs), plane.gradient(uqs), plane.gradient(vqs));
-        let q_mid = plane.value(qs, mid).max(f64::MIN_POSITIVE);
-        let (u_mid, v_mid) = (plane.value(uqs, mid) / q_mid, plane.value(vqs, mid) / q_mid);
-        let t_u = (guq[0] - u_mid * gq[0]).abs() + (guq[1] - u_mid * gq[1]).abs();
-        let t_v = (gvq[0] - v_mid * gq[0]).abs() + (gvq[1] - v_mid * gq[1]).abs();
-        let scale = (t_u.max(t_v) * (1u64 << UQ_FRAC) as f64).round() as i64;
-        let attr = |f: [f64; 3], frac: u32| plane.linear(f, frac);
-        out.push(Triangle {
-            id,
-            origin,
-            bounds,
-            edges,
-            q: attr(qs, Q_FRAC),
-            uq: attr(uqs, UQ_FRAC),
-            vq: attr(vqs, UQ_FRAC),
-            scale,
-            normal: [0, 1, 2].map(|c| attr(v.map(|v| v.normal[c]), 16)),
-            colour: [0, 1, 2].map(|c| attr(v.map(|v| v.colour[c]), 16)),
-        });
-        stats.triangles += 1;
     }
+}
+
+/// One triangle of a polygon's fan (its vertices and their snapped positions), with `mid`
+/// the polygon's middle: `None` where it covers no pixel centre of the image.
+fn triangle(eye: &Eye, id: u16, v: [&Vertex; 3], s: [[i64; 2]; 3], mid: [f64; 2]) -> Option<Triangle> {
+    let near = eye.camera.near;
+    let (w, h) = (i64::from(eye.camera.width), i64::from(eye.camera.height));
+    let area = (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[2][0] - s[0][0]) * (s[1][1] - s[0][1]);
+    if area == 0 {
+        return None;
+    }
+    // Positive area: each edge's inside is where its expression is positive.
+    let (v, s) = if area > 0 { (v, s) } else { ([v[0], v[2], v[1]], [s[0], s[2], s[1]]) };
+    let sub_lo = |c: i64| c.div_euclid(SUBPIXEL);
+    let bounds = [
+        sub_lo(s.iter().map(|p| p[0]).min().unwrap_or(0)).clamp(0, w),
+        sub_lo(s.iter().map(|p| p[1]).min().unwrap_or(0)).clamp(0, h),
+        (sub_lo(s.iter().map(|p| p[0]).max().unwrap_or(0)) + 1).clamp(0, w),
+        (sub_lo(s.iter().map(|p| p[1]).max().unwrap_or(0)) + 1).clamp(0, h),
+    ];
+    // No pixel centre (at 16·i + 8) within the triangle's extent: it covers nothing.
+    let centre_within = |lo: i64, hi: i64| {
+        (hi - SUBPIXEL / 2).div_euclid(SUBPIXEL) >= (lo - SUBPIXEL / 2 + SUBPIXEL - 1).div_euclid(SUBPIXEL)
+    };
+    let (xs, ys) = (s.map(|p| p[0]), s.map(|p| p[1]));
+    let extent = |v: [i64; 3]| (v.iter().copied().min().unwrap_or(0), v.iter().copied().max().unwrap_or(0));
+    let ((x_lo, x_hi), (y_lo, y_hi)) = (extent(xs), extent(ys));
+    if bounds[0] >= bounds[2]
+        || bounds[1] >= bounds[3]
+        || !centre_within(x_lo, x_hi)
+        || !centre_within(y_lo, y_hi)
+    {
+        return None;
+    }
+    let origin = (sub_lo(s[0][0]), sub_lo(s[0][1]));
+    let edges = [0, 1, 2].map(|e| edge(s[e], s[(e + 1) % 3], origin));
+    let pos = s.map(|p| [p[0] as f64 / SUBPIXEL as f64, p[1] as f64 / SUBPIXEL as f64]);
+    let plane = Plane::new(pos, origin);
+    let qs = v.map(|v| near / (-v.position[2]).max(near));
+    let uv = |c: usize| v.map(|v| v.uv[c].clamp(-UV_LIMIT, UV_LIMIT));
+    let (us, vvs) = (uv(0), uv(1));
+    let uqs = [0, 1, 2].map(|j| us[j] * qs[j]);
+    let vqs = [0, 1, 2].map(|j| vvs[j] * qs[j]);
+    // The texture scale factor, as the paper computes it: derivatives of u·z at the
+    // polygon's middle, with u taken there.
+    let (gq, guq, gvq) = (plane.gradient(qs), plane.gradient(uqs), plane.gradient(vqs));
+    let q_mid = plane.value(qs, mid).max(f64::MIN_POSITIVE);
+    let (u_mid, v_mid) = (plane.value(uqs, mid) / q_mid, plane.value(vqs, mid) / q_mid);
+    let t_u = (guq[0] - u_mid * gq[0]).abs() + (guq[1] - u_mid * gq[1]).abs();
+    let t_v = (gvq[0] - v_mid * gq[0]).abs() + (gvq[1] - v_mid * gq[1]).abs();
+    let scale = (t_u.max(t_v) * (1u64 << UQ_FRAC) as f64).round() as i64;
+    let attr = |f: [f64; 3], frac: u32| plane.linear(f, frac);
+    Some(Triangle {
+        id,
+        origin,
+        bounds,
+        edges,
+        q: attr(qs, Q_FRAC),
+        uq: attr(uqs, UQ_FRAC),
+        vq: attr(vqs, UQ_FRAC),
+        scale,
+        normal: [0, 1, 2].map(|c| attr(v.map(|v| v.normal[c]), 16)),
+        colour: [0, 1, 2].map(|c| attr(v.map(|v| v.colour[c]), 16)),
+    })
 }
 
 /// The edge from `a` to `b` (sub-pixel positions) as an expression over pixel centres,
