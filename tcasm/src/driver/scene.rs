@@ -41,6 +41,12 @@ pub fn options(kind: engines::Kind) -> scene::Options {
 pub fn render(args: &super::render::Args) -> Result<()> {
     let scene = load(&args.source.file, &args.source.include)?;
     let size = args.size.map_or(scene.camera.size, |(w, h)| [w, h]);
+    if u64::from(size[0]) * u64::from(size[1]) > scene::MAX_PIXELS {
+        return Err(Error::Argument(format!(
+            "--size: a scene's frame is at most {} pixels",
+            scene::MAX_PIXELS
+        )));
+    }
     let start = match &args.time {
         Some(t) => t
             .parse::<f64>()

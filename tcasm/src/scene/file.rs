@@ -18,6 +18,8 @@ pub const PHONG: &str = include_str!("../../../stdlib/lighting/phong.tc");
 
 /// Polygons a scene may hold in all (after `repeat`): beyond it, a diagnostic.
 pub const MAX_POLYGONS: u64 = 4_000_000;
+/// Pixels a scene's frame may have (4096 × 4096): its G-buffer takes about 60 bytes a pixel.
+pub const MAX_PIXELS: u64 = 1 << 24;
 /// Files deep that includes may nest.
 const MAX_DEPTH: usize = 16;
 
@@ -585,8 +587,9 @@ fn camera(r: &mut Resolver) -> Option<Camera> {
         ok = false;
     }
     let [w, h] = *c.size.get_ref();
-    if !(1..=8192).contains(&w) || !(1..=8192).contains(&h) {
-        r.error(f, c.size.span(), "an image is from 1 to 8192 pixels a side", "here");
+    if !(1..=8192).contains(&w) || !(1..=8192).contains(&h) || u64::from(w) * u64::from(h) > MAX_PIXELS {
+        let msg = format!("a scene's frame is from 1 to 8192 pixels a side and at most {MAX_PIXELS} in all");
+        r.error(f, c.size.span(), msg, "here");
         ok = false;
     }
     let near = *c.near.get_ref();
@@ -783,10 +786,25 @@ fn shape(
             Some(s) => Err(s.span()),
         }
     };
+    // Segment counts within range, and their polygons (a box's six faces of n² each)
+    // within the scene's limit before anything is built.
+    let is_box = o.shape.as_ref().is_some_and(|s| s.get_ref() == "box");
+    let polygons = |v: &[u32]| {
+        let p: u64 = v.iter().map(|&k| u64::from(k)).product();
+        if is_box {
+            6 * p * p
+        } else {
+            p
+        }
+    };
     let segs = |n: usize, default: &[u32]| -> Result<Vec<u32>, std::ops::Range<usize>> {
         match &o.segments {
             None => Ok(default.to_vec()),
-            Some(s) if s.get_ref().len() == n && s.get_ref().iter().all(|&k| (1..=2048).contains(&k)) => {
+            Some(s)
+                if s.get_ref().len() == n
+                    && s.get_ref().iter().all(|&k| (1..=2048).contains(&k))
+                    && polygons(s.get_ref()) <= MAX_POLYGONS =>
+            {
                 Ok(s.get_ref().clone())
             }
             Some(s) => Err(s.span()),
@@ -853,7 +871,10 @@ fn shape(
             r.error(
                 f,
                 at,
-                "this size, radius, height or segment count is out of range for the shape",
+                format!(
+                    "this size, radius, height or segment count is out of range for the shape \
+                     (sizes positive and under 10^6, segments 1 to 2048, at most {MAX_POLYGONS} polygons)"
+                ),
                 "here",
             );
             None

@@ -524,6 +524,7 @@ fn hostile_scenes_end_in_a_diagnostic_or_a_frame() {
         ("too_many.toml", format!("{CAMERA}{material}[[object]]\nshape = \"terrain\"\nsegments = [2048, 2048]\nmaterial = \"m\"\n"), Some("polygons")),
         ("lighting_as_texture.toml", format!("{CAMERA}[material.m]\ntexture = \"STDLIB/lighting/phong.tc\"\n[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("is a lighting program")),
         ("huge_repeat.toml", format!("{CAMERA}{material}[[object]]\nshape = \"box\"\nmaterial = \"m\"\nrepeat = {{ count = [4000000000, 4000000000, 4000000000], step = [1.0, 1.0, 1.0] }}\n"), Some("polygons")),
+        ("huge_frame.toml", format!("[camera]\nposition = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nsize = [8192, 8192]\n{material}[[object]]\nshape = \"box\"\nmaterial = \"m\"\n"), Some("at most")),
         ("bad_shape.toml", format!("{CAMERA}{material}[[object]]\nshape = \"donut\"\nmaterial = \"m\"\n"), Some("no shape `donut`")),
         // A million polygons, a mesh with coordinates that are not finite or are huge: frames.
         ("million.toml", format!("{CAMERA}{material}[[object]]\nshape = \"terrain\"\nsegments = [1000, 1000]\nmaterial = \"m\"\nposition = [0.0, -3.0, 0.0]\n"), None),
