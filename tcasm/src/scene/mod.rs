@@ -381,7 +381,7 @@ fn set3(program: &Verified, params: &mut [i64], name: &str, v: Vec3) {
 }
 
 /// The lighting program's parameters for `eye`: its defaults, then the scene's lights —
-/// `ambient` (their sum), directional lights into `sun0`, `sun1`, … (colour) and
+/// `ambient` (their sum; 0 without one), directional lights into `sun0`, `sun1`, … (colour) and
 /// `sun0_dir`, … (unit vector towards the light, eye space), point lights into `lamp0`, …
 /// and `lamp0_pos`, … (eye space). Lights beyond the program's slots are left out.
 pub fn lighting_params(scene: &Scene, eye: &Eye) -> Vec<i64> {
@@ -405,9 +405,7 @@ pub fn lighting_params(scene: &Scene, eye: &Eye) -> Vec<i64> {
             }
         }
     }
-    if scene.lights.iter().any(|l| matches!(l, Light::Ambient(_))) {
-        set3(p, &mut params, "ambient", ambient);
-    }
+    set3(p, &mut params, "ambient", ambient);
     params
 }
 
