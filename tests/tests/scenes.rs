@@ -600,6 +600,57 @@ fn stdlib_scene_gbuffer_statistics() {
     }
 }
 
+/// A unit sphere at the origin seen from `position` with a `size` frame, under `lights`,
+/// its material program 1 of `progs` (program 0 the lighting) with `params`, lit or not.
+fn sphere_scene(
+    progs: &[sc::SceneProgram],
+    params: Vec<i64>,
+    lit: bool,
+    colour: Vec3,
+    lights: Vec<sc::Light>,
+    (position, size, segments): (Vec3, [u32; 2], [u32; 2]),
+) -> sc::Scene {
+    sc::Scene {
+        camera: sc::Camera {
+            position,
+            target: [0.0; 3],
+            fov: 40.0,
+            size,
+            near: 0.1,
+            time: 0.0,
+            fps: 12,
+            path: vec![],
+        },
+        background: [0.0; 3],
+        lights,
+        lighting: 0,
+        programs: progs.to_vec(),
+        materials: vec![sc::Material {
+            name: "sphere".into(),
+            program: 1,
+            params,
+            layer: 0,
+            two_sided: false,
+            lit,
+            colour,
+            mapping: sc::Mapping::Mesh,
+            uv_scale: [1.0; 2],
+            uv_offset: [0.0; 2],
+        }],
+        objects: vec![sc::Object {
+            mesh: 0,
+            position: [0.0; 3],
+            rotate: [0.0; 3],
+            scale: [1.0; 3],
+            material: 0,
+            two_sided: false,
+            shade: [1.0; 2],
+            y_range: [-1.0, 1.0],
+        }],
+        meshes: vec![mesh::sphere(1.0, segments)],
+    }
+}
+
 /// A sphere under ambient, directional and point light, its texture a plain grey with a
 /// white highlight: every pixel's colour against Phong in floating point (the same model:
 /// Blinn's half vector, Schlick's power, the normal interpolated and normalized), within
@@ -617,49 +668,14 @@ fn lighting_agrees_with_phong_in_floating_point() {
     });
     let (ambient, sun, sun_dir, lamp, lamp_pos) =
         ([0.2, 0.2, 0.25], [0.6, 0.6, 0.5], [-0.4, -0.6, -0.7], [0.5, 0.4, 0.3], [1.5, 1.0, 1.0]);
-    let scene = sc::Scene {
-        camera: sc::Camera {
-            position: [0.3, 0.4, 4.0],
-            target: [0.0; 3],
-            fov: 40.0,
-            size: [96, 80],
-            near: 0.1,
-            time: 0.0,
-            fps: 12,
-            path: vec![],
-        },
-        background: [0.0; 3],
-        lights: vec![
-            sc::Light::Ambient(ambient),
-            sc::Light::Directional { colour: sun, direction: sun_dir },
-            sc::Light::Point { colour: lamp, position: lamp_pos },
-        ],
-        lighting: 0,
-        programs: progs.clone(),
-        materials: vec![sc::Material {
-            name: "grey".into(),
-            program: 1,
-            params: progs[1].program.default_params(),
-            layer: 0,
-            two_sided: false,
-            lit: true,
-            colour: [1.0, 0.9, 0.8],
-            mapping: sc::Mapping::Mesh,
-            uv_scale: [1.0; 2],
-            uv_offset: [0.0; 2],
-        }],
-        objects: vec![sc::Object {
-            mesh: 0,
-            position: [0.0; 3],
-            rotate: [0.0; 3],
-            scale: [1.0; 3],
-            material: 0,
-            two_sided: false,
-            shade: [1.0; 2],
-            y_range: [-1.0, 1.0],
-        }],
-        meshes: vec![mesh::sphere(1.0, [48, 24])],
-    };
+    let lights = vec![
+        sc::Light::Ambient(ambient),
+        sc::Light::Directional { colour: sun, direction: sun_dir },
+        sc::Light::Point { colour: lamp, position: lamp_pos },
+    ];
+    let params = progs[1].program.default_params();
+    let scene =
+        sphere_scene(&progs, params, true, [1.0, 0.9, 0.8], lights, ([0.3, 0.4, 4.0], [96, 80], [48, 24]));
     let built = engines(Kind::Interp, &scene.programs);
     let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
     let shot = scene.shot(0);
@@ -724,45 +740,8 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
     // A smooth mirror: no hammering.
     let mut params = progs[1].program.default_params();
     params[tcir::EntityRef::index(progs[1].program.param_id("ripple").expect("a parameter"))] = 0;
-    let mut scene = sc::Scene {
-        camera: sc::Camera {
-            position: [0.0, 0.5, 4.0],
-            target: [0.0; 3],
-            fov: 40.0,
-            size: [96, 96],
-            near: 0.1,
-            time: 0.0,
-            fps: 12,
-            path: vec![],
-        },
-        background: [0.0; 3],
-        lights: vec![],
-        lighting: 0,
-        programs: progs.clone(),
-        materials: vec![sc::Material {
-            name: "chrome".into(),
-            program: 1,
-            params,
-            layer: 0,
-            two_sided: false,
-            lit: false,
-            colour: [1.0; 3],
-            mapping: sc::Mapping::Mesh,
-            uv_scale: [1.0; 2],
-            uv_offset: [0.0; 2],
-        }],
-        objects: vec![sc::Object {
-            mesh: 0,
-            position: [0.0; 3],
-            rotate: [0.0; 3],
-            scale: [1.0; 3],
-            material: 0,
-            two_sided: false,
-            shade: [1.0; 2],
-            y_range: [-1.0, 1.0],
-        }],
-        meshes: vec![mesh::sphere(1.0, [64, 32])],
-    };
+    let mut scene =
+        sphere_scene(&progs, params, false, [1.0; 3], vec![], ([0.0, 0.5, 4.0], [96, 96], [64, 32]));
     let built = engines(Kind::Native, &scene.programs);
     let e: Vec<&dyn Engine> = built.iter().map(|e| e.as_ref()).collect();
     for position in [[0.0, 0.5, 4.0], [3.0, 1.5, -2.0]] {

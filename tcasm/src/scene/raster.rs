@@ -39,16 +39,18 @@ impl GBuffer {
         }
     }
 
-    fn write(&mut self, p: usize, t: &Triangle, q: i64, (dx, dy): (i64, i64)) {
-        let f = Fields::of(t, dx, dy);
-        self.id[p] = t.id;
-        self.q[p] = q;
-        self.uq[p] = f.uq;
-        self.vq[p] = f.vq;
-        self.scale[p] = t.scale;
-        for c in 0..3 {
-            self.normal[c][p] = f.normal[c];
-            self.colour[c][p] = f.colour[c];
+    /// Every field's rows, to be written.
+    fn rows(&mut self) -> Rows<'_> {
+        let [n0, n1, n2] = &mut self.normal;
+        let [c0, c1, c2] = &mut self.colour;
+        Rows {
+            id: &mut self.id,
+            q: &mut self.q,
+            uq: &mut self.uq,
+            vq: &mut self.vq,
+            scale: &mut self.scale,
+            normal: [n0, n1, n2],
+            colour: [c0, c1, c2],
         }
     }
 
@@ -71,6 +73,7 @@ pub fn covers(t: &Triangle, x: i64, y: i64) -> bool {
 /// of that too (a transparent layer is drawn in front of the opaque frame's depth).
 pub fn rasterize(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>) {
     let w = g.width as usize;
+    let mut out = g.rows();
     for t in tris {
         let [x0, y0, x1, y1] = t.bounds;
         for y in y0..y1 {
@@ -79,8 +82,8 @@ pub fn rasterize(tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>) {
                     let d = (x - t.origin.0, y - t.origin.1);
                     let p = y as usize * w + x as usize;
                     let q = t.q.at(d.0, d.1).max(1);
-                    if q > g.q[p] && behind.is_none_or(|b| q > b[p]) {
-                        g.write(p, t, q, d);
+                    if q > out.q[p] && behind.is_none_or(|b| q > b[p]) {
+                        out.write(p, t, q, d);
                     }
                 }
             }
