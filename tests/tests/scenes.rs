@@ -167,13 +167,13 @@ fn convex(e: &Eye, vs: &[Vertex]) -> bool {
 
 /// Coverage, depth order and perspective-correct texture coordinates, against the float
 /// rasterizer. Tolerances: a pixel centre within 1/8 pixel of an edge may differ (vertices
-/// are snapped to 1/16 pixel); u and v agree within 2^-9 texture units plus 2^-12 of their
-/// size; depth order is checked where the two nearest surfaces' 1/w differ by 1%.
+/// are snapped to 1/16 pixel); u and v agree within 2^-10 texture units plus their gradient
+/// times 1/8 pixel; depth order is checked where the two nearest surfaces' 1/w differ by 1%.
 #[test]
 fn the_reference_rasterizer_agrees_with_a_floating_point_one() {
     let (w, h) = (96, 80);
     let e = eye(w, h);
-    let div = Divide { time: 0, near: 6554, focal2: (e.focal * 512.0).round() as i64 };
+    let div = Divide::new(&e, 0);
     let mut checked = 0;
     for seed in 0..60 {
         let mut rng = Rng::new(seed);
@@ -334,7 +334,7 @@ fn a_vertex_on_a_pixel_centre_belongs_to_one_triangle_of_its_fan() {
 fn the_texture_scale_factor_is_within_the_papers_factor_of_the_mip_map_scale() {
     let (w, h) = (128, 96);
     let e = eye(w, h);
-    let div = Divide { time: 0, near: 6554, focal2: (e.focal * 512.0).round() as i64 };
+    let div = Divide::new(&e, 0);
     let mut checked = 0;
     for seed in 0..600 {
         let mut rng = Rng::new(5000 + seed);
@@ -419,7 +419,7 @@ fn the_fast_rasterizer_equals_the_reference() {
             raster::rasterize_fast(t, &mut b, None);
             assert!(a == b, "seed {seed}: the fast rasterizer differs");
             // The z-divide a column at a time gives each pixel's `Field::at`.
-            let div = Divide { time: 77, near: 6554, focal2: (e.focal * 512.0).round() as i64 };
+            let div = Divide::new(&e, 77);
             let pixels: Vec<u32> = (0..a.id.len() as u32).filter(|&p| a.id[p as usize] != 0).collect();
             let names = [
                 "U", "V", "D", "Time", "N_X", "N_Y", "N_Z", "I_Red", "I_Green", "I_Blue", "E_X", "E_Y",
@@ -682,7 +682,7 @@ fn lighting_agrees_with_phong_in_floating_point() {
     let frame = sc::render(&scene, &e, &shot, Rasterizer::Reference).expect("runs");
     let eye = scene.eye(&shot);
     let g = &frame.gbuffers[0];
-    let div = Divide { time: 0, near: 6554, focal2: (eye.focal * 512.0).round() as i64 };
+    let div = Divide::new(&eye, 0);
     let norm = |v: Vec3| {
         let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         v.map(|c| c / l)
@@ -750,7 +750,7 @@ fn the_environment_map_stays_fixed_to_the_world_as_the_camera_moves() {
         let frame = sc::render(&scene, &e, &shot, Rasterizer::Fast).expect("runs");
         let eye = scene.eye(&shot);
         let g = &frame.gbuffers[0];
-        let div = Divide { time: 0, near: 6554, focal2: (eye.focal * 512.0).round() as i64 };
+        let div = Divide::new(&eye, 0);
         let (mut agree, mut total) = (0, 0);
         for p in 0..g.id.len() {
             if g.id[p] == 0 {

@@ -467,11 +467,7 @@ pub fn render_with(
     let (layers, stats) = setup_scene(scene, &eye);
     timings.setup = start.elapsed();
     let [w, h] = shot.size;
-    let divide = Divide {
-        time: raw(shot.time),
-        near: raw(scene.camera.near),
-        focal2: (eye.focal * 2.0 * 256.0).round() as i64,
-    };
+    let divide = Divide::new(&eye, raw(shot.time));
     let lighting = lighting_params(scene, &eye);
     let passes = Passes { scene, engines, divide, eye, lighting, batch: options.batch };
     let bg = scene.background.map(|c| raw(c).clamp(0, ONE));

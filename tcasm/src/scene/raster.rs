@@ -278,6 +278,17 @@ pub struct Divide {
     pub focal2: i64,
 }
 
+impl Divide {
+    /// The z-divide's constants of a frame seen by `eye` at Time `time` (raw s15.16).
+    pub fn new(eye: &super::setup::Eye, time: i64) -> Divide {
+        Divide {
+            time,
+            near: (eye.camera.near * 65536.0).round().clamp(1.0, i32::MAX as f64) as i64,
+            focal2: (eye.focal * 2.0 * 256.0).round() as i64,
+        }
+    }
+}
+
 /// A pixel input a program may read, as the z-divide derives it from the G-buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Field {
