@@ -30,6 +30,9 @@ pub enum LoadError {
     Io { name: String, kind: std::io::ErrorKind },
     #[error("cannot read `{name}`: not found")]
     NotFound { name: String },
+    /// The loader may not read the file (an editor confined to a folder).
+    #[error("cannot read `{name}`: {reason}")]
+    Refused { name: String, reason: String },
 }
 
 /// Finds and reads source files.

@@ -65,6 +65,11 @@ enum Command {
     /// (docs/editors.md): diagnostics, hovers, completion, definitions, references,
     /// rename, symbols, highlighting, formatting, quick fixes and inlay hints.
     Lsp(driver::lsp::Args),
+    /// Edit a texture live in a browser (docs/editor.md): the picture follows the text as
+    /// it is typed and the literal under the pointer as it is dragged; each line's
+    /// Pixel-Planes costs and every diagnostic in place.
+    #[cfg(feature = "edit")]
+    Edit(driver::edit::Args),
 }
 
 fn run(command: Command) -> driver::Result<()> {
@@ -83,6 +88,8 @@ fn run(command: Command) -> driver::Result<()> {
         Command::Igc(args) => driver::igc::run(&args),
         Command::Ops => driver::ops(),
         Command::Lsp(args) => driver::lsp::run(&args),
+        #[cfg(feature = "edit")]
+        Command::Edit(args) => driver::edit::run(&args),
         Command::Difftest(args) => {
             if driver::difftest::run(&args)? {
                 Ok(())

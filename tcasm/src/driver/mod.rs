@@ -7,6 +7,8 @@
 pub mod competitors;
 pub mod difftest;
 pub mod diverge;
+#[cfg(feature = "edit")]
+pub mod edit;
 pub mod engines;
 pub mod gallery;
 #[cfg(feature = "pp5")]

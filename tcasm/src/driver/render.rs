@@ -55,7 +55,7 @@ pub struct Args {
     pub renderers: Option<u16>,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(super) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let parse = |t: &str| t.parse::<u32>().ok().filter(|&n| (1..=8192).contains(&n));
     let bad = || format!("`{s}` is not a size: write N or WxH, from 1 to 8192");
     match s.split_once(['x', 'X']) {

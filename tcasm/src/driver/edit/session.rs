@@ -1,0 +1,526 @@
+//! One page's editing session, with no networking in it: the text the page holds, the
+//! program it compiled to, the picture, and the file on disk. The server feeds it the
+//! page's messages one at a time and sends back what it returns.
+//!
+//! An edit that changes only the values of literal parameters (a scrubbed literal) keeps
+//! the compiled engine and passes the new values: the front end runs again (a few
+//! milliseconds), and where the program's code is the same as the one compiled, nothing is
+//! compiled. Any other edit compiles again, the native backend's quick tier first.
+
+use super::files::{self, Disk};
+use crate::diag::FileId;
+use crate::driver::engines::{self, Kind};
+use crate::driver::lsp::convert;
+use crate::driver::lsp::text::{Encoding, Lines};
+use crate::expand::{FsLoader, LoadError, Loaded, Loader};
+use crate::ide::{Analysis, ROOT};
+use crate::render::{shade_with_progress, Sampling, View};
+use serde_json::{json, Value as Json};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tcir::engine::Engine;
+use tcir::{Program, Verified};
+
+/// What the session sends the page.
+#[derive(Debug)]
+pub enum Out {
+    /// A JSON message.
+    Json(Json),
+    /// A picture: 16 bytes of header (the sequence number of the last message it reflects,
+    /// width, height, and 0, as little-endian `u32`s), then RGBA, 8 bits a channel.
+    Frame(Vec<u8>),
+}
+
+/// The program a session runs, compiled.
+struct Built {
+    program: Verified,
+    engine: Box<dyn Engine>,
+    params: Vec<i64>,
+    view: View,
+}
+
+impl std::fmt::Debug for Built {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Built").field("engine", &self.engine.name()).finish()
+    }
+}
+
+/// How a session was started.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// The file edited, as the user named it.
+    pub file: PathBuf,
+    /// Folders to search for included files (after the file's own).
+    pub include: Vec<PathBuf>,
+    /// The picture's size.
+    pub size: (u32, u32),
+    /// What renders the picture.
+    pub engine: Kind,
+}
+
+/// One page's session.
+#[derive(Debug)]
+pub struct Session {
+    config: Config,
+    /// The text the page holds.
+    text: String,
+    /// The file's text as last read or written, and its version: a number this session
+    /// gives each text it finds on disk, which a save names as the one it replaces.
+    disk: Disk,
+    disk_version: u32,
+    built: Option<Built>,
+    /// The Time input of the picture, raw s15.16, where the page sets it.
+    time: Option<i64>,
+    /// The sequence number of the page's last message.
+    seq: u32,
+    /// Compilations and parameter patches so far (the page shows them; tests count them).
+    compiles: u32,
+    patches: u32,
+    /// Whether the per-line costs are stale (the code changed since they were sent).
+    costs_stale: bool,
+}
+
+impl Session {
+    /// A session on the file's text as it is on disk.
+    pub fn open(config: Config) -> Result<Session, String> {
+        let disk = files::read(&config.file)?;
+        let text = disk.text.clone();
+        Ok(Session {
+            config,
+            text,
+            disk,
+            disk_version: 1,
+            built: None,
+            time: None,
+            seq: 0,
+            compiles: 0,
+            patches: 0,
+            costs_stale: true,
+        })
+    }
+
+    /// The first messages: the file's text, then its analysis and picture.
+    pub fn hello(&mut self) -> Vec<Out> {
+        let mut out = vec![Out::Json(json!({
+            "type": "hello",
+            "file": self.config.file.display().to_string(),
+            "text": self.text,
+            "width": self.config.size.0,
+            "height": self.config.size.1,
+            "engine": self.config.engine.name(),
+            "disk": self.disk_version,
+        }))];
+        out.extend(self.update(true));
+        out
+    }
+
+    /// Handles one message of the page.
+    pub fn handle(&mut self, message: &Json) -> Result<Vec<Out>, String> {
+        let kind = message.get("type").and_then(Json::as_str).ok_or("a message needs a string `type`")?;
+        if let Some(seq) = message.get("seq") {
+            self.seq = seq.as_u64().and_then(|s| u32::try_from(s).ok()).ok_or("`seq` must be a u32")?;
+        }
+        let text =
+            || message.get("text").and_then(Json::as_str).ok_or(format!("`{kind}` needs a string `text`"));
+        match kind {
+            "edit" => {
+                self.text = text()?.to_string();
+                Ok(self.update(false))
+            }
+            "time" => {
+                let seconds =
+                    message.get("seconds").and_then(Json::as_f64).ok_or("`time` needs `seconds`")?;
+                if !(0.0..32768.0).contains(&seconds) {
+                    return Err("`seconds` must be from 0 to 32767".into());
+                }
+                self.time = Some((seconds * 65536.0) as i64);
+                Ok(self.frame().into_iter().collect())
+            }
+            "save" => {
+                let force = message.get("force").and_then(Json::as_bool).unwrap_or(false);
+                let base =
+                    message.get("base").and_then(Json::as_u64).ok_or("`save` needs the `base` version")?;
+                self.text = text()?.to_string();
+                Ok(vec![self.save(base, force)])
+            }
+            "revert" => {
+                self.found(files::read(&self.config.file)?);
+                self.text = self.disk.text.clone();
+                let mut out = vec![self.disk_message(false)];
+                out.extend(self.update(false));
+                Ok(out)
+            }
+            _ => Err(format!("unknown message type `{kind}`")),
+        }
+    }
+
+    /// The file changed on disk (another editor saved it): where the page has no unsaved
+    /// edits, it takes the new text; otherwise it is told of the conflict and nothing is
+    /// overwritten.
+    pub fn disk_changed(&mut self) -> Vec<Out> {
+        let Ok(now) = files::read(&self.config.file) else { return Vec::new() };
+        if now.text == self.disk.text {
+            return Vec::new();
+        }
+        let unsaved = self.text != self.disk.text;
+        self.found(now);
+        if unsaved {
+            return vec![self.disk_message(true)];
+        }
+        self.text = self.disk.text.clone();
+        let mut out = vec![self.disk_message(false)];
+        out.extend(self.update(false));
+        out
+    }
+
+    /// A text found on disk, the next version where it is new.
+    fn found(&mut self, disk: Disk) {
+        if disk != self.disk {
+            self.disk = disk;
+            self.disk_version += 1;
+        }
+    }
+
+    /// The disk's text for the page: to take, or (`conflict`) to decide on.
+    fn disk_message(&self, conflict: bool) -> Out {
+        Out::Json(
+            json!({ "type": "disk", "text": self.disk.text, "disk": self.disk_version, "conflict": conflict }),
+        )
+    }
+
+    /// Writes the page's text to the file, atomically, unless the disk holds another text
+    /// than version `base`, the one the page last agreed with (then `force` is needed).
+    fn save(&mut self, base: u64, force: bool) -> Out {
+        if let Ok(now) = files::read(&self.config.file) {
+            self.found(now);
+        }
+        if !force && base != u64::from(self.disk_version) {
+            return Out::Json(
+                json!({ "type": "conflict", "reason": "the file changed on disk since the page last loaded it" }),
+            );
+        }
+        match files::write_atomically(&self.config.file, &self.text) {
+            Ok(()) => {
+                self.found(Disk { text: self.text.clone() });
+                Out::Json(json!({ "type": "saved", "seq": self.seq, "disk": self.disk_version }))
+            }
+            Err(reason) => Out::Json(json!({ "type": "error", "reason": reason })),
+        }
+    }
+
+    /// Analyses the text; compiles where its code changed, patches the parameters where
+    /// only their values did; renders.
+    fn update(&mut self, first: bool) -> Vec<Out> {
+        let mut loader = Confined::new(&self.config, &self.text);
+        let root = self.config.file.to_string_lossy().into_owned();
+        let analysis = Analysis::new(&mut loader, &root);
+        let mut status = "errors";
+        if let Some(program) = &analysis.compilation.program {
+            let view = analysis.compilation.view;
+            match &mut self.built {
+                Some(b) if !first && same_code(&b.program, program) => {
+                    b.params = program.default_params();
+                    b.program = program.clone();
+                    b.view = view;
+                    self.patches += 1;
+                    status = "patched";
+                }
+                _ => match engines::build(self.config.engine, program) {
+                    Ok(engine) => {
+                        let params = program.default_params();
+                        self.built = Some(Built { program: program.clone(), engine, params, view });
+                        self.compiles += 1;
+                        self.costs_stale = true;
+                        status = "compiled";
+                    }
+                    Err(e) => {
+                        self.built = None;
+                        return vec![Out::Json(json!({ "type": "error", "reason": e.to_string() }))];
+                    }
+                },
+            }
+        }
+        let mut out = vec![Out::Json(self.analysis_message(&analysis, status))];
+        if status != "errors" {
+            out.extend(self.frame());
+        }
+        if self.costs_stale && status == "compiled" {
+            self.costs_stale = false;
+            out.push(Out::Json(costs(&analysis, self.config.size)));
+        }
+        out
+    }
+
+    /// The analysis as the page shows it: diagnostics, each line's costs, and the
+    /// literals that are parameters (which scrub without recompiling).
+    fn analysis_message(&self, a: &Analysis, status: &str) -> Json {
+        let lines = Lines::new(a.text(ROOT), Encoding::Utf16);
+        let diagnostics: Vec<Json> = convert::diagnostics(a, Encoding::Utf16)
+            .into_iter()
+            .map(|d| {
+                let severity = match d.severity {
+                    Some(lsp_types::DiagnosticSeverity::ERROR) => "error",
+                    Some(lsp_types::DiagnosticSeverity::WARNING) => "warning",
+                    _ => "note",
+                };
+                json!({
+                    "line": d.range.start.line, "col": d.range.start.character,
+                    "endLine": d.range.end.line, "endCol": d.range.end.character,
+                    "severity": severity, "message": d.message,
+                })
+            })
+            .collect();
+        let mut params = Vec::new();
+        if let Some(p) = &a.compilation.program {
+            for (id, param) in p.params.iter() {
+                for span in &p.debug.params[id] {
+                    if span.file as FileId != ROOT {
+                        continue;
+                    }
+                    let r = lines.range(&(span.start as usize..span.end as usize));
+                    params.push(json!({
+                        "name": param.name, "line": r.start.line, "col": r.start.character,
+                        "endCol": r.end.character,
+                    }));
+                }
+            }
+        }
+        json!({
+            "type": "analysis",
+            "seq": self.seq,
+            "status": status,
+            "compiles": self.compiles,
+            "patches": self.patches,
+            "diagnostics": diagnostics,
+            "hints": hints(a, &lines),
+            "params": params,
+            "animated": a.compilation.program.as_ref().is_some_and(|p| p.input_id("Time").is_some()),
+        })
+    }
+
+    /// The picture of the compiled program at the page's time, with how long the engine
+    /// took.
+    fn frame(&self) -> Option<Out> {
+        let b = self.built.as_ref()?;
+        let (w, h) = self.config.size;
+        let mut surface = b.view.surface(w, h);
+        if let Some(t) = self.time {
+            surface.time = t;
+        }
+        let start = Instant::now();
+        let image =
+            shade_with_progress(b.engine.as_ref(), &b.params, &surface, Sampling::Filtered, &mut |_, _| {});
+        let image = match image {
+            Ok(image) => image,
+            Err(e) => return Some(Out::Json(json!({ "type": "error", "reason": e.to_string() }))),
+        };
+        let mut bytes = Vec::with_capacity(16 + image.rgba.len());
+        for word in [self.seq, w, h, start.elapsed().as_micros().min(u32::MAX as u128) as u32] {
+            bytes.extend_from_slice(&word.to_le_bytes());
+        }
+        bytes.extend(image.to_rgba8());
+        Some(Out::Frame(bytes))
+    }
+}
+
+/// Whether two programs have the same code: the same instructions, inputs, outputs and
+/// parameters, whatever the parameters' values.
+fn same_code(a: &Program, b: &Program) -> bool {
+    a.name == b.name
+        && a.inputs == b.inputs
+        && a.insts == b.insts
+        && a.outputs == b.outputs
+        && a.params.len() == b.params.len()
+        && a.params.values().zip(b.params.values()).all(|(x, y)| x.name == y.name && x.ty == y.ty)
+}
+
+/// Each line's costs, as the language server's inlay hints give them: the bits of the
+/// values it writes and, where the Pixel-Planes backend is built, its cycles.
+fn hints(a: &Analysis, lines: &Lines) -> Vec<Json> {
+    #[cfg(feature = "pp5")]
+    let cycles = crate::driver::lsp::cost::cycles(a);
+    #[cfg(not(feature = "pp5"))]
+    let cycles = Vec::new();
+    a.hints(ROOT, &cycles)
+        .into_iter()
+        .map(|h| json!({ "line": lines.position(h.at).line, "text": h.text }))
+        .collect()
+}
+
+/// What the texture costs: its cycles a pass on Pixel-Planes 5 and the frame rate of a
+/// 640×512 frame on the paper's 12 Renderers.
+fn costs(a: &Analysis, size: (u32, u32)) -> Json {
+    let _ = size;
+    #[cfg(feature = "pp5")]
+    {
+        let cycles: u64 = crate::driver::lsp::cost::cycles(a).iter().map(|(_, c)| c).sum();
+        if cycles > 0 {
+            // 640×512 is 5×4 regions of 128×128; 12 Renderers take 2 each, in turn.
+            let passes = 20u64.div_ceil(12);
+            let seconds = (cycles * passes) as f64 / 40e6;
+            return json!({ "type": "costs", "cycles": cycles, "fps": 1.0 / seconds });
+        }
+    }
+    let _ = a;
+    json!({ "type": "costs", "cycles": null, "fps": null })
+}
+
+/// Loads the edited file from the page's text and its includes from disk, refusing any
+/// file outside the edited file's folder and the include folders.
+struct Confined<'c> {
+    config: &'c Config,
+    text: &'c str,
+    fs: FsLoader,
+    allowed: Vec<PathBuf>,
+}
+
+impl<'c> Confined<'c> {
+    fn new(config: &'c Config, text: &'c str) -> Confined<'c> {
+        let folder = config.file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let allowed = std::iter::once(&folder)
+            .chain(&config.include)
+            .filter_map(|d| {
+                std::fs::canonicalize(if d.as_os_str().is_empty() { Path::new(".") } else { d }).ok()
+            })
+            .collect();
+        Confined { config, text, fs: FsLoader { search: config.include.clone() }, allowed }
+    }
+}
+
+impl Loader for Confined<'_> {
+    fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
+        if from.is_none() {
+            let key = std::fs::canonicalize(&self.config.file).unwrap_or_else(|_| self.config.file.clone());
+            let key = key.to_string_lossy().into_owned();
+            return Ok(Loaded { key, shown: name.to_string(), text: self.text.to_string() });
+        }
+        for path in self.fs.candidates(from, name) {
+            let Ok(real) = std::fs::canonicalize(&path) else { continue };
+            if !self.allowed.iter().any(|d| real.starts_with(d)) {
+                return Err(LoadError::Refused {
+                    name: name.to_string(),
+                    reason: "it is outside the folders the editor may read".into(),
+                });
+            }
+            return self.fs.load(from, name);
+        }
+        Err(LoadError::NotFound { name: name.to_string() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A session on a copy of `text` as `t.tc` in a fresh folder, rendering 8×8 with the
+    /// interpreter.
+    fn session(name: &str, text: &str) -> (Session, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("tcasm-session-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary folder");
+        let file = dir.join("t.tc");
+        std::fs::write(&file, text).expect("written");
+        let config = Config { file: file.clone(), include: Vec::new(), size: (8, 8), engine: Kind::Interp };
+        (Session::open(config).expect("opened"), dir)
+    }
+
+    fn handle(s: &mut Session, message: Json) -> Vec<Out> {
+        s.handle(&message).expect("handled")
+    }
+
+    fn analysis(outs: &[Out]) -> &Json {
+        outs.iter()
+            .find_map(|o| match o {
+                Out::Json(j) if j["type"] == "analysis" => Some(j),
+                _ => None,
+            })
+            .expect("an analysis")
+    }
+
+    fn frame(outs: &[Out]) -> &[u8] {
+        outs.iter()
+            .find_map(|o| match o {
+                Out::Frame(f) => Some(&f[16..]),
+                _ => None,
+            })
+            .expect("a frame")
+    }
+
+    const TEXT: &str = "param k = 0.25\nmul D_Red, U; k\nfnoise D_Green, U, V, D; 2, 2, 0.5\n";
+
+    #[test]
+    fn an_edit_to_a_parameter_patches_it_and_one_to_the_code_compiles() {
+        let (mut s, dir) = session("patch", TEXT);
+        let first = s.hello();
+        assert_eq!(analysis(&first)["status"], "compiled");
+        let edited = TEXT.replace("0.25", "0.75");
+        let patched = handle(&mut s, json!({ "type": "edit", "text": edited, "seq": 1 }));
+        assert_eq!(analysis(&patched)["status"], "patched");
+        assert_eq!(analysis(&patched)["compiles"], 1);
+        // The patched picture is the one a fresh compilation of the edited text gives.
+        let (mut fresh, dir2) = session("patch-fresh", &edited);
+        assert_eq!(frame(&patched), frame(&fresh.hello()));
+        assert_ne!(frame(&patched), frame(&first));
+        // An octave count shapes the program: it compiles again.
+        let reshaped = handle(&mut s, json!({ "type": "edit", "text": edited.replace("; 2,", "; 3,") }));
+        assert_eq!(analysis(&reshaped)["status"], "compiled");
+        assert_eq!(analysis(&reshaped)["compiles"], 2);
+        let broken = handle(&mut s, json!({ "type": "edit", "text": "mul D_Red, U; \n" }));
+        assert_eq!(analysis(&broken)["status"], "errors");
+        assert!(!analysis(&broken)["diagnostics"].as_array().expect("a list").is_empty());
+        for d in [dir, dir2] {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+
+    #[test]
+    fn the_parameters_literals_are_named_at_their_place() {
+        let (mut s, dir) = session("names", TEXT);
+        let out = s.hello();
+        let params = analysis(&out)["params"].as_array().expect("a list").clone();
+        assert!(params.iter().any(|p| p["name"] == "k" && p["line"] == 0 && p["col"] == 10), "{params:?}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn malformed_messages_are_refused_with_a_reason() {
+        let (mut s, dir) = session("malformed", TEXT);
+        s.hello();
+        for (m, says) in [
+            (json!({ "text": "" }), "type"),
+            (json!({ "type": "fly" }), "unknown message type"),
+            (json!({ "type": "edit" }), "text"),
+            (json!({ "type": "time", "seconds": -1 }), "seconds"),
+            (json!({ "type": "save", "text": "" }), "base"),
+            (json!({ "type": "edit", "text": "", "seq": "x" }), "seq"),
+        ] {
+            let e = s.handle(&m).expect_err("refused");
+            assert!(e.contains(says), "{m}: {e}");
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_save_over_a_newer_disk_is_a_conflict_until_forced() {
+        let (mut s, dir) = session("conflict", TEXT);
+        s.hello();
+        let file = dir.join("t.tc");
+        std::fs::write(&file, "copy D_Red, U\n").expect("another editor saves");
+        let out = handle(&mut s, json!({ "type": "save", "text": "copy D_Red, V\n", "base": 1 }));
+        assert!(matches!(&out[..], [Out::Json(j)] if j["type"] == "conflict"));
+        assert_eq!(std::fs::read_to_string(&file).expect("read"), "copy D_Red, U\n");
+        let out =
+            handle(&mut s, json!({ "type": "save", "text": "copy D_Red, V\n", "base": 1, "force": true }));
+        assert!(matches!(&out[..], [Out::Json(j)] if j["type"] == "saved"));
+        assert_eq!(std::fs::read_to_string(&file).expect("read"), "copy D_Red, V\n");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn includes_outside_the_folder_are_refused() {
+        let (mut s, dir) = session("confined", "include \"../../etc/passwd\"\ncopy D_Red, U\n");
+        let out = s.hello();
+        let diagnostics = analysis(&out)["diagnostics"].to_string();
+        assert!(diagnostics.contains("outside the folders"), "{diagnostics}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
