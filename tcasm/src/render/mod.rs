@@ -111,6 +111,60 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
         .collect()
 }
 
+/// The outputs an image is made of, in its channel order.
+const SHADING: [&str; 4] = ["D_Red", "D_Green", "D_Blue", "Opacity"];
+
+/// The column of shading output `name` for one run: the program's, or where it does not
+/// write it, the output's default (an input's column, or a constant).
+fn channel<'a>(
+    program: &Program,
+    out: &'a tcir::interp::Outputs,
+    cols: &'a [Vec<i64>],
+    name: &str,
+    len: usize,
+) -> std::borrow::Cow<'a, [i64]> {
+    use std::borrow::Cow;
+    if let Some(c) = out.get(name) {
+        return Cow::Borrowed(c);
+    }
+    match registers::output(name).map(|o| o.default) {
+        Some(Default::Input(input)) => match program.input_id(input) {
+            Some(id) => Cow::Borrowed(&cols[id.index()]),
+            None => Cow::Owned(vec![flat_input(input); len]),
+        },
+        Some(Default::Raw(raw)) => Cow::Owned(vec![raw; len]),
+        None => Cow::Owned(vec![0; len]),
+    }
+}
+
+/// One filtered pass of `engine`'s program over input columns `cols` (from
+/// [`surface_inputs`]), as 8-bit RGBA: the bytes [`shade_with_progress`] and
+/// [`Image::to_rgba8`] give, without the image between them (what an editor redraws). The
+/// pixels run in batches shared among cores, each batch's columns in cache from the
+/// engine's conversions to its bytes.
+pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<i64>]) -> Result<Vec<u8>, RunError> {
+    use rayon::prelude::*;
+    const BATCH: usize = 4096;
+    let program: &Program = engine.program();
+    let len = cols.first().map_or(0, Vec::len);
+    let mut bytes = vec![255u8; len * 4];
+    bytes.par_chunks_mut(BATCH * 4).enumerate().try_for_each(|(k, chunk)| {
+        let range = k * BATCH..(k * BATCH + chunk.len() / 4);
+        let batch: Vec<Vec<i64>> = cols.iter().map(|c| c[range.clone()].to_vec()).collect();
+        let refs: Vec<&[i64]> = batch.iter().map(|c| c.as_slice()).collect();
+        let out = engine.run(params, &refs, range.len())?;
+        for (c, name) in SHADING.iter().enumerate() {
+            for (p, &raw) in channel(program, &out, &batch, name, range.len()).iter().enumerate() {
+                // round(r / 65536 * 255) for r in [0, 65536], exactly as the image's f64
+                // gives it (r * 255 fits a double's mantissa): half up is floor(x + 1/2).
+                chunk[p * 4 + c] = ((raw.clamp(0, ONE) * 255 + ONE / 2) >> 16) as u8;
+            }
+        }
+        Ok::<(), RunError>(())
+    })?;
+    Ok(bytes)
+}
+
 /// Runs `program` over the surface with the interpreter and returns the shaded image.
 pub fn shade(program: &Verified, params: &[i64], s: &Surface, sampling: Sampling) -> Result<Image, RunError> {
     shade_with_progress(&Interp::new(program), params, s, sampling, &mut |_, _| {})
@@ -138,21 +192,8 @@ pub fn shade_with_progress(
             let cols = inputs(program, s, n, (i, j), d);
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
             let out = engine.run(params, &refs, len)?;
-            let channel = |name: &str| -> Vec<i64> {
-                if let Some(c) = out.get(name) {
-                    return c.to_vec();
-                }
-                match registers::output(name).map(|o| o.default) {
-                    Some(Default::Input(input)) => match program.input_id(input) {
-                        Some(id) => cols[id.index()].clone(),
-                        None => vec![flat_input(input); len],
-                    },
-                    Some(Default::Raw(raw)) => vec![raw; len],
-                    None => vec![0; len],
-                }
-            };
-            for (c, name) in ["D_Red", "D_Green", "D_Blue", "Opacity"].iter().enumerate() {
-                for (p, raw) in channel(name).into_iter().enumerate() {
+            for (c, name) in SHADING.iter().enumerate() {
+                for (p, &raw) in channel(program, &out, &cols, name, len).iter().enumerate() {
                     sum[p * 4 + c] += raw.clamp(0, ONE) as f64 / ONE as f64;
                 }
             }

@@ -124,6 +124,10 @@ async fn serve(args: &Args) -> Result<()> {
         .fallback(|| async { (StatusCode::NOT_FOUND, "not found") })
         .layer(middleware::from_fn_with_state(Arc::clone(&shared), guard))
         .with_state(shared);
+    // Small messages go out at once: a scrub's answer is latency, not throughput.
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        let _ = tcp.set_nodelay(true);
+    });
     axum::serve(listener, app).await.map_err(fail)
 }
 
@@ -321,6 +325,41 @@ async fn connection(mut socket: WebSocket, shared: Arc<Shared>) {
     }
 }
 
+/// A message to a session, read.
+#[derive(Debug)]
+enum Read {
+    /// The page drew a picture.
+    Drawn,
+    /// A message of the page.
+    Page(Json),
+    /// A message that is not JSON: refused with this reason.
+    Malformed(String),
+    /// The file changed on disk.
+    Disk,
+}
+
+impl Read {
+    fn of(m: Incoming) -> Read {
+        match m {
+            Incoming::Disk => Read::Disk,
+            Incoming::Page(text) => match serde_json::from_str::<Json>(&text) {
+                Ok(j) if j.get("type").and_then(Json::as_str) == Some("drawn") => Read::Drawn,
+                Ok(j) => Read::Page(j),
+                Err(e) => Read::Malformed(format!("malformed message: {e}")),
+            },
+        }
+    }
+
+    /// What the message asks for, as later messages supersede it.
+    fn kind(&self) -> Option<&str> {
+        match self {
+            Read::Page(j) => j.get("type").and_then(Json::as_str),
+            Read::Disk => Some("disk"),
+            Read::Drawn | Read::Malformed(_) => None,
+        }
+    }
+}
+
 /// A session's thread: each burst of messages handled, what a later message in it
 /// supersedes skipped.
 fn serve_session(
@@ -339,24 +378,33 @@ fn serve_session(
     if !send(session.hello()) {
         return;
     }
+    // Pictures sent that the page has not said it drew: while one is, the next waits and
+    // the messages meanwhile gather into one burst (a page drawing slower than it scrubs
+    // sees the latest value, not a queue of stale pictures). A page that never says so is
+    // waited for half a second a picture. (Two in flight, on two cores shared with the
+    // browser, doubled the latency: docs/perf.md.)
+    const IN_FLIGHT: usize = 1;
+    let mut undrawn = 0usize;
     while let Ok(first) = from_page.recv() {
-        let burst: Vec<Incoming> = std::iter::once(first).chain(from_page.try_iter()).collect();
-        let parsed: Vec<std::result::Result<Option<Json>, String>> = burst
-            .iter()
-            .map(|m| match m {
-                Incoming::Page(text) => serde_json::from_str::<Json>(text)
-                    .map(Some)
-                    .map_err(|e| format!("malformed message: {e}")),
-                Incoming::Disk => Ok(None),
-            })
-            .collect();
-        let kind = |i: usize| match &parsed[i] {
-            Ok(Some(j)) => j.get("type").and_then(Json::as_str),
-            Ok(None) => Some("disk"),
-            Err(_) => None,
-        };
-        for (i, m) in parsed.iter().enumerate() {
-            let superseded = (i + 1..parsed.len()).any(|later| match (kind(i), kind(later)) {
+        let mut burst: Vec<Read> = std::iter::once(first).chain(from_page.try_iter()).map(Read::of).collect();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_millis(500);
+        loop {
+            undrawn = undrawn.saturating_sub(burst.iter().filter(|m| matches!(m, Read::Drawn)).count());
+            burst.retain(|m| !matches!(m, Read::Drawn));
+            if undrawn < IN_FLIGHT || burst.is_empty() {
+                break;
+            }
+            match from_page.recv_timeout(deadline.saturating_duration_since(std::time::Instant::now())) {
+                Ok(m) => burst.push(Read::of(m)),
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    undrawn = 0;
+                    break;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => return,
+            }
+        }
+        for (i, m) in burst.iter().enumerate() {
+            let superseded = burst[i + 1..].iter().any(|later| match (m.kind(), later.kind()) {
                 (Some("edit"), Some("edit" | "save" | "revert")) => true,
                 (Some(a), Some(b)) => a == b && matches!(a, "time" | "disk"),
                 _ => false,
@@ -365,9 +413,10 @@ fn serve_session(
                 continue;
             }
             let outs = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match m {
-                Ok(Some(message)) => session.handle(message),
-                Ok(None) => Ok(session.disk_changed()),
-                Err(reason) => Err(reason.clone()),
+                Read::Page(message) => session.handle(message),
+                Read::Disk => Ok(session.disk_changed()),
+                Read::Malformed(reason) => Err(reason.clone()),
+                Read::Drawn => Ok(Vec::new()),
             }));
             let outs = match outs {
                 Ok(Ok(outs)) => outs,
@@ -376,6 +425,7 @@ fn serve_session(
                     json!({ "type": "error", "reason": "internal error; the session goes on" }),
                 )],
             };
+            undrawn += outs.iter().filter(|o| matches!(o, Out::Frame(_))).count();
             if !send(outs) {
                 return;
             }

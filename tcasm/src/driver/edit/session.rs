@@ -14,7 +14,7 @@ use crate::driver::lsp::convert;
 use crate::driver::lsp::text::{Encoding, Lines};
 use crate::expand::{FsLoader, LoadError, Loaded, Loader};
 use crate::ide::{Analysis, ROOT};
-use crate::render::{shade_with_progress, Sampling, View};
+use crate::render::{shade_rgba8, surface_inputs, Surface, View};
 use serde_json::{json, Value as Json};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -26,8 +26,12 @@ use tcir::{Program, Verified};
 pub enum Out {
     /// A JSON message.
     Json(Json),
-    /// A picture: 16 bytes of header (the sequence number of the last message it reflects,
-    /// width, height, and 0, as little-endian `u32`s), then RGBA, 8 bits a channel.
+    /// A picture: a header of five little-endian `u32`s (the sequence number of the last
+    /// message it reflects, width, height, the microseconds it took to render, and its
+    /// form), then the pixels: in form 0 all of them, RGBA, 8 bits a channel; in form 1 the
+    /// changes from the last picture sent, as runs of `u32`s: pixels unchanged, then a
+    /// count of changed pixels and their values (see [`delta`]); in form 2 all of them,
+    /// RGB, where every pixel is opaque.
     Frame(Vec<u8>),
 }
 
@@ -37,6 +41,9 @@ struct Built {
     engine: Box<dyn Engine>,
     params: Vec<i64>,
     view: View,
+    /// Each line's costs (its values' bits, its Pixel-Planes cycles), which depend on the
+    /// code alone: computed when it compiles, kept while only parameters change.
+    hints: Vec<Json>,
 }
 
 impl std::fmt::Debug for Built {
@@ -78,6 +85,13 @@ pub struct Session {
     patches: u32,
     /// Whether the per-line costs are stale (the code changed since they were sent).
     costs_stale: bool,
+    /// What the last analysis sent said of the text (its diagnostics, hints and
+    /// parameters): an analysis that says the same is sent as `same` (a scrub's).
+    said: Option<Json>,
+    /// The last picture sent, RGBA, for sending the next as its changes.
+    shown: Vec<u8>,
+    /// The picture's input columns, and the surface and inputs they are for.
+    columns: Option<((Surface, Vec<String>), Vec<Vec<i64>>)>,
 }
 
 impl Session {
@@ -96,6 +110,9 @@ impl Session {
             compiles: 0,
             patches: 0,
             costs_stale: true,
+            columns: None,
+            said: None,
+            shown: Vec::new(),
         })
     }
 
@@ -228,7 +245,9 @@ impl Session {
                 _ => match engines::build(self.config.engine, program) {
                     Ok(engine) => {
                         let params = program.default_params();
-                        self.built = Some(Built { program: program.clone(), engine, params, view });
+                        let lines = Lines::new(analysis.text(ROOT), Encoding::Utf16);
+                        let hints = hints(&analysis, &lines);
+                        self.built = Some(Built { program: program.clone(), engine, params, view, hints });
                         self.compiles += 1;
                         self.costs_stale = true;
                         status = "compiled";
@@ -240,10 +259,10 @@ impl Session {
                 },
             }
         }
-        let mut out = vec![Out::Json(self.analysis_message(&analysis, status))];
-        if status != "errors" {
-            out.extend(self.frame());
-        }
+        // The picture first: what a scrub waits for.
+        let mut out: Vec<Out> =
+            if status != "errors" { self.frame().into_iter().collect() } else { Vec::new() };
+        out.push(Out::Json(self.analysis_message(&analysis, status)));
         if self.costs_stale && status == "compiled" {
             self.costs_stale = false;
             out.push(Out::Json(costs(&analysis, self.config.size)));
@@ -253,7 +272,7 @@ impl Session {
 
     /// The analysis as the page shows it: diagnostics, each line's costs, and the
     /// literals that are parameters (which scrub without recompiling).
-    fn analysis_message(&self, a: &Analysis, status: &str) -> Json {
+    fn analysis_message(&mut self, a: &Analysis, status: &str) -> Json {
         let lines = Lines::new(a.text(ROOT), Encoding::Utf16);
         let diagnostics: Vec<Json> = convert::diagnostics(a, Encoding::Utf16)
             .into_iter()
@@ -285,22 +304,31 @@ impl Session {
                 }
             }
         }
-        json!({
+        let said = json!({
+            "diagnostics": diagnostics,
+            "hints": self.built.as_ref().filter(|_| a.compilation.program.is_some()).map_or(&[][..], |b| &b.hints),
+            "params": params,
+            "animated": a.compilation.program.as_ref().is_some_and(|p| p.input_id("Time").is_some()),
+        });
+        let mut message = json!({
             "type": "analysis",
             "seq": self.seq,
             "status": status,
             "compiles": self.compiles,
             "patches": self.patches,
-            "diagnostics": diagnostics,
-            "hints": hints(a, &lines),
-            "params": params,
-            "animated": a.compilation.program.as_ref().is_some_and(|p| p.input_id("Time").is_some()),
-        })
+        });
+        if self.said.as_ref() == Some(&said) {
+            message["same"] = json!(true);
+        } else if let (Json::Object(m), Json::Object(s)) = (&mut message, &said) {
+            m.extend(s.clone());
+            self.said = Some(said);
+        }
+        message
     }
 
     /// The picture of the compiled program at the page's time, with how long the engine
     /// took.
-    fn frame(&self) -> Option<Out> {
+    fn frame(&mut self) -> Option<Out> {
         let b = self.built.as_ref()?;
         let (w, h) = self.config.size;
         let mut surface = b.view.surface(w, h);
@@ -308,19 +336,63 @@ impl Session {
             surface.time = t;
         }
         let start = Instant::now();
-        let image =
-            shade_with_progress(b.engine.as_ref(), &b.params, &surface, Sampling::Filtered, &mut |_, _| {});
+        let key = (surface, b.program.inputs.values().map(|i| i.name.clone()).collect::<Vec<_>>());
+        let columns = match self.columns.take() {
+            Some((k, cols)) if k == key => cols,
+            _ => surface_inputs(&b.program, &surface),
+        };
+        let image = shade_rgba8(b.engine.as_ref(), &b.params, &columns);
+        self.columns = Some((key, columns));
         let image = match image {
             Ok(image) => image,
             Err(e) => return Some(Out::Json(json!({ "type": "error", "reason": e.to_string() }))),
         };
-        let mut bytes = Vec::with_capacity(16 + image.rgba.len());
-        for word in [self.seq, w, h, start.elapsed().as_micros().min(u32::MAX as u128) as u32] {
+        let changes = (self.shown.len() == image.len()).then(|| delta(&self.shown, &image));
+        let opaque = image.chunks_exact(4).all(|p| p[3] == 255);
+        let (form, body) = match changes {
+            Some(d) if d.len() < image.len() * 3 / 4 || (!opaque && d.len() < image.len()) => (1, d),
+            _ if opaque => (2, image.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()),
+            _ => (0, image.clone()),
+        };
+        self.shown = image;
+        let micros = start.elapsed().as_micros().min(u32::MAX as u128) as u32;
+        let mut bytes = Vec::with_capacity(20 + body.len());
+        for word in [self.seq, w, h, micros, form] {
             bytes.extend_from_slice(&word.to_le_bytes());
         }
-        bytes.extend(image.to_rgba8());
+        bytes.extend(body);
         Some(Out::Frame(bytes))
     }
+}
+
+/// The changes from picture `old` to `new` (RGBA, the same size): runs of `u32`s, each
+/// the number of pixels unchanged, the number changed, then those pixels. A run of changes
+/// ends at eight unchanged pixels (fewer are sent as changes, cheaper than a new run).
+fn delta(old: &[u8], new: &[u8]) -> Vec<u8> {
+    let same = |i: usize| old[i * 4..i * 4 + 4] == new[i * 4..i * 4 + 4];
+    let n = new.len() / 4;
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let start = i;
+        while i < n && same(i) {
+            i += 1;
+        }
+        let skip = i - start;
+        let from = i;
+        let mut unchanged = 0;
+        while i < n && unchanged < 8 {
+            unchanged = if same(i) { unchanged + 1 } else { 0 };
+            i += 1;
+        }
+        if unchanged == 8 {
+            i -= 8;
+        }
+        out.extend_from_slice(&(skip as u32).to_le_bytes());
+        out.extend_from_slice(&((i - from) as u32).to_le_bytes());
+        out.extend_from_slice(&new[from * 4..i * 4]);
+    }
+    out
 }
 
 /// Whether two programs have the same code: the same instructions, inputs, outputs and
@@ -439,7 +511,7 @@ mod tests {
     fn frame(outs: &[Out]) -> &[u8] {
         outs.iter()
             .find_map(|o| match o {
-                Out::Frame(f) => Some(&f[16..]),
+                Out::Frame(f) => Some(&f[20..]),
                 _ => None,
             })
             .expect("a frame")
@@ -470,6 +542,55 @@ mod tests {
         for d in [dir, dir2] {
             let _ = std::fs::remove_dir_all(d);
         }
+    }
+
+    #[test]
+    fn the_picture_is_the_image_tcasm_render_writes() {
+        let (mut s, dir) = session("picture", TEXT);
+        let out = s.hello();
+        let program = crate::compile_str("t.tc", TEXT, &[]).program.expect("compiles");
+        let surface = crate::render::View::DEFAULT.surface(8, 8);
+        let image = crate::render::shade(
+            &program,
+            &program.default_params(),
+            &surface,
+            crate::render::Sampling::Filtered,
+        );
+        assert_eq!(frame(&out), image.expect("renders").to_rgba8());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    /// Applies [`delta`]'s runs to `old`, as the page does.
+    fn apply(old: &[u8], d: &[u8]) -> Vec<u8> {
+        let words: Vec<u32> = d.chunks(4).map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]])).collect();
+        let mut out = old.to_vec();
+        let (mut at, mut k) = (0usize, 0usize);
+        while k < words.len() {
+            at += words[k] as usize;
+            let count = words[k + 1] as usize;
+            k += 2;
+            for _ in 0..count {
+                out[at * 4..at * 4 + 4].copy_from_slice(&words[k].to_le_bytes());
+                at += 1;
+                k += 1;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_pictures_changes_rebuild_it() {
+        let old: Vec<u8> = (0..4000u32).flat_map(|i| (i / 7).to_le_bytes()).collect();
+        for edit in
+            [vec![], vec![0], vec![3999], vec![5, 6, 7, 20, 21, 1000, 1009, 3000], (0..4000).collect()]
+        {
+            let mut new = old.clone();
+            for &i in &edit {
+                new[i * 4] ^= 0x55;
+            }
+            assert_eq!(apply(&old, &delta(&old, &new)), new, "{edit:?}");
+        }
+        assert!(delta(&old, &old).len() <= 8, "no changes, one run");
     }
 
     #[test]

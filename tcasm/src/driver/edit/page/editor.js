@@ -11,7 +11,7 @@ const context = canvas.getContext("2d");
 // What tests and the benchmark read: each frame drawn, and each message's latency from
 // the event that caused it to the picture drawn that reflects it.
 const tcasm = (window.tcasm = {
-  ready: false, frames: 0, drawnSeq: 0, latencies: [], analysis: null, costs: null,
+  ready: false, frames: 0, drawnSeq: 0, latencies: [], renders: [], analysis: null, costs: null,
   errors: [], saved: 0, sent: 0, lastSeq: 0, lastEditSeq: 0, socket: null,
 });
 
@@ -51,20 +51,26 @@ function onJson(m) {
       diskVersion = m.disk;
       canvas.width = m.width;
       canvas.height = m.height;
-      canvas.style.width = `min(100%, ${(80 * m.width) / m.height}vh)`;
+      // Shown at its own size where it fits (crisp, and the cheapest to composite).
+      canvas.style.width = `min(100%, ${(80 * m.width) / m.height}vh, ${m.width}px)`;
       tcasm.ready = true;
       paint();
       break;
     case "analysis":
       // An analysis of an older text than the page holds still places its diagnostics by
-      // line; the literals it names are matched by their place and text.
-      analysis = m;
-      tcasm.analysis = m;
-      animated = m.animated;
-      $("play").hidden = !animated;
-      $("time").hidden = !animated;
+      // line; the literals it names are matched by their place and text. One that says
+      // the same as the last (a scrub's) changes only the counts.
+      if (m.same && analysis) {
+        analysis = { ...analysis, seq: m.seq, status: m.status, compiles: m.compiles, patches: m.patches };
+      } else {
+        analysis = m;
+        animated = m.animated;
+        $("play").hidden = !animated;
+        $("time").hidden = !animated;
+        paint();
+      }
+      tcasm.analysis = analysis;
       $("status").textContent = `${m.status} · ${m.compiles} compiled, ${m.patches} patched`;
-      paint();
       break;
     case "costs":
       tcasm.costs = m;
@@ -122,23 +128,53 @@ function showCosts() {
   $("costs").textContent = parts.join(" · ");
 }
 
+let image = null;
 function onFrame(buffer) {
-  const [frameSeq, w, h, micros] = new Uint32Array(buffer, 0, 4);
+  const [frameSeq, w, h, micros, form] = new Uint32Array(buffer, 0, 5);
   if (canvas.width !== w || canvas.height !== h) {
     canvas.width = w;
     canvas.height = h;
   }
-  context.putImageData(new ImageData(new Uint8ClampedArray(buffer, 16, w * h * 4), w, h), 0, 0);
+  if (!image || image.width !== w || image.height !== h) image = new ImageData(w, h);
+  if (form === 0) {
+    image.data.set(new Uint8ClampedArray(buffer, 20, w * h * 4));
+  } else if (form === 2) {
+    // Opaque: RGB, three bytes a pixel.
+    const rgb = new Uint8Array(buffer, 20), rgba = image.data;
+    for (let i = 0, j = 0; j < rgb.length; i += 4, j += 3) {
+      rgba[i] = rgb[j];
+      rgba[i + 1] = rgb[j + 1];
+      rgba[i + 2] = rgb[j + 2];
+      rgba[i + 3] = 255;
+    }
+  } else {
+    // The changes from the last picture: runs of pixels unchanged, then changed ones.
+    const words = new Uint32Array(buffer, 20), pixels = new Uint32Array(image.data.buffer);
+    let at = 0, k = 0;
+    while (k < words.length) {
+      at += words[k];
+      const count = words[k + 1];
+      pixels.set(words.subarray(k + 2, k + 2 + count), at);
+      at += count;
+      k += 2 + count;
+    }
+  }
+  context.putImageData(image, 0, 0);
+  // The server sends the next picture once this one is drawn.
+  ws.send('{"type":"drawn"}');
   const now = performance.now();
   for (const [s, p] of pending) {
     if (s <= frameSeq) {
       tcasm.latencies.push({ seq: s, kind: p.kind, ms: now - p.at });
+      if (tcasm.latencies.length > 10000) tcasm.latencies.shift();
       pending.delete(s);
     }
   }
   tcasm.frames++;
   tcasm.drawnSeq = frameSeq;
   nativeMs = micros / 1000;
+  tcasm.renders.push(nativeMs);
+  if (tcasm.renders.length > 1000) tcasm.renders.shift();
   showCosts();
   if (playing) requestAnimationFrame(tick);
 }
@@ -183,43 +219,61 @@ function paint() {
       list.push(d);
     }
     for (const h of analysis.hints) hints.set(h.line, h.text);
-    for (const p of analysis.params) params.set(`${p.line}:${p.col}`, p);
+    for (const p of analysis.params) {
+      if (!params.has(p.line)) params.set(p.line, []);
+      params.get(p.line).push(p);
+    }
   }
-  const html = [];
+  // Only the lines whose text or annotations changed are replaced (a scrub changes one).
+  const rows = overlay.children;
   lines.forEach((line, n) => {
-    const cls = classes(line);
-    const err = new Array(line.length).fill("");
-    for (const d of diags.get(n) || []) {
-      const end = d.endLine > d.line ? line.length : Math.max(d.endCol, d.col + 1);
-      for (let i = d.col; i < Math.min(end, line.length); i++) err[i] = d.severity === "error" ? "err" : "warn";
+    const html = lineHtml(line, diags.get(n) || [], hints.get(n), params, n);
+    if (n < rows.length) {
+      if (painted[n] !== html) rows[n].innerHTML = html;
+    } else {
+      const div = document.createElement("div");
+      div.className = "line";
+      div.dataset.line = n;
+      div.innerHTML = html;
+      overlay.appendChild(div);
     }
-    for (const key of params.keys()) {
-      const [l, c] = key.split(":").map(Number);
-      if (l === n) for (let i = c; i < Math.min(params.get(key).endCol, line.length); i++) if (cls[i] === "t-number") cls[i] = "t-param";
-    }
-    let out = "", i = 0;
-    while (i < line.length) {
-      let j = i + 1;
-      while (j < line.length && cls[j] === cls[i] && err[j] === err[i]) j++;
-      const c = [cls[i], err[i]].filter(Boolean).join(" ");
-      const text = escapeHtml(line.slice(i, j));
-      out += c ? `<span class="${c}">${text}</span>` : text;
-      i = j;
-    }
-    for (const d of diags.get(n) || []) {
-      out += `<span class="diag ${d.severity}">${escapeHtml(d.message.split("\n")[0])}</span>`;
-    }
-    if (hints.has(n)) out += `<span class="hint">${escapeHtml(hints.get(n))}</span>`;
-    html.push(`<div class="line" data-line="${n}">${out || " "}</div>`);
+    painted[n] = html;
   });
-  overlay.innerHTML = html.join("");
+  while (rows.length > lines.length) overlay.lastChild.remove();
+  painted.length = lines.length;
   overlay.scrollTop = source.scrollTop;
   overlay.scrollLeft = source.scrollLeft;
-  $("diagnostics").innerHTML = list
+  const listHtml = list
     .map((d) => `<li class="diag ${d.severity}">line ${d.line + 1}: ${escapeHtml(d.message)}</li>`)
     .join("");
+  if ($("diagnostics").innerHTML !== listHtml) $("diagnostics").innerHTML = listHtml;
   markUnsaved();
   placeScrub();
+}
+
+const painted = [];
+function lineHtml(line, diags, hint, params, n) {
+  const cls = classes(line);
+  const err = new Array(line.length).fill("");
+  for (const d of diags) {
+    const end = d.endLine > d.line ? line.length : Math.max(d.endCol, d.col + 1);
+    for (let i = d.col; i < Math.min(end, line.length); i++) err[i] = d.severity === "error" ? "err" : "warn";
+  }
+  for (const p of params.get(n) || []) {
+    for (let i = p.col; i < Math.min(p.endCol, line.length); i++) if (cls[i] === "t-number") cls[i] = "t-param";
+  }
+  let out = "", i = 0;
+  while (i < line.length) {
+    let j = i + 1;
+    while (j < line.length && cls[j] === cls[i] && err[j] === err[i]) j++;
+    const c = [cls[i], err[i]].filter(Boolean).join(" ");
+    const text = escapeHtml(line.slice(i, j));
+    out += c ? `<span class="${c}">${text}</span>` : text;
+    i = j;
+  }
+  for (const d of diags) out += `<span class="diag ${d.severity}">${escapeHtml(d.message.split("\n")[0])}</span>`;
+  if (hint) out += `<span class="hint">${escapeHtml(hint)}</span>`;
+  return out || " ";
 }
 
 function markUnsaved() {
