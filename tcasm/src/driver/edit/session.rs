@@ -52,6 +52,9 @@ impl std::fmt::Debug for Built {
     }
 }
 
+/// What a picture's input columns depend on: the surface and the program's inputs.
+type ColumnsKey = (Surface, Vec<String>);
+
 /// How a session was started.
 #[derive(Clone, Debug)]
 pub struct Config {
@@ -91,7 +94,7 @@ pub struct Session {
     /// The last picture sent, RGBA, for sending the next as its changes.
     shown: Vec<u8>,
     /// The picture's input columns, and the surface and inputs they are for.
-    columns: Option<((Surface, Vec<String>), Vec<Vec<i64>>)>,
+    columns: Option<(ColumnsKey, Vec<Vec<i64>>)>,
 }
 
 impl Session {
