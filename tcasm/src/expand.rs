@@ -45,6 +45,36 @@ pub trait Loader {
 #[derive(Debug, Default)]
 pub struct FsLoader {
     pub search: Vec<PathBuf>,
+    /// Where it may read: files inside these folders only (an editor serving a page reads
+    /// nothing else); anywhere where empty.
+    pub confine: Confine,
+}
+
+/// The folders a loader may read in; anywhere where there are none.
+#[derive(Clone, Debug, Default)]
+pub struct Confine {
+    folders: Vec<PathBuf>,
+}
+
+impl Confine {
+    /// Reading confined to `folders` (and what is inside them).
+    pub fn to(folders: &[PathBuf]) -> Confine {
+        let canonical =
+            |d: &PathBuf| std::fs::canonicalize(if d.as_os_str().is_empty() { Path::new(".") } else { d });
+        Confine { folders: folders.iter().filter_map(|d| canonical(d).ok()).collect() }
+    }
+
+    /// Whether the file at `path` may be read; why not where it may not.
+    pub fn check(&self, path: &Path) -> Result<(), String> {
+        if self.folders.is_empty() {
+            return Ok(());
+        }
+        match std::fs::canonicalize(path) {
+            Ok(real) if self.folders.iter().any(|d| real.starts_with(d)) => Ok(()),
+            Ok(_) => Err("it is outside the folders the editor may read".into()),
+            Err(e) => Err(e.to_string()),
+        }
+    }
 }
 
 impl FsLoader {
@@ -66,6 +96,11 @@ impl Loader for FsLoader {
         // The first candidate's error is the one to report: it is where the file belongs.
         let mut first_error = None;
         for path in candidates {
+            if path.exists() {
+                if let Err(reason) = self.confine.check(&path) {
+                    return Err(LoadError::Refused { name: name.to_string(), reason });
+                }
+            }
             match std::fs::read_to_string(&path) {
                 Ok(text) => {
                     let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());

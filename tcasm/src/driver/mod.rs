@@ -82,7 +82,7 @@ pub struct Loaded {
 /// Assembles `file`, searching `include` for included files; shows every diagnostic on
 /// standard error.
 pub fn load(file: &Path, include: &[PathBuf]) -> Result<Loaded> {
-    let mut loader = FsLoader { search: include.to_vec() };
+    let mut loader = FsLoader { search: include.to_vec(), ..FsLoader::default() };
     let c = crate::compile(&mut loader, &file.to_string_lossy());
     crate::diag::emit_stderr(&c.files, &c.diagnostics);
     let program = c.program.ok_or(Error::Diagnosed)?;

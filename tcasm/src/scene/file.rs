@@ -6,6 +6,7 @@
 use super::mesh::{self, Mesh, Vec3};
 use super::{Camera, CameraKey, Light, Mapping, Material, Object, Scene, SceneProgram};
 use crate::diag::{FileId, Files};
+use crate::expand::Confine;
 use crate::registers::Pass;
 use codespan_reporting::diagnostic::{Diagnostic, Label};
 use serde::Deserialize;
@@ -204,6 +205,10 @@ struct Resolver {
     /// A file that could not be read or parsed: what it would have defined is not
     /// reported missing.
     incomplete: bool,
+    /// The root file's text where it is not read from disk (an editor's unsaved text).
+    root_text: Option<String>,
+    /// Where files may be read.
+    confine: Confine,
 }
 
 impl Resolver {
@@ -243,7 +248,15 @@ impl Resolver {
             }
             return;
         }
-        let text = match std::fs::read_to_string(path) {
+        let root = if from.is_none() { self.root_text.take() } else { None };
+        let read = match root {
+            Some(text) => Ok(text),
+            _ => self
+                .confine
+                .check(path)
+                .and_then(|()| std::fs::read_to_string(path).map_err(|e| e.to_string())),
+        };
+        let text = match read {
             Ok(t) => t,
             Err(e) => {
                 match from {
@@ -312,7 +325,12 @@ impl Resolver {
             self.error(at.0, at.1, format!("cannot read `{}`: no such file", path.display()), "named here");
             return None;
         }
-        let mut loader = crate::expand::FsLoader { search: self.include.clone() };
+        if let Err(why) = self.confine.check(path) {
+            self.error(at.0, at.1, format!("cannot read `{}`: {why}", path.display()), "named here");
+            return None;
+        }
+        let mut loader =
+            crate::expand::FsLoader { search: self.include.clone(), confine: self.confine.clone() };
         let c = crate::compile(&mut loader, &path.to_string_lossy());
         self.add(key, path.to_path_buf(), c, pass, at)
     }
@@ -366,6 +384,12 @@ fn finite(v: &[f64]) -> bool {
 /// Reads the scene file at `path`, `include` naming folders to search for the files its
 /// textures include.
 pub fn load(path: &Path, include: &[PathBuf]) -> Loaded {
+    load_with(path, include, None, Confine::default())
+}
+
+/// [`load`], with the root file's text given (where `text` is) and every file read
+/// confined as `confine` says (an editor's).
+pub fn load_with(path: &Path, include: &[PathBuf], text: Option<String>, confine: Confine) -> Loaded {
     let mut r = Resolver {
         files: Files::new(),
         diags: Vec::new(),
@@ -381,6 +405,8 @@ pub fn load(path: &Path, include: &[PathBuf]) -> Loaded {
         background: None,
         lighting: None,
         incomplete: false,
+        root_text: text,
+        confine,
     };
     r.file(path, None);
     let scene = resolve(&mut r);
@@ -821,7 +847,7 @@ fn shape(
         }
         (None, Some(m)) => {
             let path = dir.join(m.get_ref());
-            return match mesh::obj(&path) {
+            return match r.confine.check(&path).and_then(|()| mesh::obj(&path)) {
                 Ok(mesh) => Some((mesh, false)),
                 Err(e) => {
                     r.error(

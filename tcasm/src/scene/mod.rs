@@ -20,7 +20,7 @@ pub mod mesh;
 pub mod raster;
 pub mod setup;
 
-pub use file::{load, Loaded, MAX_PIXELS, MAX_POLYGONS, PHONG};
+pub use file::{load, load_with, Loaded, MAX_PIXELS, MAX_POLYGONS, PHONG};
 
 use crate::registers::{self, Default};
 use mesh::{dot, normalize, Mesh, Vec3};

@@ -3,11 +3,11 @@
 // `TCASM=target/debug/tcasm node --test tcasm/tests/browser/`.
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { readFileSync, writeFileSync, renameSync, mkdirSync } from "node:fs";
+import { readFileSync, writeFileSync, renameSync, mkdirSync, cpSync } from "node:fs";
 import { join } from "node:path";
 import http from "node:http";
 import {
-  workspace, startServer, browser, openPage, settled, render, picture, charPosition,
+  workspace, startServer, browser, openPage, settled, render, picture, charPosition, stdlib,
 } from "./harness.mjs";
 
 let context;
@@ -135,6 +135,41 @@ test("Ctrl-S saves to disk; an outside save reloads the page; with unsaved edits
     await page.click("#keep-mine");
     await page.waitForFunction(() => window.tcasm.saved === 2);
     assert.equal(readFileSync(file, "utf8"), kept, "keep mine saves over it");
+  } finally {
+    server.child.kill();
+  }
+});
+
+test("a scene: its frame is `tcasm render`'s, an edit to its numbers compiles nothing, dragging orbits the camera", async () => {
+  const dir = workspace("envmap.tc", "checker.tc");
+  mkdirSync(join(dir, "scenes"));
+  cpSync(join(stdlib, "scenes/envmap.toml"), join(dir, "scenes/envmap.toml"));
+  const file = join(dir, "scenes/envmap.toml");
+  const size = ["--size", "96x80"];
+  const server = await startServer(file, ["-I", dir, ...size]);
+  try {
+    const page = await openPage(context, server);
+    const first = await picture(page);
+    const expected = render(file, ["-I", dir, ...size]);
+    assert.deepEqual(Buffer.from(first.rgba), Buffer.from(expected.rgba), "the first frame");
+    const compiled = await page.evaluate(() => window.tcasm.analysis.compiles);
+    await replaceInPage(page, "colour = [0.25, 0.25, 0.25]", "colour = [0.6, 0.3, 0.25]");
+    await settled(page);
+    assert.equal(await page.evaluate(() => window.tcasm.analysis.status), "patched");
+    await page.keyboard.press("Control+s");
+    await page.waitForFunction(() => window.tcasm.saved === 1);
+    const lit = await picture(page);
+    assert.deepEqual(Buffer.from(lit.rgba), Buffer.from(render(file, ["-I", dir, ...size]).rgba), "the edited frame");
+    assert.notDeepEqual(lit.rgba, first.rgba);
+    const box = await page.locator("#picture").boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width / 2 + 40, box.y + box.height / 2, { steps: 4 });
+    await page.mouse.up();
+    await page.waitForFunction(() => window.tcasm.drawnSeq >= window.tcasm.lastSeq);
+    const turned = await picture(page);
+    assert.notDeepEqual(turned.rgba, lit.rgba, "the camera turned");
+    assert.equal(await page.evaluate(() => window.tcasm.analysis.compiles), compiled, "nothing compiled");
   } finally {
     server.child.kill();
   }

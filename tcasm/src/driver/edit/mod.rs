@@ -14,6 +14,7 @@
 //! only included files inside its folder and the `-I` folders.
 
 mod files;
+mod scene_view;
 pub mod session;
 
 use super::engines::Kind;
@@ -34,14 +35,15 @@ use tokio::sync::broadcast;
 /// `tcasm edit`'s arguments.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The T-code file to edit.
+    /// The T-code file (or scene file) to edit.
     pub file: PathBuf,
     /// A folder to search for included files (after the file's own folder).
     #[arg(short = 'I', long = "include", value_name = "DIR")]
     pub include: Vec<PathBuf>,
-    /// The picture's size: `N` for N×N, or `WxH`.
-    #[arg(long, value_parser = super::render::parse_size, default_value = "512")]
-    pub size: (u32, u32),
+    /// The picture's size: `N` for N×N, or `WxH`. Default: 512 for a texture, the
+    /// camera's (at most 640 wide) for a scene.
+    #[arg(long, value_parser = super::render::parse_size)]
+    pub size: Option<(u32, u32)>,
     /// The port to listen on (on 127.0.0.1); 0, the default, picks a free one.
     #[arg(long, default_value_t = 0)]
     pub port: u16,
@@ -66,15 +68,10 @@ struct Shared {
 
 /// Runs the editor's server until interrupted.
 pub fn run(args: &Args) -> Result<()> {
-    if super::scene::is_scene(&args.file) {
-        return Err(Error::Argument(
-            "tcasm edit: scene files are rendered, not edited here; edit a texture".into(),
-        ));
-    }
     if !args.file.is_file() {
         return Err(Error::Argument(format!("tcasm edit: `{}` is not a file", args.file.display())));
     }
-    if args.size.0 as u64 * args.size.1 as u64 > 4096 * 4096 {
+    if args.size.is_some_and(|(w, h)| w as u64 * h as u64 > 4096 * 4096) {
         return Err(Error::Argument("tcasm edit: --size: at most 4096×4096 pixels".into()));
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -406,7 +403,7 @@ fn serve_session(
         for (i, m) in burst.iter().enumerate() {
             let superseded = burst[i + 1..].iter().any(|later| match (m.kind(), later.kind()) {
                 (Some("edit"), Some("edit" | "save" | "revert")) => true,
-                (Some(a), Some(b)) => a == b && matches!(a, "time" | "disk"),
+                (Some(a), Some(b)) => a == b && matches!(a, "time" | "disk" | "orbit"),
                 _ => false,
             });
             if superseded {

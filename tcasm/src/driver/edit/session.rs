@@ -8,11 +8,12 @@
 //! compiled. Any other edit compiles again, the native backend's quick tier first.
 
 use super::files::{self, Disk};
+use super::scene_view::{Orbit, SceneView};
 use crate::diag::FileId;
 use crate::driver::engines::{self, Kind};
 use crate::driver::lsp::convert;
 use crate::driver::lsp::text::{Encoding, Lines};
-use crate::expand::{FsLoader, LoadError, Loaded, Loader};
+use crate::expand::{Confine, FsLoader, LoadError, Loaded, Loader};
 use crate::ide::{Analysis, ROOT};
 use crate::render::{shade_rgba8, surface_inputs, Surface, View};
 use serde_json::{json, Value as Json};
@@ -62,10 +63,20 @@ pub struct Config {
     pub file: PathBuf,
     /// Folders to search for included files (after the file's own).
     pub include: Vec<PathBuf>,
-    /// The picture's size.
-    pub size: (u32, u32),
+    /// The picture's size; for a scene, where none is given, its camera's (at most 640
+    /// wide).
+    pub size: Option<(u32, u32)>,
     /// What renders the picture.
     pub engine: Kind,
+}
+
+impl Config {
+    /// Where the session may read: the edited file's folder and the include folders.
+    pub fn confine(&self) -> Confine {
+        let folder = self.file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let folders: Vec<PathBuf> = std::iter::once(folder).chain(self.include.iter().cloned()).collect();
+        Confine::to(&folders)
+    }
 }
 
 /// One page's session.
@@ -95,6 +106,8 @@ pub struct Session {
     shown: Vec<u8>,
     /// The picture's input columns, and the surface and inputs they are for.
     columns: Option<(ColumnsKey, Vec<Vec<i64>>)>,
+    /// Where the file is a scene: the scene.
+    scene: Option<SceneView>,
 }
 
 impl Session {
@@ -103,7 +116,7 @@ impl Session {
         let disk = files::read(&config.file)?;
         let text = disk.text.clone();
         Ok(Session {
-            config,
+            config: config.clone(),
             text,
             disk,
             disk_version: 1,
@@ -116,6 +129,7 @@ impl Session {
             columns: None,
             said: None,
             shown: Vec::new(),
+            scene: crate::driver::scene::is_scene(&config.file).then(SceneView::default),
         })
     }
 
@@ -125,9 +139,8 @@ impl Session {
             "type": "hello",
             "file": self.config.file.display().to_string(),
             "text": self.text,
-            "width": self.config.size.0,
-            "height": self.config.size.1,
             "engine": self.config.engine.name(),
+            "scene": self.scene.is_some(),
             "disk": self.disk_version,
         }))];
         out.extend(self.update(true));
@@ -154,6 +167,16 @@ impl Session {
                     return Err("`seconds` must be from 0 to 32767".into());
                 }
                 self.time = Some((seconds * 65536.0) as i64);
+                Ok(self.frame().into_iter().collect())
+            }
+            "orbit" => {
+                let view = self.scene.as_mut().ok_or("`orbit` is for a scene")?;
+                let number = |k: &str| message.get(k).and_then(Json::as_f64).filter(|v| v.is_finite());
+                let (yaw, pitch, zoom) = (number("yaw"), number("pitch"), number("zoom"));
+                let (Some(yaw), Some(pitch), Some(zoom)) = (yaw, pitch, zoom) else {
+                    return Err("`orbit` needs finite `yaw`, `pitch` and `zoom`".into());
+                };
+                view.orbit = Orbit { yaw, pitch, zoom: zoom.clamp(0.05, 20.0) };
                 Ok(self.frame().into_iter().collect())
             }
             "save" => {
@@ -231,6 +254,9 @@ impl Session {
     /// Analyses the text; compiles where its code changed, patches the parameters where
     /// only their values did; renders.
     fn update(&mut self, first: bool) -> Vec<Out> {
+        if self.scene.is_some() {
+            return self.update_scene();
+        }
         let mut loader = Confined::new(&self.config, &self.text);
         let root = self.config.file.to_string_lossy().into_owned();
         let analysis = Analysis::new(&mut loader, &root);
@@ -268,9 +294,47 @@ impl Session {
         out.push(Out::Json(self.analysis_message(&analysis, status)));
         if self.costs_stale && status == "compiled" {
             self.costs_stale = false;
-            out.push(Out::Json(costs(&analysis, self.config.size)));
+            out.push(Out::Json(costs(&analysis)));
         }
         out
+    }
+
+    /// [`Session::update`] for a scene file.
+    fn update_scene(&mut self) -> Vec<Out> {
+        let confine = self.config.confine();
+        let Some(view) = self.scene.as_mut() else { return Vec::new() };
+        let read =
+            view.read(&self.config.file, &self.text, &self.config.include, confine, self.config.engine);
+        self.compiles += read.compiles;
+        if read.status == "patched" {
+            self.patches += 1;
+        }
+        let animated = view.animated();
+        let mut out: Vec<Out> =
+            if read.status != "errors" { self.frame().into_iter().collect() } else { Vec::new() };
+        let said =
+            json!({ "diagnostics": read.diagnostics, "hints": [], "params": [], "animated": animated });
+        out.push(Out::Json(self.say(read.status, said)));
+        out
+    }
+
+    /// An analysis message: the counts, and what it says of the text unless that is what
+    /// the last one said.
+    fn say(&mut self, status: &str, said: Json) -> Json {
+        let mut message = json!({
+            "type": "analysis",
+            "seq": self.seq,
+            "status": status,
+            "compiles": self.compiles,
+            "patches": self.patches,
+        });
+        if self.said.as_ref() == Some(&said) {
+            message["same"] = json!(true);
+        } else if let (Json::Object(m), Json::Object(s)) = (&mut message, &said) {
+            m.extend(s.clone());
+            self.said = Some(said);
+        }
+        message
     }
 
     /// The analysis as the page shows it: diagnostics, each line's costs, and the
@@ -313,42 +377,24 @@ impl Session {
             "params": params,
             "animated": a.compilation.program.as_ref().is_some_and(|p| p.input_id("Time").is_some()),
         });
-        let mut message = json!({
-            "type": "analysis",
-            "seq": self.seq,
-            "status": status,
-            "compiles": self.compiles,
-            "patches": self.patches,
-        });
-        if self.said.as_ref() == Some(&said) {
-            message["same"] = json!(true);
-        } else if let (Json::Object(m), Json::Object(s)) = (&mut message, &said) {
-            m.extend(s.clone());
-            self.said = Some(said);
-        }
-        message
+        self.say(status, said)
     }
 
     /// The picture of the compiled program at the page's time, with how long the engine
     /// took.
     fn frame(&mut self) -> Option<Out> {
-        let b = self.built.as_ref()?;
-        let (w, h) = self.config.size;
-        let mut surface = b.view.surface(w, h);
-        if let Some(t) = self.time {
-            surface.time = t;
-        }
         let start = Instant::now();
-        let key = (surface, b.program.inputs.values().map(|i| i.name.clone()).collect::<Vec<_>>());
-        let columns = match self.columns.take() {
-            Some((k, cols)) if k == key => cols,
-            _ => surface_inputs(&b.program, &surface),
+        let rendered = match self.scene.as_mut() {
+            Some(view) => {
+                let size = self.config.size.or(view.size())?;
+                let time = self.time.map(|t| t as f64 / 65536.0);
+                view.render(size, time, self.config.engine).map(|rgba| (size, rgba))
+            }
+            None => self.texture_frame(),
         };
-        let image = shade_rgba8(b.engine.as_ref(), &b.params, &columns);
-        self.columns = Some((key, columns));
-        let image = match image {
-            Ok(image) => image,
-            Err(e) => return Some(Out::Json(json!({ "type": "error", "reason": e.to_string() }))),
+        let ((w, h), image) = match rendered {
+            Ok(r) => r,
+            Err(reason) => return Some(Out::Json(json!({ "type": "error", "reason": reason }))),
         };
         let changes = (self.shown.len() == image.len()).then(|| delta(&self.shown, &image));
         let opaque = image.chunks_exact(4).all(|p| p[3] == 255);
@@ -365,6 +411,24 @@ impl Session {
         }
         bytes.extend(body);
         Some(Out::Frame(bytes))
+    }
+
+    /// The texture's picture, RGBA, and its size.
+    fn texture_frame(&mut self) -> Result<((u32, u32), Vec<u8>), String> {
+        let b = self.built.as_ref().ok_or("the texture has errors")?;
+        let (w, h) = self.config.size.unwrap_or((512, 512));
+        let mut surface = b.view.surface(w, h);
+        if let Some(t) = self.time {
+            surface.time = t;
+        }
+        let key = (surface, b.program.inputs.values().map(|i| i.name.clone()).collect::<Vec<_>>());
+        let columns = match self.columns.take() {
+            Some((k, cols)) if k == key => cols,
+            _ => surface_inputs(&b.program, &surface),
+        };
+        let image = shade_rgba8(b.engine.as_ref(), &b.params, &columns);
+        self.columns = Some((key, columns));
+        Ok(((w, h), image.map_err(|e| e.to_string())?))
     }
 }
 
@@ -400,7 +464,7 @@ fn delta(old: &[u8], new: &[u8]) -> Vec<u8> {
 
 /// Whether two programs have the same code: the same instructions, inputs, outputs and
 /// parameters, whatever the parameters' values.
-fn same_code(a: &Program, b: &Program) -> bool {
+pub(super) fn same_code(a: &Program, b: &Program) -> bool {
     a.name == b.name
         && a.inputs == b.inputs
         && a.insts == b.insts
@@ -424,8 +488,7 @@ fn hints(a: &Analysis, lines: &Lines) -> Vec<Json> {
 
 /// What the texture costs: its cycles a pass on Pixel-Planes 5 and the frame rate of a
 /// 640×512 frame on the paper's 12 Renderers.
-fn costs(a: &Analysis, size: (u32, u32)) -> Json {
-    let _ = size;
+fn costs(a: &Analysis) -> Json {
     #[cfg(feature = "pp5")]
     {
         let cycles: u64 = crate::driver::lsp::cost::cycles(a).iter().map(|(_, c)| c).sum();
@@ -440,25 +503,18 @@ fn costs(a: &Analysis, size: (u32, u32)) -> Json {
     json!({ "type": "costs", "cycles": null, "fps": null })
 }
 
-/// Loads the edited file from the page's text and its includes from disk, refusing any
-/// file outside the edited file's folder and the include folders.
+/// Loads the edited file from the page's text and its includes from disk, inside the
+/// folders the session may read.
 struct Confined<'c> {
     config: &'c Config,
     text: &'c str,
     fs: FsLoader,
-    allowed: Vec<PathBuf>,
 }
 
 impl<'c> Confined<'c> {
     fn new(config: &'c Config, text: &'c str) -> Confined<'c> {
-        let folder = config.file.parent().map(Path::to_path_buf).unwrap_or_default();
-        let allowed = std::iter::once(&folder)
-            .chain(&config.include)
-            .filter_map(|d| {
-                std::fs::canonicalize(if d.as_os_str().is_empty() { Path::new(".") } else { d }).ok()
-            })
-            .collect();
-        Confined { config, text, fs: FsLoader { search: config.include.clone() }, allowed }
+        let fs = FsLoader { search: config.include.clone(), confine: config.confine() };
+        Confined { config, text, fs }
     }
 }
 
@@ -469,17 +525,7 @@ impl Loader for Confined<'_> {
             let key = key.to_string_lossy().into_owned();
             return Ok(Loaded { key, shown: name.to_string(), text: self.text.to_string() });
         }
-        for path in self.fs.candidates(from, name) {
-            let Ok(real) = std::fs::canonicalize(&path) else { continue };
-            if !self.allowed.iter().any(|d| real.starts_with(d)) {
-                return Err(LoadError::Refused {
-                    name: name.to_string(),
-                    reason: "it is outside the folders the editor may read".into(),
-                });
-            }
-            return self.fs.load(from, name);
-        }
-        Err(LoadError::NotFound { name: name.to_string() })
+        self.fs.load(from, name)
     }
 }
 
@@ -494,7 +540,8 @@ mod tests {
         std::fs::create_dir_all(&dir).expect("a temporary folder");
         let file = dir.join("t.tc");
         std::fs::write(&file, text).expect("written");
-        let config = Config { file: file.clone(), include: Vec::new(), size: (8, 8), engine: Kind::Interp };
+        let config =
+            Config { file: file.clone(), include: Vec::new(), size: Some((8, 8)), engine: Kind::Interp };
         (Session::open(config).expect("opened"), dir)
     }
 

@@ -314,7 +314,7 @@ impl<'c> Server<'c> {
         let version = doc.version;
         let mut loader = Overlay {
             docs: self.docs.iter().map(|(u, d)| (doc_name(u), d.text.as_str())).collect(),
-            fs: FsLoader { search: self.include.clone() },
+            fs: FsLoader { search: self.include.clone(), ..FsLoader::default() },
         };
         let analysis = Analysis::new(&mut loader, &doc_name(url));
         let diagnostics = convert::diagnostics(&analysis, self.encoding);

@@ -18,7 +18,7 @@ const tcasm = (window.tcasm = {
 // `savedText` is the text the page last agreed with the disk on, `diskVersion` the
 // server's number for that state of the disk (a save names it, so that a save made before
 // the page saw a newer disk is refused).
-let ws = null, seq = 0, savedText = "", diskVersion = 0, analysis = null, animated = false;
+let ws = null, seq = 0, savedText = "", diskVersion = 0, analysis = null, animated = false, isScene = false;
 const pending = new Map(); // seq -> { at, kind }
 const saves = new Map(); // seq -> text saved
 
@@ -49,10 +49,11 @@ function onJson(m) {
       source.value = m.text;
       savedText = m.text;
       diskVersion = m.disk;
-      canvas.width = m.width;
-      canvas.height = m.height;
-      // Shown at its own size where it fits (crisp, and the cheapest to composite).
-      canvas.style.width = `min(100%, ${(80 * m.width) / m.height}vh, ${m.width}px)`;
+      isScene = m.scene;
+      canvas.classList.toggle("orbit", isScene);
+      $("help").textContent = isScene
+        ? "Drag the picture to orbit the camera, the wheel to move nearer. Drag a number left or right to vary it; Alt+↑/↓ steps it. Ctrl-S saves."
+        : "Drag a number left or right to vary it (Shift: finer); Alt+↑/↓ steps it. Ctrl-S saves.";
       tcasm.ready = true;
       paint();
       break;
@@ -134,6 +135,8 @@ function onFrame(buffer) {
   if (canvas.width !== w || canvas.height !== h) {
     canvas.width = w;
     canvas.height = h;
+    // Shown at its own size where it fits (crisp, and the cheapest to composite).
+    canvas.style.width = `min(100%, ${(80 * w) / h}vh, ${w}px)`;
   }
   if (!image || image.width !== w || image.height !== h) image = new ImageData(w, h);
   if (form === 0) {
@@ -470,7 +473,9 @@ function placeScrub() {
   range.max = value + span;
   range.step = step;
   range.value = value;
-  $("scrub-name").textContent = param ? param.name : "a literal that shapes the program (recompiles)";
+  $("scrub-name").textContent = param
+    ? param.name
+    : isScene ? "a number of the scene" : "a literal that shapes the program (recompiles)";
   $("scrub-value").textContent = lit.text;
   const line = overlay.children[lit.line];
   if (line) {
@@ -485,6 +490,30 @@ range.addEventListener("input", () => {
   $("scrub-value").textContent = scrubbed.lit.text;
 });
 range.addEventListener("blur", () => placeScrub());
+
+// ---- A scene's camera: dragging the picture turns it about its target, the wheel moves
+// it nearer or farther.
+
+const camera = { yaw: 0, pitch: 0, zoom: 1 };
+let turning = null;
+canvas.addEventListener("mousedown", (e) => {
+  if (!isScene || e.button !== 0) return;
+  e.preventDefault();
+  turning = { x: e.clientX, y: e.clientY, yaw: camera.yaw, pitch: camera.pitch };
+});
+window.addEventListener("mousemove", (e) => {
+  if (!turning) return;
+  camera.yaw = turning.yaw - (e.clientX - turning.x) * 0.01;
+  camera.pitch = turning.pitch + (e.clientY - turning.y) * 0.01;
+  send({ type: "orbit", ...camera }, "orbit");
+});
+window.addEventListener("mouseup", () => (turning = null));
+canvas.addEventListener("wheel", (e) => {
+  if (!isScene) return;
+  e.preventDefault();
+  camera.zoom = Math.min(20, Math.max(0.05, camera.zoom * Math.exp(e.deltaY * 0.001)));
+  send({ type: "orbit", ...camera }, "orbit");
+}, { passive: false });
 
 // ---- Time, for animated textures: the next frame is asked for when one is drawn.
 
