@@ -35,5 +35,5 @@ fn browser_end_to_end() {
     };
     assert_eq!(count("fail"), Some(0), "{text}");
     assert_eq!(count("skipped"), Some(0), "{text}");
-    assert!(count("pass").is_some_and(|n| n >= 6), "{text}");
+    assert!(count("pass").is_some_and(|n| n >= 7), "{text}");
 }

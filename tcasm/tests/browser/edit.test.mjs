@@ -36,11 +36,6 @@ test("a scrubbed literal is patched into the picture, which equals `tcasm render
   const server = await startServer(file, ["--size", "96"]);
   try {
     const page = await openPage(context, server);
-    // The screenshot in docs/editor.md.
-    if (process.env.TCASM_SCREENSHOT) {
-      await page.waitForFunction(() => window.tcasm.costs !== null);
-      await page.screenshot({ path: process.env.TCASM_SCREENSHOT });
-    }
     const text = await page.evaluate(() => document.getElementById("source").value);
     const offset = text.indexOf("0.5\n") + 1;
     const at = await charPosition(page, offset);
@@ -71,6 +66,24 @@ test("a scrubbed literal is patched into the picture, which equals `tcasm render
     const stepped = await page.evaluate(() => document.getElementById("source").value);
     assert.notEqual(stepped, state.text, "Alt+Up stepped the literal");
     assert.equal(await page.isVisible("#scrub"), true, "the slider shows on the literal under the caret");
+  } finally {
+    server.child.kill();
+  }
+});
+
+test("each line's costs are in view, with the texture's Pixel-Planes frame rate and its native time", async () => {
+  const dir = workspace("brick.tc");
+  const server = await startServer(join(dir, "brick.tc"), ["--size", "320"]);
+  try {
+    const page = await openPage(context, server);
+    await page.waitForFunction(() => window.tcasm.costs !== null);
+    const hints = await page.locator("#overlay .hint").allTextContents();
+    assert.ok(hints.length >= 5, hints.join("\n"));
+    assert.ok(hints.some((h) => /\d+ bits · \d+ cycles/.test(h)), hints.join("\n"));
+    const costs = await page.textContent("#costs");
+    assert.match(costs, /Pixel-Planes 5: [\d,]+ cycles a region, \d+ frames\/s at 640×512 on 12 Renderers · 320×320 in [\d.]+ ms/);
+    // The screenshot docs/editor.md shows (TCASM_SCREENSHOT=docs/editor.png).
+    await page.screenshot({ path: process.env.TCASM_SCREENSHOT || join(dir, "editor.png") });
   } finally {
     server.child.kill();
   }

@@ -558,13 +558,21 @@ mod tests {
             .expect("an analysis")
     }
 
-    fn frame(outs: &[Out]) -> &[u8] {
-        outs.iter()
+    /// The picture of the frame in `outs`, RGBA, `before` the picture the page showed.
+    fn frame(outs: &[Out], before: &[u8]) -> Vec<u8> {
+        let f = outs
+            .iter()
             .find_map(|o| match o {
-                Out::Frame(f) => Some(&f[20..]),
+                Out::Frame(f) => Some(f),
                 _ => None,
             })
-            .expect("a frame")
+            .expect("a frame");
+        let body = &f[20..];
+        match f[16] {
+            0 => body.to_vec(),
+            1 => apply(before, body),
+            _ => body.chunks(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
+        }
     }
 
     const TEXT: &str = "param k = 0.25\nmul D_Red, U; k\nfnoise D_Green, U, V, D; 2, 2, 0.5\n";
@@ -580,8 +588,9 @@ mod tests {
         assert_eq!(analysis(&patched)["compiles"], 1);
         // The patched picture is the one a fresh compilation of the edited text gives.
         let (mut fresh, dir2) = session("patch-fresh", &edited);
-        assert_eq!(frame(&patched), frame(&fresh.hello()));
-        assert_ne!(frame(&patched), frame(&first));
+        let shown = frame(&first, &[]);
+        assert_eq!(frame(&patched, &shown), frame(&fresh.hello(), &[]));
+        assert_ne!(frame(&patched, &shown), shown);
         // An octave count shapes the program: it compiles again.
         let reshaped = handle(&mut s, json!({ "type": "edit", "text": edited.replace("; 2,", "; 3,") }));
         assert_eq!(analysis(&reshaped)["status"], "compiled");
@@ -606,7 +615,7 @@ mod tests {
             &surface,
             crate::render::Sampling::Filtered,
         );
-        assert_eq!(frame(&out), image.expect("renders").to_rgba8());
+        assert_eq!(frame(&out, &[]), image.expect("renders").to_rgba8());
         let _ = std::fs::remove_dir_all(dir);
     }
 
