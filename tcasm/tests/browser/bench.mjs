@@ -32,7 +32,8 @@ for (const name of names) {
     const page = await openPage(context, server);
     // The native kernels' optimized tier replaces the quick one in the background.
     await sleep(1500);
-    const param = await page.evaluate(() => window.tcasm.analysis.params[0]);
+    // The first parameter in the text, in view without scrolling.
+    const param = await page.evaluate(() => [...window.tcasm.analysis.params].sort((a, b) => a.line - b.line)[0]);
     let scrub = [], render = [];
     if (param) {
       const offset = await page.evaluate((p) => {
