@@ -294,7 +294,7 @@ source.addEventListener("input", () => {
   debounce = setTimeout(() => {
     tcasm.debouncing = false;
     send({ type: "edit", text: source.value }, "edit", at);
-  }, 40);
+  }, 25);
 });
 source.addEventListener("scroll", () => {
   overlay.scrollTop = source.scrollTop;
