@@ -76,7 +76,8 @@ test("each line's costs are in view, with the texture's Pixel-Planes frame rate 
   const server = await startServer(join(dir, "brick.tc"), ["--size", "320"]);
   try {
     const page = await openPage(context, server);
-    await page.waitForFunction(() => window.tcasm.costs !== null);
+    // The header shows the costs at most four times a second.
+    await page.waitForFunction(() => / ms$/.test(document.getElementById("costs").textContent) && /Pixel/.test(document.getElementById("costs").textContent));
     const hints = await page.locator("#overlay .hint").allTextContents();
     assert.ok(hints.length >= 5, hints.join("\n"));
     assert.ok(hints.some((h) => /\d+ bits · \d+ cycles/.test(h)), hints.join("\n"));

@@ -71,7 +71,7 @@ function onJson(m) {
         paint();
       }
       tcasm.analysis = analysis;
-      $("status").textContent = `${m.status} · ${m.compiles} compiled, ${m.patches} patched`;
+      showStatus();
       break;
     case "costs":
       tcasm.costs = m;
@@ -111,6 +111,22 @@ function onJson(m) {
   }
 }
 
+// The status line, at most four times a second (and at once when it says something new).
+let statusShown = 0, statusTimer = 0;
+function showStatus() {
+  const m = analysis;
+  const text = `${m.status} · ${m.compiles} compiled, ${m.patches} patched`;
+  const now = performance.now();
+  clearTimeout(statusTimer);
+  const was = $("status").textContent;
+  if (now - statusShown >= 250 || was.split(" ")[0] !== m.status) {
+    statusShown = now;
+    $("status").textContent = text;
+  } else {
+    statusTimer = setTimeout(showStatus, 250);
+  }
+}
+
 function showError(reason) {
   tcasm.errors.push(reason);
   $("messages").textContent = reason;
@@ -118,8 +134,16 @@ function showError(reason) {
   showError.timer = setTimeout(() => ($("messages").textContent = ""), 6000);
 }
 
-let nativeMs = null;
+let nativeMs = null, costsShown = 0, costsTimer = 0;
 function showCosts() {
+  // At most four times a second: a header redrawn at every picture costs the picture.
+  const now = performance.now();
+  clearTimeout(costsTimer);
+  if (now - costsShown < 250) {
+    costsTimer = setTimeout(showCosts, 250);
+    return;
+  }
+  costsShown = now;
   const parts = [];
   const c = tcasm.costs;
   if (c && c.cycles != null) {
@@ -211,7 +235,8 @@ function escapeHtml(s) {
   return s.replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
 }
 
-function paint() {
+// `only`: the one line that changed (a scrub's), the others and the list as they were.
+function paint(only) {
   const lines = source.value.split("\n");
   const diags = new Map(), hints = new Map(), params = new Map();
   const list = [];
@@ -230,6 +255,7 @@ function paint() {
   // Only the lines whose text or annotations changed are replaced (a scrub changes one).
   const rows = overlay.children;
   lines.forEach((line, n) => {
+    if (only !== undefined && n !== only && n < rows.length) return;
     const html = lineHtml(line, diags.get(n) || [], hints.get(n), params, n);
     if (n < rows.length) {
       if (painted[n] !== html) rows[n].innerHTML = html;
@@ -246,6 +272,10 @@ function paint() {
   painted.length = lines.length;
   overlay.scrollTop = source.scrollTop;
   overlay.scrollLeft = source.scrollLeft;
+  if (only !== undefined) {
+    markUnsaved();
+    return;
+  }
   const listHtml = list
     .map((d) => `<li class="diag ${d.severity}">line ${d.line + 1}: ${escapeHtml(d.message)}</li>`)
     .join("");
@@ -377,7 +407,7 @@ function setLiteral(lit, value, decimals, at) {
   source.setRangeText(text, lit.start, lit.end, "preserve");
   const next = { ...lit, end: lit.start + text.length, text };
   if (caret >= lit.start && caret <= lit.end) source.setSelectionRange(next.start, next.start);
-  paint();
+  paint(lit.line);
   clearTimeout(debounce);
   tcasm.debouncing = false;
   send({ type: "edit", text: source.value }, "scrub", at);
