@@ -119,7 +119,7 @@ const SHADING: [&str; 4] = ["D_Red", "D_Green", "D_Blue", "Opacity"];
 fn channel<'a>(
     program: &Program,
     out: &'a tcir::interp::Outputs,
-    cols: &'a [Vec<i64>],
+    cols: &[&'a [i64]],
     name: &str,
     len: usize,
 ) -> std::borrow::Cow<'a, [i64]> {
@@ -129,7 +129,7 @@ fn channel<'a>(
     }
     match registers::output(name).map(|o| o.default) {
         Some(Default::Input(input)) => match program.input_id(input) {
-            Some(id) => Cow::Borrowed(&cols[id.index()]),
+            Some(id) => Cow::Borrowed(cols[id.index()]),
             None => Cow::Owned(vec![flat_input(input); len]),
         },
         Some(Default::Raw(raw)) => Cow::Owned(vec![raw; len]),
@@ -150,11 +150,10 @@ pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<i64>]) -> Re
     let mut bytes = vec![255u8; len * 4];
     bytes.par_chunks_mut(BATCH * 4).enumerate().try_for_each(|(k, chunk)| {
         let range = k * BATCH..(k * BATCH + chunk.len() / 4);
-        let batch: Vec<Vec<i64>> = cols.iter().map(|c| c[range.clone()].to_vec()).collect();
-        let refs: Vec<&[i64]> = batch.iter().map(|c| c.as_slice()).collect();
+        let refs: Vec<&[i64]> = cols.iter().map(|c| &c[range.clone()]).collect();
         let out = engine.run(params, &refs, range.len())?;
         for (c, name) in SHADING.iter().enumerate() {
-            for (p, &raw) in channel(program, &out, &batch, name, range.len()).iter().enumerate() {
+            for (p, &raw) in channel(program, &out, &refs, name, range.len()).iter().enumerate() {
                 // round(r / 65536 * 255) for r in [0, 65536], exactly as the image's f64
                 // gives it (r * 255 fits a double's mantissa): half up is floor(x + 1/2).
                 chunk[p * 4 + c] = ((raw.clamp(0, ONE) * 255 + ONE / 2) >> 16) as u8;
@@ -193,7 +192,7 @@ pub fn shade_with_progress(
             let refs: Vec<&[i64]> = cols.iter().map(|c| c.as_slice()).collect();
             let out = engine.run(params, &refs, len)?;
             for (c, name) in SHADING.iter().enumerate() {
-                for (p, &raw) in channel(program, &out, &cols, name, len).iter().enumerate() {
+                for (p, &raw) in channel(program, &out, &refs, name, len).iter().enumerate() {
                     sum[p * 4 + c] += raw.clamp(0, ONE) as f64 / ONE as f64;
                 }
             }
