@@ -433,15 +433,49 @@ impl Expander<'_> {
                     self.accumulate(d, a, j, digit < 0);
                 }
             }
-            Operand::Field(bl) => {
-                // b = Σ b_j 2^j, less b_top 2^(w−1) when signed: one add under each bit.
-                for j in 0..bl.w().min(d.w()) {
-                    self.alu(Dst::Enable, Src::Mem(bl.offset + j as u8), ZERO, t::A, t::C);
-                    self.accumulate(d, a, j, bl.signed && j == bl.w() - 1);
+            Operand::Field(bl) => match a {
+                Operand::Field(al) => self.mul_fields(d, al, bl),
+                Operand::Lit(_) => {
+                    // b = Σ b_j 2^j, less b_top 2^(w−1) when signed: one add under each bit.
+                    for j in 0..bl.w().min(d.w()) {
+                        self.alu(Dst::Enable, Src::Mem(bl.offset + j as u8), ZERO, t::A, t::C);
+                        self.accumulate(d, a, j, bl.signed && j == bl.w() - 1);
+                    }
+                    self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
                 }
-                self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
+            },
+        }
+    }
+
+    /// `d := a × b` (d cleared) for two fields. With A_u the bits of `a` read unsigned,
+    /// a = A_u − a_top·2^wa when signed, and b = Σ b_j 2^j, less b_top 2^(wb−1) when
+    /// signed, so a·b = Σ_j ±b_j·A_u·2^j − a_top·b·2^wa. While only rows that add have
+    /// been made, the sum before row j is below 2^(j+wa): row j adds A_u's wa bits and
+    /// writes its carry into the bit above them, no carry running up the rest of the width
+    /// (the routine library's shift and add). Only b's signed top row and the correction
+    /// for a's sign run over the whole width.
+    fn mul_fields(&mut self, d: Loc, al: Loc, bl: Loc) {
+        let (w, wa) = (d.w(), al.w());
+        let unsigned = Loc { signed: false, ..al };
+        for j in 0..bl.w().min(w) {
+            self.alu(Dst::Enable, Src::Mem(bl.offset + j as u8), ZERO, t::A, t::C);
+            if bl.signed && j == bl.w() - 1 {
+                self.accumulate(d, Operand::Field(unsigned), j, true);
+                continue;
+            }
+            self.set_carry(false);
+            for i in j..(j + wa).min(w) {
+                self.alu(d.dst(i), Src::Mem(d.offset + i as u8), unsigned.bit(i - j), t::SUM, t::MAJ);
+            }
+            if j + wa < w {
+                self.alu(d.dst(j + wa), ZERO, ZERO, t::C, t::C);
             }
         }
+        if al.signed && wa > 0 && wa < w {
+            self.alu(Dst::Enable, Src::Mem(al.offset + wa as u8 - 1), ZERO, t::A, t::C);
+            self.accumulate(d, Operand::Field(bl), wa, true);
+        }
+        self.alu(Dst::Enable, ONE, ZERO, t::A, t::C);
     }
 
     /// Restoring division. The subtraction happens in place under the enable bit (where

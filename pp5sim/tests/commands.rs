@@ -301,3 +301,43 @@ fn malformed_listings_get_a_line_and_column() {
         assert!(e.message.contains(what), "{text:?}: {e}");
     }
 }
+
+/// The multiply command against exact products, at more widths and signs than the mixed
+/// test reaches: each row adds only the multiplicand's width, so the carry out, the signed
+/// top row and the correction for a signed multiplicand are each exercised.
+#[test]
+fn multiplies_are_exact_at_every_width_and_sign() {
+    let mut rng = Rng(7);
+    for trial in 0..240 {
+        let (wa, wb) = (width(&mut rng, 20), width(&mut rng, 20));
+        let wd = if trial % 3 == 0 { width(&mut rng, 44) } else { (wa + wb).min(64) };
+        let s = [trial % 2 == 0, trial / 2 % 2 == 0, rng.chance(50)];
+        let l = layout(&mut rng, &[(wa, s[0]), (wb, s[1]), (wd, s[2])]);
+        let cmd = Command::Bin { op: BinOp::Mul, d: l[2], a: Operand::Field(l[0]), b: Operand::Field(l[1]) };
+        run(&cmd, &[l[0], l[1]], l[2], &mut rng, &|v| v[0] as i128 * v[1] as i128);
+    }
+}
+
+/// A compiled n×n → 2n multiply costs no more than the routine library's shift and add
+/// (docs/pp5.md's table), unsigned and signed.
+#[test]
+fn a_compiled_multiply_costs_no_more_than_the_routine() {
+    use pp5sim::routines::{Asm, Field, Sign};
+    for n in [8u8, 16] {
+        for signed in [false, true] {
+            let cmd = Command::Bin {
+                op: BinOp::Mul,
+                d: Loc::new(100, 2 * n, signed),
+                a: Operand::Field(Loc::new(0, n, signed)),
+                b: Operand::Field(Loc::new(64, n, signed)),
+            };
+            let mut listing = Listing::default();
+            cmd.expand(&mut listing);
+            let mut routine = Asm::new();
+            let sign = if signed { Sign::Signed } else { Sign::Unsigned };
+            routine.mul(Field::new(100, 2 * n), Field::new(0, n), Field::new(64, n), sign, 200);
+            let (compiled, table) = (listing.instrs().count(), routine.cycles());
+            assert!(compiled <= table, "{n}×{n} signed={signed}: {compiled} cycles, the routine {table}");
+        }
+    }
+}
