@@ -37,3 +37,29 @@ fn browser_end_to_end() {
     assert_eq!(count("skipped"), Some(0), "{text}");
     assert!(count("pass").is_some_and(|n| n >= 7), "{text}");
 }
+
+fn tcasm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_tcasm"))
+        .args(args)
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .output()
+        .expect("tcasm runs")
+}
+
+/// What cannot be edited is refused on the command line, with a reason and no server.
+#[test]
+fn bad_arguments_are_refused_before_serving() {
+    for (args, says) in [
+        (&["edit", "no/such/file.tc", "--no-open"][..], "is not a file"),
+        (&["edit", "stdlib", "--no-open"][..], "is not a file"),
+        (&["edit", "stdlib/checker.tc", "--no-open", "--size", "0"][..], "not a size"),
+        (&["edit", "stdlib/checker.tc", "--no-open", "--size", "8192x8192"][..], "at most 4096×4096"),
+        (&["edit", "stdlib/checker.tc", "--no-open", "--backend", "gpu9000"][..], "no engine"),
+    ] {
+        let out = tcasm(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} ran");
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
