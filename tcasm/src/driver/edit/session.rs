@@ -695,6 +695,56 @@ mod tests {
         let _ = std::fs::remove_dir_all(dir);
     }
 
+    /// Random messages (every type and none, fields of every JSON kind, the texts random
+    /// edits of a stdlib texture) are each answered or refused: never a panic, and the
+    /// session answers a good edit after them.
+    #[test]
+    fn random_messages_are_answered_or_refused() {
+        let stdlib = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../stdlib/checker.tc");
+        let base = std::fs::read_to_string(stdlib).expect("the stdlib");
+        let (mut s, dir) = session("random", &base);
+        std::fs::write(dir.join("macros.tc"), include_str!("../../../../stdlib/macros.tc")).expect("written");
+        s.hello();
+        let mut rng = tcir::random::Rng::new(29);
+        let mut text = base.clone();
+        for _ in 0..400 {
+            // A random edit: a span replaced by a few characters of T-code's alphabet.
+            let at = rng.below(text.len() as u64 + 1) as usize;
+            let end = (at + rng.below(6) as usize).min(text.len());
+            if text.is_char_boundary(at) && text.is_char_boundary(end) {
+                let alphabet = b"0.5,;#\n Rmul-\"x";
+                let junk: String = (0..rng.below(4))
+                    .map(|_| alphabet[rng.below(alphabet.len() as u64) as usize] as char)
+                    .collect();
+                text.replace_range(at..end, &junk);
+            }
+            let value = |rng: &mut tcir::random::Rng, text: &str| match rng.below(7) {
+                0 => json!(text),
+                1 => json!(rng.range(-5, 1 << 40)),
+                2 => json!(f64::from(rng.range(-1000, 1000) as i32) / 7.0),
+                3 => json!(rng.chance(50)),
+                4 => Json::Null,
+                5 => json!([1, "two"]),
+                _ => json!({ "type": "edit" }),
+            };
+            let kinds = ["edit", "time", "save", "revert", "orbit", "drawn", "fly"];
+            let mut m = serde_json::Map::new();
+            if rng.chance(90) {
+                m.insert("type".into(), json!(kinds[rng.below(kinds.len() as u64) as usize]));
+            }
+            for key in ["text", "seq", "seconds", "base", "force", "yaw", "pitch", "zoom"] {
+                if rng.chance(40) {
+                    m.insert(key.into(), value(&mut rng, &text));
+                }
+            }
+            let _ = s.handle(&Json::Object(m));
+        }
+        let out = handle(&mut s, json!({ "type": "edit", "text": base }));
+        assert_ne!(analysis(&out)["status"], "errors", "the session goes on");
+        assert!(out.iter().any(|o| matches!(o, Out::Frame(_))), "with a picture");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
     #[test]
     fn includes_outside_the_folder_are_refused() {
         let (mut s, dir) = session("confined", "include \"../../etc/passwd\"\ncopy D_Red, U\n");
