@@ -97,8 +97,10 @@ pub struct Session {
     /// Compilations and parameter patches so far (the page shows them; tests count them).
     compiles: u32,
     patches: u32,
-    /// Whether the per-line costs are stale (the code changed since they were sent).
-    costs_stale: bool,
+    /// Where the session may read (the folders canonicalized once, at the start).
+    confine: Confine,
+    /// The edited file's key for the front end (its canonical path).
+    root_key: String,
     /// What the last analysis sent said of the text (its diagnostics, hints and
     /// parameters): an analysis that says the same is sent as `same` (a scrub's).
     said: Option<Json>,
@@ -115,8 +117,13 @@ impl Session {
     pub fn open(config: Config) -> Result<Session, String> {
         let disk = files::read(&config.file)?;
         let text = disk.text.clone();
+        let scene = crate::driver::scene::is_scene(&config.file).then(SceneView::default);
+        let confine = config.confine();
+        let root_key = std::fs::canonicalize(&config.file).unwrap_or_else(|_| config.file.clone());
         Ok(Session {
-            config: config.clone(),
+            root_key: root_key.to_string_lossy().into_owned(),
+            confine,
+            config,
             text,
             disk,
             disk_version: 1,
@@ -125,11 +132,10 @@ impl Session {
             seq: 0,
             compiles: 0,
             patches: 0,
-            costs_stale: true,
             columns: None,
             said: None,
             shown: Vec::new(),
-            scene: crate::driver::scene::is_scene(&config.file).then(SceneView::default),
+            scene,
         })
     }
 
@@ -257,10 +263,15 @@ impl Session {
         if self.scene.is_some() {
             return self.update_scene();
         }
-        let mut loader = Confined::new(&self.config, &self.text);
+        let mut loader = Confined {
+            text: &self.text,
+            key: &self.root_key,
+            fs: FsLoader { search: self.config.include.clone(), confine: self.confine.clone() },
+        };
         let root = self.config.file.to_string_lossy().into_owned();
         let analysis = Analysis::new(&mut loader, &root);
         let mut status = "errors";
+        let mut costs = None;
         if let Some(program) = &analysis.compilation.program {
             let view = analysis.compilation.view;
             match &mut self.built {
@@ -274,11 +285,17 @@ impl Session {
                 _ => match engines::build(self.config.engine, program) {
                     Ok(engine) => {
                         let params = program.default_params();
+                        // The Pixel-Planes cycles by source span: each line's hint and the
+                        // texture's total, from one compilation by the IGC backend.
+                        #[cfg(feature = "pp5")]
+                        let cycles = crate::driver::lsp::cost::cycles(&analysis);
+                        #[cfg(not(feature = "pp5"))]
+                        let cycles = Vec::new();
                         let lines = Lines::new(analysis.text(ROOT), Encoding::Utf16);
-                        let hints = hints(&analysis, &lines);
+                        let hints = hints(&analysis, &lines, &cycles);
+                        costs = Some(costs_message(&cycles));
                         self.built = Some(Built { program: program.clone(), engine, params, view, hints });
                         self.compiles += 1;
-                        self.costs_stale = true;
                         status = "compiled";
                     }
                     Err(e) => {
@@ -292,19 +309,20 @@ impl Session {
         let mut out: Vec<Out> =
             if status != "errors" { self.frame().into_iter().collect() } else { Vec::new() };
         out.push(Out::Json(self.analysis_message(&analysis, status)));
-        if self.costs_stale && status == "compiled" {
-            self.costs_stale = false;
-            out.push(Out::Json(costs(&analysis)));
-        }
+        out.extend(costs.map(Out::Json));
         out
     }
 
     /// [`Session::update`] for a scene file.
     fn update_scene(&mut self) -> Vec<Out> {
-        let confine = self.config.confine();
         let Some(view) = self.scene.as_mut() else { return Vec::new() };
-        let read =
-            view.read(&self.config.file, &self.text, &self.config.include, confine, self.config.engine);
+        let read = view.read(
+            &self.config.file,
+            &self.text,
+            &self.config.include,
+            self.confine.clone(),
+            self.config.engine,
+        );
         self.compiles += read.compiles;
         if read.status == "patched" {
             self.patches += 1;
@@ -398,18 +416,19 @@ impl Session {
         };
         let changes = (self.shown.len() == image.len()).then(|| delta(&self.shown, &image));
         let opaque = image.chunks_exact(4).all(|p| p[3] == 255);
-        let (form, body) = match changes {
-            Some(d) if d.len() < image.len() * 3 / 4 || (!opaque && d.len() < image.len()) => (1, d),
-            _ if opaque => (2, image.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()),
-            _ => (0, image.clone()),
+        let (form, body): (u32, Option<Vec<u8>>) = match changes {
+            Some(d) if d.len() < image.len() * 3 / 4 || (!opaque && d.len() < image.len()) => (1, Some(d)),
+            _ if opaque => (2, Some(image.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect())),
+            _ => (0, None),
         };
-        self.shown = image;
+        let body = body.as_deref().unwrap_or(&image);
         let micros = start.elapsed().as_micros().min(u32::MAX as u128) as u32;
         let mut bytes = Vec::with_capacity(20 + body.len());
         for word in [self.seq, w, h, micros, form] {
             bytes.extend_from_slice(&word.to_le_bytes());
         }
-        bytes.extend(body);
+        bytes.extend_from_slice(body);
+        self.shown = image;
         Some(Out::Frame(bytes))
     }
 
@@ -475,12 +494,8 @@ pub(super) fn same_code(a: &Program, b: &Program) -> bool {
 
 /// Each line's costs, as the language server's inlay hints give them: the bits of the
 /// values it writes and, where the Pixel-Planes backend is built, its cycles.
-fn hints(a: &Analysis, lines: &Lines) -> Vec<Json> {
-    #[cfg(feature = "pp5")]
-    let cycles = crate::driver::lsp::cost::cycles(a);
-    #[cfg(not(feature = "pp5"))]
-    let cycles = Vec::new();
-    a.hints(ROOT, &cycles)
+fn hints(a: &Analysis, lines: &Lines, cycles: &[(tcir::debug::SourceSpan, u64)]) -> Vec<Json> {
+    a.hints(ROOT, cycles)
         .into_iter()
         .map(|h| json!({ "line": lines.position(h.at).line, "text": h.text }))
         .collect()
@@ -488,44 +503,35 @@ fn hints(a: &Analysis, lines: &Lines) -> Vec<Json> {
 
 /// What the texture costs: its cycles a pass on Pixel-Planes 5 and the frame rate of a
 /// 640×512 frame on the paper's 12 Renderers.
-fn costs(a: &Analysis) -> Json {
-    #[cfg(feature = "pp5")]
-    {
-        let cycles: u64 = crate::driver::lsp::cost::cycles(a).iter().map(|(_, c)| c).sum();
-        if cycles > 0 {
-            // 640×512 is 5×4 regions of 128×128; 12 Renderers take 2 each, in turn.
-            let passes = 20u64.div_ceil(12);
-            let seconds = (cycles * passes) as f64 / 40e6;
-            return json!({ "type": "costs", "cycles": cycles, "fps": 1.0 / seconds });
-        }
+/// (`cycles`: by source span; none where the Pixel-Planes backend is not built or the
+/// program does not fit the machine.)
+fn costs_message(cycles: &[(tcir::debug::SourceSpan, u64)]) -> Json {
+    let cycles: u64 = cycles.iter().map(|(_, c)| c).sum();
+    if cycles == 0 {
+        return json!({ "type": "costs", "cycles": null, "fps": null });
     }
-    let _ = a;
-    json!({ "type": "costs", "cycles": null, "fps": null })
+    // 640×512 is 5×4 regions of 128×128; 12 Renderers take 2 each, in turn.
+    let passes = 20u64.div_ceil(12);
+    let seconds = (cycles * passes) as f64 / 40e6;
+    json!({ "type": "costs", "cycles": cycles, "fps": 1.0 / seconds })
 }
 
 /// Loads the edited file from the page's text and its includes from disk, inside the
 /// folders the session may read.
-struct Confined<'c> {
-    config: &'c Config,
-    text: &'c str,
+struct Confined<'s> {
+    text: &'s str,
+    key: &'s str,
     fs: FsLoader,
-}
-
-impl<'c> Confined<'c> {
-    fn new(config: &'c Config, text: &'c str) -> Confined<'c> {
-        let fs = FsLoader { search: config.include.clone(), confine: config.confine() };
-        Confined { config, text, fs }
-    }
 }
 
 impl Loader for Confined<'_> {
     fn load(&mut self, from: Option<&str>, name: &str) -> Result<Loaded, LoadError> {
-        if from.is_none() {
-            let key = std::fs::canonicalize(&self.config.file).unwrap_or_else(|_| self.config.file.clone());
-            let key = key.to_string_lossy().into_owned();
-            return Ok(Loaded { key, shown: name.to_string(), text: self.text.to_string() });
+        match from {
+            None => {
+                Ok(Loaded { key: self.key.to_string(), shown: name.to_string(), text: self.text.to_string() })
+            }
+            Some(_) => self.fs.load(from, name),
         }
-        self.fs.load(from, name)
     }
 }
 

@@ -11,14 +11,14 @@ const context = canvas.getContext("2d");
 // What tests and the benchmark read: each frame drawn, and each message's latency from
 // the event that caused it to the picture drawn that reflects it.
 const tcasm = (window.tcasm = {
-  ready: false, frames: 0, drawnSeq: 0, latencies: [], renders: [], analysis: null, costs: null,
-  errors: [], saved: 0, sent: 0, lastSeq: 0, lastEditSeq: 0, socket: null,
+  frames: 0, drawnSeq: 0, latencies: [], renders: [], analysis: null, costs: null,
+  errors: [], saved: 0, lastSeq: 0, lastEditSeq: 0, socket: null,
 });
 
 // `savedText` is the text the page last agreed with the disk on, `diskVersion` the
 // server's number for that state of the disk (a save names it, so that a save made before
 // the page saw a newer disk is refused).
-let ws = null, seq = 0, savedText = "", diskVersion = 0, analysis = null, animated = false, isScene = false;
+let ws = null, seq = 0, savedText = "", diskVersion = 0, analysis = null, isScene = false;
 const pending = new Map(); // seq -> { at, kind }
 const saves = new Map(); // seq -> text saved
 
@@ -27,7 +27,6 @@ function send(message, kind, at) {
   message.seq = ++seq;
   pending.set(seq, { at: at ?? performance.now(), kind: kind || message.type });
   ws.send(JSON.stringify(message));
-  tcasm.sent++;
   tcasm.lastSeq = seq;
   if (message.type === "edit") tcasm.lastEditSeq = seq;
   return seq;
@@ -54,7 +53,6 @@ function onJson(m) {
       $("help").textContent = isScene
         ? "Drag the picture to orbit the camera, the wheel to move nearer. Drag a number left or right to vary it; Alt+↑/↓ steps it. Ctrl-S saves."
         : "Drag a number left or right to vary it (Shift: finer); Alt+↑/↓ steps it. Ctrl-S saves.";
-      tcasm.ready = true;
       paint();
       break;
     case "analysis":
@@ -65,9 +63,8 @@ function onJson(m) {
         analysis = { ...analysis, seq: m.seq, status: m.status, compiles: m.compiles, patches: m.patches };
       } else {
         analysis = m;
-        animated = m.animated;
-        $("play").hidden = !animated;
-        $("time").hidden = !animated;
+        $("play").hidden = !m.animated;
+        $("time").hidden = !m.animated;
         paint();
       }
       tcasm.analysis = analysis;
