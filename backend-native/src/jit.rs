@@ -13,7 +13,7 @@ use tcir::passes::Shaped;
 use tcir::Analyzed;
 
 /// A compiled kernel: `(inputs, outputs, params, count)`.
-pub(crate) type KernelFn = unsafe extern "C" fn(*const *const i32, *const *mut i32, *const i32, i64);
+pub(crate) type KernelFn = unsafe extern "C" fn(*const *const u32, *const *mut u32, *const u32, i64);
 
 /// JIT memory holding one kernel; freed when dropped.
 pub(crate) struct Code {
@@ -225,19 +225,19 @@ fn compile_groups(
 
 /// Runs a kernel over `count` pixels (whole iterations) of buffers that its caller has
 /// checked; panics (and runs nothing) where they do not fit the kernel after all.
-pub(crate) fn call(code: Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], count: usize) {
+pub(crate) fn call(code: Entry, inputs: &[&[u32]], outputs: &mut [&mut [u32]], params: &[u32], count: usize) {
     assert!(count % code.step == 0, "kernels run whole iterations");
     assert!(
         inputs.len() == code.inputs && outputs.len() == code.outputs && params.len() == code.params,
         "one column per input and output, one value per parameter"
     );
     assert!(inputs.iter().all(|c| c.len() >= count) && outputs.iter().all(|c| c.len() >= count));
-    let ins: Vec<*const i32> = inputs.iter().map(|c| c.as_ptr()).collect();
-    let outs: Vec<*mut i32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
+    let ins: Vec<*const u32> = inputs.iter().map(|c| c.as_ptr()).collect();
+    let outs: Vec<*mut u32> = outputs.iter_mut().map(|c| c.as_mut_ptr()).collect();
     // SAFETY: the kernel's loop runs whole iterations of `step` pixels up to `count` (a
-    // multiple of `step`, asserted above), so it reads `count` i32 values from each input
+    // multiple of `step`, asserted above), so it reads `count` u32 words from each input
     // pointer and writes `count` to each output pointer, one pointer per program input and
-    // output (exactly those were just checked to be passed), and reads one i32 per parameter
+    // output (exactly those were just checked to be passed), and reads one word per parameter
     // (as many as were checked); every slice was just checked to hold `count` values, and
     // the output slices are exclusively
     // borrowed. It touches no other memory but its own stack frame: its only other effects

@@ -13,8 +13,10 @@
 //! parameters near the values it was compiled with ([`Options::bound_params`]). Neither
 //! changes a bit of the output.
 //!
-//! Buffers hold each pixel's raw value as an `i32`: the value itself for types up to 31
-//! bits, the bit pattern for 32-bit unsigned types, and 0 or 1 for `bool`.
+//! Buffers hold each pixel's raw value as the engines' 32-bit word
+//! ([`tcir::engine::to_word`]): its low 32 bits, so a signed value's two's complement, an
+//! unsigned one's bits, and 0 or 1 for `bool`. A renderer that keeps its columns as words
+//! ([`tcir::engine::Engine::run_words`]) hands them to the kernel as they are.
 
 mod helpers;
 mod jit;
@@ -173,11 +175,6 @@ pub fn compile_with(program: &Analyzed, options: Options) -> Result<Kernel, Comp
     Ok(Kernel { code, bounded, program: p.clone(), disassembly, compile_time: start.elapsed() })
 }
 
-/// A raw value as a buffer holds it: [`tcir::engine::to_word`]'s bits, as a lane.
-pub fn to_lane(raw: i64) -> i32 {
-    tcir::engine::to_word(raw) as i32
-}
-
 impl Kernel {
     pub fn program(&self) -> &Verified {
         &self.program
@@ -238,9 +235,9 @@ impl Kernel {
     fn check(
         &self,
         params: &[i64],
-        inputs: &[&[i32]],
-        outputs: &[&mut [i32]],
-    ) -> Result<(usize, Vec<i32>), RunError> {
+        inputs: &[&[u32]],
+        outputs: &[&mut [u32]],
+    ) -> Result<(usize, Vec<u32>), RunError> {
         let p = &self.program;
         if inputs.len() != p.inputs.len() {
             return Err(RunError::InputCount { expected: p.inputs.len(), given: inputs.len() });
@@ -264,11 +261,11 @@ impl Kernel {
             }
         }
         tcir::interp::check_params(p, params)?;
-        Ok((len, params.iter().map(|&r| to_lane(r)).collect()))
+        Ok((len, params.iter().map(|&r| tcir::engine::to_word(r)).collect()))
     }
 
     /// Runs over `len` pixels on the calling thread. Returns one column per output.
-    pub fn run(&self, params: &[i64], inputs: &[&[i32]], len: usize) -> Result<Vec<Vec<i32>>, RunError> {
+    pub fn run(&self, params: &[i64], inputs: &[&[u32]], len: usize) -> Result<Vec<Vec<u32>>, RunError> {
         self.with_new_columns(len, |outputs| self.run_into(params, inputs, outputs))
     }
 
@@ -276,10 +273,10 @@ impl Kernel {
     fn with_new_columns(
         &self,
         len: usize,
-        f: impl FnOnce(&mut [&mut [i32]]) -> Result<(), RunError>,
-    ) -> Result<Vec<Vec<i32>>, RunError> {
-        let mut outs: Vec<Vec<i32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
-        let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
+        f: impl FnOnce(&mut [&mut [u32]]) -> Result<(), RunError>,
+    ) -> Result<Vec<Vec<u32>>, RunError> {
+        let mut outs: Vec<Vec<u32>> = self.program.outputs.iter().map(|_| vec![0; len]).collect();
+        let mut views: Vec<&mut [u32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
         f(&mut views)?;
         Ok(outs)
     }
@@ -289,8 +286,8 @@ impl Kernel {
     pub fn run_into(
         &self,
         params: &[i64],
-        inputs: &[&[i32]],
-        outputs: &mut [&mut [i32]],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
     ) -> Result<(), RunError> {
         let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
@@ -302,9 +299,9 @@ impl Kernel {
     pub fn run_parallel(
         &self,
         params: &[i64],
-        inputs: &[&[i32]],
+        inputs: &[&[u32]],
         len: usize,
-    ) -> Result<Vec<Vec<i32>>, RunError> {
+    ) -> Result<Vec<Vec<u32>>, RunError> {
         self.with_new_columns(len, |outputs| self.run_parallel_into(params, inputs, outputs))
     }
 
@@ -312,8 +309,8 @@ impl Kernel {
     pub fn run_parallel_into(
         &self,
         params: &[i64],
-        inputs: &[&[i32]],
-        outputs: &mut [&mut [i32]],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
     ) -> Result<(), RunError> {
         self.run_tiles(params, inputs, outputs, SHARE_ABOVE)
     }
@@ -324,18 +321,18 @@ impl Kernel {
     fn run_tiles(
         &self,
         params: &[i64],
-        inputs: &[&[i32]],
-        outputs: &mut [&mut [i32]],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
         share_above: Duration,
     ) -> Result<(), RunError> {
         let entry = self.entry(params);
         let (len, params) = self.check(params, inputs, outputs)?;
-        let span = |outputs: &mut [&mut [i32]], start: usize, end: usize| {
+        let span = |outputs: &mut [&mut [u32]], start: usize, end: usize| {
             if start == end {
                 return;
             }
-            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
-            let mut outs: Vec<&mut [i32]> = outputs.iter_mut().map(|c| &mut c[start..end]).collect();
+            let ins: Vec<&[u32]> = inputs.iter().map(|c| &c[start..end]).collect();
+            let mut outs: Vec<&mut [u32]> = outputs.iter_mut().map(|c| &mut c[start..end]).collect();
             run_span(entry, &ins, &mut outs, &params, end - start);
         };
         let first = TILE.min(len);
@@ -351,20 +348,20 @@ impl Kernel {
         }
         // Split the rest of every output column into tiles; tile t of all columns runs
         // together, taken from an atomic counter.
-        let mut tiles: Vec<Vec<&mut [i32]>> = (0..tiles_left).map(|_| Vec::new()).collect();
+        let mut tiles: Vec<Vec<&mut [u32]>> = (0..tiles_left).map(|_| Vec::new()).collect();
         for column in outputs.iter_mut() {
             for (t, chunk) in column[first..].chunks_mut(TILE).enumerate() {
                 tiles[t].push(chunk);
             }
         }
-        let tiles: Vec<Mutex<Vec<&mut [i32]>>> = tiles.into_iter().map(Mutex::new).collect();
+        let tiles: Vec<Mutex<Vec<&mut [u32]>>> = tiles.into_iter().map(Mutex::new).collect();
         let next = AtomicUsize::new(0);
         let work = || loop {
             let t = next.fetch_add(1, Ordering::Relaxed);
             let Some(tile) = tiles.get(t) else { break };
             let mut outs = tile.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
             let (start, end) = (first + t * TILE, (first + (t + 1) * TILE).min(len));
-            let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[start..end]).collect();
+            let ins: Vec<&[u32]> = inputs.iter().map(|c| &c[start..end]).collect();
             run_span(entry, &ins, &mut outs, &params, end - start);
         };
         rayon::in_place_scope(|scope| {
@@ -402,35 +399,36 @@ impl Kernel {
     fn canonical(
         &self,
         inputs: &[&[i64]],
-        run: impl FnOnce(&[&[i32]]) -> Result<Vec<Vec<i32>>, RunError>,
+        run: impl FnOnce(&[&[u32]]) -> Result<Vec<Vec<u32>>, RunError>,
     ) -> Result<tcir::interp::Outputs, RunError> {
-        let cols: Vec<Vec<i32>> = inputs.iter().map(|c| c.iter().map(|&r| to_lane(r)).collect()).collect();
-        let refs: Vec<&[i32]> = cols.iter().map(|c| c.as_slice()).collect();
+        let cols: Vec<Vec<u32>> =
+            inputs.iter().map(|c| c.iter().map(|&r| tcir::engine::to_word(r)).collect()).collect();
+        let refs: Vec<&[u32]> = cols.iter().map(|c| c.as_slice()).collect();
         let outs = run(&refs)?;
-        Ok(tcir::interp::Outputs::from_words(&self.program, |k| outs[k].iter().map(|&v| v as u32)))
+        Ok(tcir::interp::Outputs::from_words(&self.program, |k| outs[k].iter().copied()))
     }
 }
 
 /// Runs the kernel over the whole iterations of a span, then its last pixels (fewer than
 /// one iteration's) through padded copies.
-fn run_span(entry: jit::Entry, inputs: &[&[i32]], outputs: &mut [&mut [i32]], params: &[i32], len: usize) {
+fn run_span(entry: jit::Entry, inputs: &[&[u32]], outputs: &mut [&mut [u32]], params: &[u32], len: usize) {
     let step = entry.step;
     let body = len / step * step;
     if body > 0 {
-        let ins: Vec<&[i32]> = inputs.iter().map(|c| &c[..body]).collect();
-        let mut outs: Vec<&mut [i32]> = outputs.iter_mut().map(|c| &mut c[..body]).collect();
+        let ins: Vec<&[u32]> = inputs.iter().map(|c| &c[..body]).collect();
+        let mut outs: Vec<&mut [u32]> = outputs.iter_mut().map(|c| &mut c[..body]).collect();
         jit::call(entry, &ins, &mut outs, params, body);
     }
     if body < len {
-        let pad = |c: &[i32]| {
-            let mut v = vec![0i32; step];
+        let pad = |c: &[u32]| {
+            let mut v = vec![0u32; step];
             v[..len - body].copy_from_slice(&c[body..len]);
             v
         };
-        let ins: Vec<Vec<i32>> = inputs.iter().map(|c| pad(c)).collect();
-        let in_refs: Vec<&[i32]> = ins.iter().map(|c| c.as_slice()).collect();
-        let mut tail: Vec<Vec<i32>> = outputs.iter().map(|_| vec![0; step]).collect();
-        let mut tail_refs: Vec<&mut [i32]> = tail.iter_mut().map(|c| c.as_mut_slice()).collect();
+        let ins: Vec<Vec<u32>> = inputs.iter().map(|c| pad(c)).collect();
+        let in_refs: Vec<&[u32]> = ins.iter().map(|c| c.as_slice()).collect();
+        let mut tail: Vec<Vec<u32>> = outputs.iter().map(|_| vec![0; step]).collect();
+        let mut tail_refs: Vec<&mut [u32]> = tail.iter_mut().map(|c| c.as_mut_slice()).collect();
         jit::call(entry, &in_refs, &mut tail_refs, params, step);
         for (o, t) in outputs.iter_mut().zip(&tail) {
             o[body..len].copy_from_slice(&t[..len - body]);
@@ -462,6 +460,17 @@ impl tcir::engine::Engine for Kernel {
         // engine; what the kernel's own checks find after that is its own.
         tcir::interp::check(&self.program, params, inputs, len)?;
         Ok(self.run_canonical_parallel(params, inputs, len)?)
+    }
+
+    fn run_words(
+        &self,
+        params: &[i64],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
+        len: usize,
+    ) -> Result<(), tcir::engine::RunError> {
+        tcir::engine::check_words(&self.program, params, inputs, outputs, len)?;
+        Ok(self.run_tiles(params, inputs, outputs, SHARE_ABOVE)?)
     }
 }
 
@@ -516,6 +525,21 @@ impl tcir::engine::Engine for OnCores<'_> {
             })?,
         })
     }
+
+    fn run_words(
+        &self,
+        params: &[i64],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
+        len: usize,
+    ) -> Result<(), tcir::engine::RunError> {
+        tcir::engine::check_words(&self.kernel.program, params, inputs, outputs, len)?;
+        Ok(match self.cores {
+            Cores::One => self.kernel.run_into(params, inputs, outputs),
+            Cores::All => self.kernel.run_tiles(params, inputs, outputs, SHARE_ABOVE),
+            Cores::Shared => self.kernel.run_tiles(params, inputs, outputs, Duration::ZERO),
+        }?)
+    }
 }
 
 /// A tiered kernel as an engine: each run on the fastest tier compiled by then.
@@ -530,5 +554,15 @@ impl tcir::engine::Engine for TieredKernel {
 
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, tcir::engine::RunError> {
         tcir::engine::Engine::run(self.current(), params, inputs, len)
+    }
+
+    fn run_words(
+        &self,
+        params: &[i64],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
+        len: usize,
+    ) -> Result<(), tcir::engine::RunError> {
+        tcir::engine::Engine::run_words(self.current(), params, inputs, outputs, len)
     }
 }

@@ -315,22 +315,63 @@ impl Engine for Kernel {
         let p = &self.program;
         tcir::interp::check(p, params, inputs, len)?;
         let mut out = Outputs::empty(p, len);
+        self.dispatch_chunks(
+            params,
+            len,
+            |range, words| {
+                words.extend(inputs.iter().flat_map(|c| c[range.clone()].iter().map(|&r| to_word(r))))
+            },
+            |k, _, words| out.extend_words(p, k, words.iter().copied()),
+        )?;
+        Ok(out)
+    }
+
+    fn run_words(
+        &self,
+        params: &[i64],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
+        len: usize,
+    ) -> Result<(), RunError> {
+        tcir::engine::check_words(&self.program, params, inputs, outputs, len)?;
+        self.dispatch_chunks(
+            params,
+            len,
+            |range, words| words.extend(inputs.iter().flat_map(|c| &c[range.clone()])),
+            |k, range, words| outputs[k][range].copy_from_slice(words),
+        )
+    }
+}
+
+impl Kernel {
+    /// Runs checked columns of `len` pixels in chunks the device's bindings hold: `gather`
+    /// appends a chunk's input words (column after column), `scatter` takes each output's
+    /// words of the chunk, in order.
+    fn dispatch_chunks(
+        &self,
+        params: &[i64],
+        len: usize,
+        gather: impl Fn(std::ops::Range<usize>, &mut Vec<u32>),
+        mut scatter: impl FnMut(usize, std::ops::Range<usize>, &[u32]),
+    ) -> Result<(), RunError> {
+        let p = &self.program;
         let chunk = self.chunk();
         let mut start = 0;
+        let mut words = Vec::new();
         while start < len {
             let n = chunk.min(len - start);
             let (x, _) = grid(n);
             let mut uniforms = vec![n as u32, x * WORKGROUP, 0, 0];
             uniforms.extend(params.iter().map(|&r| to_word(r)));
             uniforms.resize(4 + 4 * p.params.len().div_ceil(4).max(1), 0);
-            let words: Vec<u32> =
-                inputs.iter().flat_map(|c| c[start..start + n].iter().map(|&r| to_word(r))).collect();
-            let words = self.dispatch(&uniforms, &words, n).map_err(|e| RunError::engine("wgsl", e))?;
+            words.clear();
+            gather(start..start + n, &mut words);
+            let out = self.dispatch(&uniforms, &words, n).map_err(|e| RunError::engine("wgsl", e))?;
             for k in 0..p.outputs.len() {
-                out.extend_words(p, k, words[k * n..(k + 1) * n].iter().copied());
+                scatter(k, start..start + n, &out[k * n..(k + 1) * n]);
             }
             start += n;
         }
-        Ok(out)
+        Ok(())
     }
 }

@@ -5,8 +5,13 @@
 //! them) with one raw value per parameter, and returns the output columns. The
 //! interpreter is an engine too, so renderers, benchmarks and differential tests choose
 //! engines by name and compare any two alike.
+//!
+//! A renderer that keeps its columns as the 32-bit words engines compute in
+//! ([`Engine::run_words`]) skips the conversions to and from canonical values: an engine
+//! whose buffers are words runs on them in place.
 
 use crate::interp::{self, InterpError, Outputs};
+use crate::ir::Program;
 use crate::types::Type;
 use crate::verify::Verified;
 
@@ -23,6 +28,60 @@ pub fn from_word(word: u32, ty: Type) -> i64 {
         Type::Fixed(f) if f.signed => word as i32 as i64,
         _ => word as i64,
     }
+}
+
+/// Whether every 32-bit word is a value of `ty` (as [`from_word`] reads it): true of the
+/// 32-bit-wide types, whose columns need no range check.
+pub fn every_word_fits(ty: Type) -> bool {
+    ty.max_raw() - ty.min_raw() == i64::from(u32::MAX)
+}
+
+/// Checks the word columns of a run ([`Engine::run_words`]): one column of `len` words per
+/// input, each a value of its input's type, one column of `len` per output, and the
+/// parameters as [`interp::check_params`] does.
+pub fn check_words(
+    program: &Program,
+    params: &[i64],
+    inputs: &[&[u32]],
+    outputs: &[&mut [u32]],
+    len: usize,
+) -> Result<(), InterpError> {
+    if inputs.len() != program.inputs.len() {
+        return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
+    }
+    for (input, column) in program.inputs.values().zip(inputs) {
+        if column.len() != len {
+            return Err(InterpError::InputLength {
+                name: input.name.clone(),
+                expected: len,
+                given: column.len(),
+            });
+        }
+        if every_word_fits(input.ty) {
+            continue;
+        }
+        if let Some(pixel) = column.iter().position(|&w| !input.ty.contains(from_word(w, input.ty))) {
+            return Err(InterpError::InputRange {
+                name: input.name.clone(),
+                pixel,
+                raw: from_word(column[pixel], input.ty),
+                ty: input.ty.to_string(),
+            });
+        }
+    }
+    if outputs.len() != program.outputs.len() {
+        return Err(InterpError::OutputCount { expected: program.outputs.len(), given: outputs.len() });
+    }
+    for (output, column) in program.outputs.iter().zip(outputs) {
+        if column.len() != len {
+            return Err(InterpError::OutputLength {
+                name: output.name.clone(),
+                expected: len,
+                given: column.len(),
+            });
+        }
+    }
+    interp::check_params(program, params)
 }
 
 /// Why an engine could not run a program on the given columns.
@@ -80,6 +139,36 @@ pub trait Engine: Send + Sync + std::fmt::Debug {
     /// Runs over `len` pixels: `inputs` holds one column per program input, `params` one
     /// raw value per parameter. Returns one column per output, in the program's order.
     fn run(&self, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<Outputs, RunError>;
+
+    /// [`Engine::run`] on 32-bit words ([`to_word`]) into caller-owned columns: `inputs`
+    /// one column of `len` words per input, `outputs` one of `len` per output, in the
+    /// program's order; checked as [`check_words`] does. The same bits as `run`. This
+    /// default converts the columns and calls `run`; engines whose buffers hold words
+    /// override it to run on them in place.
+    fn run_words(
+        &self,
+        params: &[i64],
+        inputs: &[&[u32]],
+        outputs: &mut [&mut [u32]],
+        len: usize,
+    ) -> Result<(), RunError> {
+        let program: &Program = self.program();
+        check_words(program, params, inputs, outputs, len)?;
+        let columns: Vec<Vec<i64>> = program
+            .inputs
+            .values()
+            .zip(inputs)
+            .map(|(input, c)| c.iter().map(|&w| from_word(w, input.ty)).collect())
+            .collect();
+        let refs: Vec<&[i64]> = columns.iter().map(Vec::as_slice).collect();
+        let out = self.run(params, &refs, len)?;
+        for (column, words) in out.columns.iter().zip(outputs.iter_mut()) {
+            for (w, &raw) in words.iter_mut().zip(column) {
+                *w = to_word(raw);
+            }
+        }
+        Ok(())
+    }
 
     /// What the engine holds at once.
     fn capacity(&self) -> Capacity {

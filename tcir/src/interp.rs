@@ -26,6 +26,10 @@ pub enum InterpError {
     ParamCount { expected: usize, given: usize },
     #[error("param `{name}` holds {raw}, outside its type {ty}")]
     ParamRange { name: String, raw: i64, ty: String },
+    #[error("the program has {expected} outputs, {given} columns were given")]
+    OutputCount { expected: usize, given: usize },
+    #[error("output `{name}` has {given} pixels, expected {expected}")]
+    OutputLength { name: String, expected: usize, given: usize },
 }
 
 /// The output columns of one run, in the program's output order.

@@ -418,7 +418,7 @@ fn the_fast_rasterizer_equals_the_reference() {
             raster::rasterize(t, &mut a, None);
             raster::rasterize_fast(t, &mut b, None);
             assert!(a == b, "seed {seed}: the fast rasterizer differs");
-            // The z-divide a column at a time gives each pixel's `Field::at`.
+            // The z-divide a column at a time gives each pixel's `Field::at`, as its word.
             let div = Divide::new(&e, 77);
             let pixels: Vec<u32> = (0..a.id.len() as u32).filter(|&p| a.id[p as usize] != 0).collect();
             let names = [
@@ -429,7 +429,8 @@ fn the_fast_rasterizer_equals_the_reference() {
             for (name, col) in names.iter().zip(&cols) {
                 let f = Field::from_name(name).expect("an input");
                 for (&p, &v) in pixels.iter().zip(col) {
-                    assert_eq!(v, f.at(&a, &div, p as usize), "seed {seed}: {name} at pixel {p}");
+                    let want = tcir::engine::to_word(f.at(&a, &div, p as usize));
+                    assert_eq!(v, want, "seed {seed}: {name} at pixel {p}");
                 }
             }
         }

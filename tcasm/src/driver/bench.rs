@@ -347,12 +347,14 @@ fn time_engines(
 ) -> Result<[f64; 6]> {
     let params = program.default_params();
     let inputs: Vec<&[i64]> = columns.iter().map(|c| c.as_slice()).collect();
-    let lanes: Vec<Vec<i32>> =
-        columns.iter().map(|c| c.iter().map(|&v| backend_native::to_lane(v)).collect()).collect();
-    let lane_refs: Vec<&[i32]> = lanes.iter().map(|c| c.as_slice()).collect();
+    let words: Vec<Vec<u32>> =
+        columns.iter().map(|c| c.iter().map(|&v| tcir::engine::to_word(v)).collect()).collect();
+    let lane_refs: Vec<&[u32]> = words.iter().map(|c| c.as_slice()).collect();
+    // The hand-written Rust reads the words as the signed values they hold.
+    let lanes: Vec<Vec<i32>> = words.iter().map(|c| c.iter().map(|&w| w as i32).collect()).collect();
     // Into buffers allocated once, as a renderer (and the Rust below) does.
-    let mut outs: Vec<Vec<i32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
-    let mut views: Vec<&mut [i32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
+    let mut outs: Vec<Vec<u32>> = program.outputs.iter().map(|_| vec![0; len]).collect();
+    let mut views: Vec<&mut [u32]> = outs.iter_mut().map(|c| c.as_mut_slice()).collect();
     // Each engine once, checked (and warming caches and code up), then one run of each
     // engine in turn, so that the machine's slow moments fall on all of them alike and the
     // ratios stay fair. All cores run first in each round, the interpreter next, so that

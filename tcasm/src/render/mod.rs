@@ -13,7 +13,7 @@ pub use image::{write_animation, Image, WriteError};
 pub use view::{View, ViewError};
 
 use crate::registers::{self, Default};
-use tcir::engine::{Engine, Interp, RunError};
+use tcir::engine::{from_word, to_word, Engine, Interp, RunError};
 use tcir::EntityRef;
 use tcir::{Program, Verified};
 
@@ -70,6 +70,12 @@ impl Sampling {
 /// The input columns for one filtered sample per pixel, in the program's input order.
 pub fn surface_inputs(program: &Program, s: &Surface) -> Vec<Vec<i64>> {
     inputs(program, s, 1, (0, 0), footprint(s))
+}
+
+/// [`surface_inputs`] as the 32-bit words engines compute in ([`Engine::run_words`]): what
+/// a renderer that keeps its columns from frame to frame holds.
+pub fn surface_words(program: &Program, s: &Surface) -> Vec<Vec<u32>> {
+    surface_inputs(program, s).iter().map(|c| c.iter().map(|&r| to_word(r)).collect()).collect()
 }
 
 /// One pixel's width in texture units, raw: the texture scale factor D of a flat,
@@ -137,26 +143,61 @@ fn channel<'a>(
     }
 }
 
-/// One filtered pass of `engine`'s program over input columns `cols` (from
-/// [`surface_inputs`]), as 8-bit RGBA: the bytes [`shade_with_progress`] and
+/// One filtered pass of `engine`'s program over input words `cols` (from
+/// [`surface_words`]), as 8-bit RGBA: the bytes [`shade_with_progress`] and
 /// [`Image::to_rgba8`] give, without the image between them (what an editor redraws). The
-/// pixels run in batches shared among cores, each batch's columns in cache from the
-/// engine's conversions to its bytes.
-pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<i64>]) -> Result<Vec<u8>, RunError> {
+/// pixels run in batches shared among cores, each batch's words in cache from the engine
+/// to its bytes.
+pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<u32>]) -> Result<Vec<u8>, RunError> {
     use rayon::prelude::*;
     const BATCH: usize = 4096;
     let program: &Program = engine.program();
     let len = cols.first().map_or(0, Vec::len);
+    // Where each channel comes from: an output, an input's column, or a constant raw value.
+    enum Source {
+        Output(usize, tcir::Type),
+        Input(usize, tcir::Type),
+        Raw(i64),
+    }
+    let sources: Vec<Source> = SHADING
+        .iter()
+        .map(|name| {
+            if let Some(k) = program.outputs.iter().position(|o| o.name == *name) {
+                return Source::Output(k, program.ty(program.outputs[k].value));
+            }
+            match registers::output(name).map(|o| o.default) {
+                Some(Default::Input(input)) => match program.input_id(input) {
+                    Some(id) => Source::Input(id.index(), program.inputs[id].ty),
+                    None => Source::Raw(flat_input(input)),
+                },
+                Some(Default::Raw(raw)) => Source::Raw(raw),
+                None => Source::Raw(0),
+            }
+        })
+        .collect();
     let mut bytes = vec![255u8; len * 4];
     bytes.par_chunks_mut(BATCH * 4).enumerate().try_for_each(|(k, chunk)| {
         let range = k * BATCH..(k * BATCH + chunk.len() / 4);
-        let refs: Vec<&[i64]> = cols.iter().map(|c| &c[range.clone()]).collect();
-        let out = engine.run(params, &refs, range.len())?;
-        for (c, name) in SHADING.iter().enumerate() {
-            for (p, &raw) in channel(program, &out, &refs, name, range.len()).iter().enumerate() {
-                // round(r / 65536 * 255) for r in [0, 65536], exactly as the image's f64
-                // gives it (r * 255 fits a double's mantissa): half up is floor(x + 1/2).
-                chunk[p * 4 + c] = ((raw.clamp(0, ONE) * 255 + ONE / 2) >> 16) as u8;
+        let n = range.len();
+        let refs: Vec<&[u32]> = cols.iter().map(|c| &c[range.clone()]).collect();
+        let mut out: Vec<Vec<u32>> = program.outputs.iter().map(|_| vec![0; n]).collect();
+        let mut views: Vec<&mut [u32]> = out.iter_mut().map(Vec::as_mut_slice).collect();
+        engine.run_words(params, &refs, &mut views, n)?;
+        // round(r / 65536 * 255) for r in [0, 65536], exactly as the image's f64 gives it
+        // (r * 255 fits a double's mantissa): half up is floor(x + 1/2).
+        let byte = |raw: i64| ((raw.clamp(0, ONE) * 255 + ONE / 2) >> 16) as u8;
+        for (c, source) in sources.iter().enumerate() {
+            let (words, ty) = match *source {
+                Source::Output(k, ty) => (&out[k][..], ty),
+                Source::Input(k, ty) => (refs[k], ty),
+                Source::Raw(raw) => {
+                    let b = byte(raw);
+                    (0..n).for_each(|p| chunk[p * 4 + c] = b);
+                    continue;
+                }
+            };
+            for (p, &w) in words.iter().enumerate() {
+                chunk[p * 4 + c] = byte(from_word(w, ty));
             }
         }
         Ok::<(), RunError>(())

@@ -24,12 +24,13 @@ pub use file::{load, load_with, Loaded, MAX_PIXELS, MAX_POLYGONS, PHONG};
 
 use crate::registers::{self, Default};
 use mesh::{dot, normalize, Mesh, Vec3};
+use raster::Field;
 use raster::{Divide, GBuffer};
 use rayon::prelude::*;
 use setup::{Eye, SetupStats, Triangle};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tcir::engine::{Engine, RunError};
+use tcir::engine::{from_word, to_word, Engine, RunError};
 use tcir::{EntityRef, Verified};
 
 const ONE: i64 = 1 << 16;
@@ -484,10 +485,10 @@ pub fn render_with(
     let mut g = GBuffer::new(w, h);
     raster(opaque, &mut g, None);
     timings.raster = start.elapsed();
-    let (lit, _) = shade(&passes, &g, &mut timings)?;
-    for (p, c) in lit {
-        for k in 0..3 {
-            colour[k][p] = c[k];
+    let shaded = shade(&passes, &g, &mut timings)?;
+    for (all, channel) in colour.iter_mut().zip(&shaded.colour) {
+        for (&p, &c) in shaded.pixels.iter().zip(channel) {
+            all[p as usize] = i64::from(c);
         }
     }
     gbuffers.push(g);
@@ -496,12 +497,11 @@ pub fn render_with(
         let mut layer = GBuffer::new(w, h);
         raster(tris, &mut layer, Some(&gbuffers[0].q));
         let mut t = Timings::default();
-        let (lit, opacity) = shade(&passes, &layer, &mut t)?;
-        for ((p, c), a) in lit.into_iter().zip(opacity) {
-            let a = a.clamp(0, ONE);
-            for k in 0..3 {
-                let (under, over) = (colour[k][p], c[k]);
-                colour[k][p] = under + (((over - under) * a) >> 16);
+        let shaded = shade(&passes, &layer, &mut t)?;
+        for (all, channel) in colour.iter_mut().zip(&shaded.colour) {
+            for ((&p, &over), &a) in shaded.pixels.iter().zip(channel).zip(&shaded.opacity) {
+                let (under, a) = (all[p as usize], i64::from(a).clamp(0, ONE));
+                all[p as usize] = under + (((i64::from(over) - under) * a) >> 16);
             }
         }
         timings.textures.extend(t.textures);
@@ -512,46 +512,51 @@ pub fn render_with(
     Ok(Frame { width: w, height: h, rgb, gbuffers, stats, timings })
 }
 
-/// Runs `engine` over `n` pixels whose input columns `inputs` gathers for a range of them:
-/// in one run, or in batches of `batch` shared among cores. The output columns, in the
-/// program's output order.
-fn run_batched(
-    engine: &dyn Engine,
-    params: &[i64],
-    n: usize,
-    batch: Option<usize>,
-    inputs: &(dyn Fn(std::ops::Range<usize>) -> Vec<Vec<i64>> + Sync),
-) -> Result<Vec<Vec<i64>>, RunError> {
-    let program: &tcir::Program = engine.program();
-    let names: Vec<&str> = program.outputs.iter().map(|o| o.name.as_str()).collect();
-    let run = |r: std::ops::Range<usize>| -> Result<Vec<Vec<i64>>, RunError> {
-        let cols = inputs(r.clone());
-        let refs: Vec<&[i64]> = cols.iter().map(Vec::as_slice).collect();
-        let out = engine.run(params, &refs, r.len())?;
-        Ok(names.iter().map(|name| out.get(name).map(<[i64]>::to_vec).unwrap_or_default()).collect())
-    };
-    let size = batch.unwrap_or(n).max(1);
-    if n <= size {
-        return run(0..n);
+/// Calls `f(range, chunk)` on pieces of `size` pixels of `columns` (each `len` long), every
+/// column's piece of that range together, the pieces shared among cores.
+fn par_pieces(
+    columns: &mut [&mut [u32]],
+    len: usize,
+    size: usize,
+    f: impl Fn(std::ops::Range<usize>, &mut [&mut [u32]]) -> Result<(), RunError> + Sync,
+) -> Result<(), RunError> {
+    let size = size.max(1);
+    if len <= size {
+        return f(0..len, columns);
     }
-    let parts: Vec<Vec<Vec<i64>>> = (0..n.div_ceil(size))
-        .into_par_iter()
-        .map(|b| run(b * size..((b + 1) * size).min(n)))
-        .collect::<Result<_, _>>()?;
-    let mut columns: Vec<Vec<i64>> = names.iter().map(|_| Vec::with_capacity(n)).collect();
-    for part in parts {
-        for (c, p) in columns.iter_mut().zip(part) {
-            c.extend(p);
+    let mut pieces: Vec<Vec<&mut [u32]>> = (0..len.div_ceil(size)).map(|_| Vec::new()).collect();
+    for column in columns.iter_mut() {
+        for (k, chunk) in column.chunks_mut(size).enumerate() {
+            pieces[k].push(chunk);
         }
     }
-    Ok(columns)
+    pieces
+        .into_par_iter()
+        .enumerate()
+        .try_for_each(|(k, mut piece)| f(k * size..((k + 1) * size).min(len), &mut piece))
 }
 
-/// The texture passes and the lighting pass over one G-buffer: each covered pixel's
-/// colour (lit, or the texture's own for an unlit material; clamped to [0, 1]) and the
-/// Opacity its texture left. Pixels go through the passes grouped by texture-id (every
-/// engine computes each pixel on its own, so the order changes no bit), and each pass's
-/// outputs stay in that order for the lighting pass to read.
+/// A texture output's word as the lighting pass and the frame read it: its value saturated
+/// to the registers' signed 32 bits (only an unsigned 32-bit type holds more).
+fn register_word(w: u32, ty: tcir::Type) -> u32 {
+    from_word(w, ty).clamp(i32::MIN as i64, i32::MAX as i64) as i32 as u32
+}
+
+/// A shaded pixel's colour channel: the raw value clamped to [0, 1].
+fn unit(raw: i64) -> u32 {
+    raw.clamp(0, ONE) as u32
+}
+
+/// What the shading passes over one G-buffer give: each covered pixel, its colour (lit, or
+/// the texture's own for an unlit material; each channel raw, clamped to [0, 1]) and the
+/// Opacity its texture left, in one order.
+struct Shaded {
+    pixels: Vec<u32>,
+    colour: [Vec<u32>; 3],
+    /// Raw, as the texture left it (saturated to 32 bits).
+    opacity: Vec<i32>,
+}
+
 /// What every shading pass of a frame shares.
 struct Passes<'a> {
     scene: &'a Scene,
@@ -563,97 +568,183 @@ struct Passes<'a> {
     batch: Option<usize>,
 }
 
-#[allow(clippy::type_complexity)]
-fn shade(
-    f: &Passes,
-    g: &GBuffer,
-    timings: &mut Timings,
-) -> Result<(Vec<(usize, [i64; 3])>, Vec<i64>), RunError> {
-    let (scene, engines, divide, eye, lighting, batch) =
-        (f.scene, f.engines, &f.divide, &f.eye, &f.lighting[..], f.batch);
+/// The texture passes and the lighting pass over one G-buffer. Pixels go through the
+/// passes grouped by texture-id, lit materials first (every engine computes each pixel on
+/// its own, so the order changes no bit). Each pass runs in pieces of the batch size
+/// shared among cores, its columns the engines' 32-bit words: a piece's inputs are
+/// gathered from the G-buffer, run, and its outputs written in place into the columns the
+/// lighting pass reads, which it then reads where they lie.
+fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunError> {
+    let (scene, engines, divide, eye) = (f.scene, f.engines, &f.divide, &f.eye);
     let mut by_id: Vec<Vec<u32>> = vec![Vec::new(); scene.materials.len() + 1];
     for (p, &id) in g.id.iter().enumerate() {
         if let Some(v) = by_id.get_mut(id as usize) {
             v.push(p as u32);
         }
     }
-    // The lit pixels in material order, and every texture output for each, in
-    // [`registers::OUTPUTS`] order.
-    let outputs_n = registers::OUTPUTS.len();
-    let mut lit_pixels: Vec<u32> = Vec::new();
-    let mut lit_out: Vec<Vec<i64>> = vec![Vec::new(); outputs_n];
-    let mut result: Vec<(usize, [i64; 3])> = Vec::new();
-    let mut opacity: Vec<i64> = Vec::new();
-    let opacity_k = registers::OUTPUTS.iter().position(|o| o.name == "Opacity").unwrap_or(0);
-    for (m, mat) in scene.materials.iter().enumerate() {
-        let pixels = &by_id[m + 1];
-        if pixels.is_empty() {
-            continue;
+    let mut order: Vec<usize> = (0..scene.materials.len()).filter(|&m| !by_id[m + 1].is_empty()).collect();
+    order.sort_by_key(|&m| !scene.materials[m].lit);
+    let mut pixels: Vec<u32> = Vec::with_capacity(order.iter().map(|&m| by_id[m + 1].len()).sum());
+    let mut spans = Vec::with_capacity(order.len());
+    for &m in &order {
+        spans.push((m, pixels.len()..pixels.len() + by_id[m + 1].len()));
+        pixels.extend_from_slice(&by_id[m + 1]);
+    }
+    let total = pixels.len();
+    let lit_n =
+        order.iter().zip(&spans).filter(|(&m, _)| scene.materials[m].lit).map(|(_, (_, r))| r.len()).sum();
+    let size = f.batch.unwrap_or(total).max(1);
+
+    // The texture registers kept for each pixel: the colour, the Opacity, and what the
+    // lighting program reads.
+    let lighting = &scene.programs[scene.lighting].program;
+    let output_index = |name: &str| registers::OUTPUTS.iter().position(|o| o.name == name);
+    let mut kept: Vec<usize> =
+        ["D_Red", "D_Green", "D_Blue", "Opacity"].iter().filter_map(|n| output_index(n)).collect();
+    for input in lighting.inputs.values() {
+        if let Some(k) = output_index(&input.name) {
+            if !kept.contains(&k) {
+                kept.push(k);
+            }
         }
+    }
+    let slot = |k: usize| kept.iter().position(|&j| j == k);
+    let mut tex: Vec<Vec<u32>> = kept.iter().map(|_| vec![0; total]).collect();
+
+    for (m, span) in &spans {
         let start = Instant::now();
-        let program = &scene.programs[mat.program].program;
-        let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
+        let mat = &scene.materials[*m];
+        let engine = engines[mat.program];
+        let program: &tcir::Program = engine.program();
+        let fields: Vec<Option<Field>> = program.inputs.values().map(|i| Field::from_name(&i.name)).collect();
         let params = material_params(scene, mat, eye);
-        let mut out = run_batched(engines[mat.program], &params, pixels.len(), batch, &|r| {
-            raster::columns(g, divide, &pixels[r], &names)
-        })?;
-        let mut columns: Vec<Vec<i64>> = Vec::with_capacity(outputs_n);
-        for reg in registers::OUTPUTS {
-            let written = program.outputs.iter().position(|o| o.name == reg.name);
-            columns.push(match written {
-                Some(k) => std::mem::take(&mut out[k]),
-                None => match reg.default {
-                    Default::Input(name) => {
-                        raster::columns(g, divide, pixels, &[name]).pop().unwrap_or_default()
+        // Where each kept register comes from: an output (with its type), an input the
+        // program reads, another pixel field, or a constant.
+        enum From {
+            Output(usize, tcir::Type),
+            Input(usize),
+            Field(Option<Field>),
+            Raw(u32),
+        }
+        let from: Vec<From> = kept
+            .iter()
+            .map(|&k| {
+                let reg = &registers::OUTPUTS[k];
+                if let Some(o) = program.outputs.iter().position(|o| o.name == reg.name) {
+                    return From::Output(o, program.ty(program.outputs[o].value));
+                }
+                match reg.default {
+                    Default::Input(name) => match program.input_id(name) {
+                        Some(id) => From::Input(id.index()),
+                        None => From::Field(Field::from_name(name)),
+                    },
+                    Default::Raw(v) => From::Raw(to_word(v)),
+                }
+            })
+            .collect();
+        let mine = &pixels[span.clone()];
+        let mut columns: Vec<&mut [u32]> = tex.iter_mut().map(|c| &mut c[span.clone()]).collect();
+        par_pieces(&mut columns, mine.len(), size, |r, out| {
+            let px = &mine[r.clone()];
+            let n = px.len();
+            let mut ins: Vec<Vec<u32>> = fields.iter().map(|_| vec![0; n]).collect();
+            let mut views: Vec<&mut [u32]> = ins.iter_mut().map(Vec::as_mut_slice).collect();
+            raster::gather(g, divide, px, &fields, &mut views);
+            let refs: Vec<&[u32]> = ins.iter().map(Vec::as_slice).collect();
+            let mut outs: Vec<Vec<u32>> = program.outputs.iter().map(|_| vec![0; n]).collect();
+            let mut views: Vec<&mut [u32]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
+            engine.run_words(&params, &refs, &mut views, n)?;
+            for (column, from) in out.iter_mut().zip(&from) {
+                match from {
+                    From::Output(o, ty) if ty.max_raw() > i64::from(i32::MAX) => {
+                        for (w, &v) in column.iter_mut().zip(&outs[*o]) {
+                            *w = register_word(v, *ty);
+                        }
                     }
-                    Default::Raw(v) => vec![v; pixels.len()],
-                },
-            });
-        }
-        if mat.lit {
-            lit_pixels.extend_from_slice(pixels);
-            for (all, c) in lit_out.iter_mut().zip(&columns) {
-                all.extend_from_slice(c);
+                    // A value of a type within the signed 32 bits is its word already.
+                    From::Output(o, _) => column.copy_from_slice(&outs[*o]),
+                    From::Input(i) => column.copy_from_slice(&ins[*i]),
+                    From::Field(field) => raster::gather(g, divide, px, &[*field], &mut [&mut **column]),
+                    From::Raw(w) => column.fill(*w),
+                }
             }
-        } else {
-            for (i, &p) in pixels.iter().enumerate() {
-                result.push((p as usize, [0, 1, 2].map(|k| columns[k][i].clamp(0, ONE))));
-            }
-            opacity.extend_from_slice(&columns[opacity_k]);
-        }
+            Ok(())
+        })?;
         timings.textures.push((mat.name.clone(), start.elapsed()));
     }
-    // The lighting pass, over every covered pixel of a lit material.
+
+    // The lighting pass, over every covered pixel of a lit material: the prefix `..lit_n`.
     let start = Instant::now();
-    let program = &scene.programs[scene.lighting].program;
-    let output_index = |name: &str| registers::OUTPUTS.iter().position(|o| o.name == name);
-    let names: Vec<&str> = program.inputs.values().map(|i| i.name.as_str()).collect();
-    let fields: Vec<&str> = names.iter().copied().filter(|n| output_index(n).is_none()).collect();
-    let lit_opacity = lit_out[opacity_k].clone();
-    let out = run_batched(engines[scene.lighting], lighting, lit_pixels.len(), batch, &|r| {
-        let mut gathered = raster::columns(g, divide, &lit_pixels[r.clone()], &fields).into_iter();
-        names
-            .iter()
-            .map(|n| match output_index(n) {
-                Some(k) => lit_out[k][r.clone()].to_vec(),
-                None => gathered.next().unwrap_or_default(),
-            })
-            .collect()
-    })?;
+    let engine = engines[scene.lighting];
+    // Each input of the lighting program: a kept texture register, or a pixel field
+    // gathered (the `k`th of `own`).
+    let mut own: Vec<Option<Field>> = Vec::new();
+    let sources: Vec<Result<usize, usize>> = lighting
+        .inputs
+        .values()
+        .map(|i| match output_index(&i.name).and_then(slot) {
+            Some(s) => Ok(s),
+            None => {
+                own.push(Field::from_name(&i.name));
+                Err(own.len() - 1)
+            }
+        })
+        .collect();
     // What the lighting program leaves in a colour register, or, where it does not write
     // it, what the texture left there.
-    let channel = |name: &str| -> &[i64] {
-        match (program.outputs.iter().position(|o| o.name == name), output_index(name)) {
-            (Some(k), _) => &out[k],
-            (None, Some(k)) => &lit_out[k],
-            (None, None) => &[],
-        }
-    };
-    let rgb = [channel("D_Red"), channel("D_Green"), channel("D_Blue")];
-    for (i, &p) in lit_pixels.iter().enumerate() {
-        result.push((p as usize, [0, 1, 2].map(|k| rgb[k].get(i).copied().unwrap_or(0).clamp(0, ONE))));
+    let channels: Vec<Result<(usize, tcir::Type), usize>> = ["D_Red", "D_Green", "D_Blue"]
+        .iter()
+        .map(|name| match lighting.outputs.iter().position(|o| o.name == *name) {
+            Some(k) => Ok((k, lighting.ty(lighting.outputs[k].value))),
+            None => Err(output_index(name).and_then(slot).unwrap_or(0)),
+        })
+        .collect();
+    let mut colour: [Vec<u32>; 3] = [vec![0; total], vec![0; total], vec![0; total]];
+    let tex_ref = &tex;
+    {
+        let mut lit_cols: Vec<&mut [u32]> = colour.iter_mut().map(|c| &mut c[..lit_n]).collect();
+        par_pieces(&mut lit_cols, lit_n, size, |r, rgb| {
+            let px = &pixels[r.clone()];
+            let n = px.len();
+            let mut gathered: Vec<Vec<u32>> = own.iter().map(|_| vec![0; n]).collect();
+            let mut views: Vec<&mut [u32]> = gathered.iter_mut().map(Vec::as_mut_slice).collect();
+            raster::gather(g, divide, px, &own, &mut views);
+            let refs: Vec<&[u32]> = sources
+                .iter()
+                .map(|source| match *source {
+                    Ok(s) => &tex_ref[s][r.clone()],
+                    Err(k) => gathered[k].as_slice(),
+                })
+                .collect();
+            let mut outs: Vec<Vec<u32>> = lighting.outputs.iter().map(|_| vec![0; n]).collect();
+            let mut views: Vec<&mut [u32]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
+            engine.run_words(&f.lighting, &refs, &mut views, n)?;
+            for (column, channel) in rgb.iter_mut().zip(&channels) {
+                match channel {
+                    Ok((k, ty)) => {
+                        for (w, &v) in column.iter_mut().zip(&outs[*k]) {
+                            *w = unit(from_word(v, *ty));
+                        }
+                    }
+                    Err(s) => {
+                        for (w, &v) in column.iter_mut().zip(&tex_ref[*s][r.clone()]) {
+                            *w = unit(i64::from(v as i32));
+                        }
+                    }
+                }
+            }
+            Ok(())
+        })?;
     }
-    opacity.extend(lit_opacity);
+    // The unlit pixels keep their texture's colour.
+    for (c, name) in ["D_Red", "D_Green", "D_Blue"].iter().enumerate() {
+        let s = output_index(name).and_then(slot).unwrap_or(0);
+        for (w, &v) in colour[c][lit_n..].iter_mut().zip(&tex[s][lit_n..]) {
+            *w = unit(i64::from(v as i32));
+        }
+    }
+    let opacity_slot = output_index("Opacity").and_then(slot).unwrap_or(0);
+    let opacity = std::mem::take(&mut tex[opacity_slot]).into_iter().map(|w| w as i32).collect();
     timings.lighting += start.elapsed();
-    Ok((result, opacity))
+    Ok(Shaded { pixels, colour, opacity })
 }

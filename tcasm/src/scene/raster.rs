@@ -355,48 +355,69 @@ impl Field {
 }
 
 /// The input columns `names` (pixel input registers; another name gives zeros) for the
-/// pixels `pixels`, in that order: what [`Field::at`] gives, computed a column at a time.
-pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<Vec<i64>> {
+/// pixels `pixels`, in that order, as 32-bit words (see [`gather`]).
+pub fn columns(g: &GBuffer, d: &Divide, pixels: &[u32], names: &[&str]) -> Vec<Vec<u32>> {
     let fields: Vec<Option<Field>> = names.iter().map(|n| Field::from_name(n)).collect();
+    let mut cols: Vec<Vec<u32>> = fields.iter().map(|_| vec![0; pixels.len()]).collect();
+    let mut views: Vec<&mut [u32]> = cols.iter_mut().map(Vec::as_mut_slice).collect();
+    gather(g, d, pixels, &fields, &mut views);
+    cols
+}
+
+/// Pixels a gather computes on one core; longer ones are shared among cores in pieces of
+/// this many.
+const GATHER_PIECE: usize = 4096;
+
+/// Writes into `out[k]` field `fields[k]` (zeros for `None`) of each of `pixels`, in that
+/// order: what [`Field::at`] gives, as the 32-bit word an engine reads
+/// ([`tcir::engine::to_word`]; every field is clamped to the registers' 32 bits), computed
+/// a column at a time. A run longer than one piece is shared among cores.
+pub fn gather(g: &GBuffer, d: &Divide, pixels: &[u32], fields: &[Option<Field>], out: &mut [&mut [u32]]) {
+    if pixels.len() > 2 * GATHER_PIECE {
+        let mut pieces: Vec<Vec<&mut [u32]>> =
+            (0..pixels.len().div_ceil(GATHER_PIECE)).map(|_| Vec::new()).collect();
+        for column in out.iter_mut() {
+            for (k, chunk) in column.chunks_mut(GATHER_PIECE).enumerate() {
+                pieces[k].push(chunk);
+            }
+        }
+        pieces.into_par_iter().enumerate().for_each(|(k, mut piece)| {
+            let end = ((k + 1) * GATHER_PIECE).min(pixels.len());
+            gather(g, d, &pixels[k * GATHER_PIECE..end], fields, &mut piece);
+        });
+        return;
+    }
     // The eye vector and its length, once a pixel, where any column needs them.
     let needs_eye = fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
-    // Long runs are shared among cores here; a batch (already one of many run in parallel)
-    // is computed on its own core.
-    let parallel = pixels.len() >= 1 << 16;
-    let eyes: Vec<([i64; 3], i64)> = match (needs_eye, parallel) {
-        (false, _) => Vec::new(),
-        (true, true) => pixels.par_iter().map(|&p| eye(g, d, p as usize)).collect(),
-        (true, false) => pixels.iter().map(|&p| eye(g, d, p as usize)).collect(),
-    };
-    fields
-        .iter()
-        .map(|f| match f {
-            None => vec![0; pixels.len()],
-            Some(Field::U) => each(pixels, parallel, |_, p| div32_64(g.uq[p], g.q[p].max(1))),
-            Some(Field::V) => each(pixels, parallel, |_, p| div32_64(g.vq[p], g.q[p].max(1))),
-            Some(Field::D) => each(pixels, parallel, |_, p| div32_64(g.scale[p], g.q[p].max(1)).max(0)),
-            Some(Field::Time) => vec![d.time; pixels.len()],
-            Some(Field::Normal(c)) => each(pixels, parallel, |_, p| i64::from(g.normal[*c][p])),
-            Some(Field::Colour(c)) => each(pixels, parallel, |_, p| i64::from(g.colour[*c][p])),
-            Some(Field::Eye(c)) => each(pixels, parallel, |i, _| {
+    let eyes: Vec<([i64; 3], i64)> =
+        if needs_eye { pixels.iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
+    for (f, column) in fields.iter().zip(out.iter_mut()) {
+        let column = &mut **column;
+        match f {
+            None => column.fill(0),
+            Some(Field::U) => each(column, pixels, |_, p| div32_64(g.uq[p], g.q[p].max(1))),
+            Some(Field::V) => each(column, pixels, |_, p| div32_64(g.vq[p], g.q[p].max(1))),
+            Some(Field::D) => each(column, pixels, |_, p| div32_64(g.scale[p], g.q[p].max(1)).max(0)),
+            Some(Field::Time) => column.fill(d.time as i32 as u32),
+            Some(Field::Normal(c)) => each(column, pixels, |_, p| i64::from(g.normal[*c][p])),
+            Some(Field::Colour(c)) => each(column, pixels, |_, p| i64::from(g.colour[*c][p])),
+            Some(Field::Eye(c)) => each(column, pixels, |i, _| {
                 let (e, len) = eyes[i];
                 div32_64(e[*c] << 16, len)
             }),
-            Some(Field::Dist) => each(pixels, parallel, |i, p| {
+            Some(Field::Dist) => each(column, pixels, |i, p| {
                 let (_, len) = eyes[i];
                 let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
                 div32(num, g.q[p].max(1) as i128 * d.focal2.max(1) as i128)
             }),
-        })
-        .collect()
+        }
+    }
 }
 
-/// `f(i, pixels[i])` for each pixel, shared among cores where asked.
-fn each<F: Fn(usize, usize) -> i64 + Sync>(pixels: &[u32], parallel: bool, f: F) -> Vec<i64> {
-    if parallel {
-        pixels.par_iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
-    } else {
-        pixels.iter().enumerate().map(|(i, &p)| f(i, p as usize)).collect()
+/// `column[i]` = `f(i, pixels[i])` for each pixel, as a word (the value is within 32 bits).
+fn each(column: &mut [u32], pixels: &[u32], f: impl Fn(usize, usize) -> i64) {
+    for (i, (w, &p)) in column.iter_mut().zip(pixels).enumerate() {
+        *w = f(i, p as usize) as i32 as u32;
     }
 }
 
@@ -404,6 +425,15 @@ fn each<F: Fn(usize, usize) -> i64 + Sync>(pixels: &[u32], parallel: bool, f: F)
 /// `d·2^31`, and the quotient times `d` within the clamp, fit an i64.
 fn div32_64(n: i64, d: i64) -> i64 {
     let (lo, hi) = (i32::MIN as i64, i32::MAX as i64);
+    if n.unsigned_abs() < 1 << 53 && d < 1 << 53 {
+        // Both exact as doubles, the rounded quotient lies in [k, k + 1] for k = floor(n / d),
+        // and it is k + 1 only where n / d is: were it not, n / d would be at least 1/d below
+        // k + 1, while rounding moves it at most |n / d|·2^-53 < 1/d. So truncation gives k,
+        // or k + 1 for a negative quotient that is not an integer, which one product tells.
+        let t = (n as f64 / d as f64) as i64;
+        let k = if t * d > n { t - 1 } else { t };
+        return k.clamp(lo, hi);
+    }
     if d >= 1 << 31 {
         return div32(n as i128, d as i128);
     }
@@ -435,11 +465,13 @@ fn div32(n: i128, d: i128) -> i64 {
     if n < d * lo {
         return lo as i64;
     }
-    // The estimate in hardware conversions where both fit an i64 (all but Dist's).
-    let estimate = match (i64::try_from(n), i64::try_from(d)) {
-        (Ok(a), Ok(b)) => a as f64 / b as f64,
-        _ => n as f64 / d as f64,
+    // The estimate in hardware conversions: a 128-bit integer's own is a slow library
+    // call, its halves' are instructions (and as close: a few units in the last place).
+    let double = |v: i128| match i64::try_from(v) {
+        Ok(v) => v as f64,
+        Err(_) => (v >> 64) as i64 as f64 * 18_446_744_073_709_551_616.0 + v as u64 as f64,
     };
+    let estimate = double(n) / double(d);
     let mut q = estimate as i64 as i128;
     while q * d > n {
         q -= 1;
@@ -464,6 +496,12 @@ fn eye(g: &GBuffer, d: &Divide, p: usize) -> ([i64; 3], i64) {
 /// The square root of `v`, rounded down: from the floating-point root, corrected to the
 /// exact integer (what `u64::isqrt` gives, faster).
 fn isqrt(v: u64) -> u64 {
+    if v < 1 << 52 {
+        // The correctly rounded root of an exact double is exact when truncated: a root
+        // that is not an integer k + 1 lies at least 1/(2(k + 1)) below it, more than the
+        // rounding's (k + 1)·2^-53 for (k + 1)^2 <= 2^52.
+        return (v as f64).sqrt() as u64;
+    }
     let mut r = (v as f64).sqrt() as u64;
     while r.checked_mul(r).is_none_or(|s| s > v) {
         r -= 1;
@@ -487,6 +525,15 @@ mod tests {
             assert_eq!(super::div32(n, d), want, "{n} / {d}");
             if let (Ok(n), Ok(d)) = (i64::try_from(n), i64::try_from(d)) {
                 assert_eq!(super::div32_64(n, d), want, "{n} / {d} in i64");
+            }
+            // Next to multiples of the divisor, where a rounded quotient would go wrong,
+            // around the largest numerators of the floating-point path.
+            let d = (x >> (k % 40 + 24)).max(1) as i64;
+            let q = (x as i64 >> (k % 64)) % ((1 << 53) / d).max(1);
+            for e in [-1, 0, 1] {
+                let n = q * d + e;
+                let want = n.div_euclid(d).clamp(i32::MIN as i64, i32::MAX as i64);
+                assert_eq!(super::div32_64(n, d), want, "{n} / {d} next to a multiple");
             }
         }
     }

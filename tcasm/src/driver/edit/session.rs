@@ -15,7 +15,7 @@ use crate::driver::lsp::convert;
 use crate::driver::lsp::text::{Encoding, Lines};
 use crate::expand::{Confine, FsLoader, LoadError, Loaded, Loader};
 use crate::ide::{Analysis, ROOT};
-use crate::render::{shade_rgba8, surface_inputs, Surface, View};
+use crate::render::{shade_rgba8, surface_words, Surface, View};
 use serde_json::{json, Value as Json};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -107,7 +107,7 @@ pub struct Session {
     /// The last picture sent, RGBA, for sending the next as its changes.
     shown: Vec<u8>,
     /// The picture's input columns, and the surface and inputs they are for.
-    columns: Option<(ColumnsKey, Vec<Vec<i64>>)>,
+    columns: Option<(ColumnsKey, Vec<Vec<u32>>)>,
     /// Where the file is a scene: the scene.
     scene: Option<SceneView>,
 }
@@ -443,7 +443,7 @@ impl Session {
         let key = (surface, b.program.inputs.values().map(|i| i.name.clone()).collect::<Vec<_>>());
         let columns = match self.columns.take() {
             Some((k, cols)) if k == key => cols,
-            _ => surface_inputs(&b.program, &surface),
+            _ => surface_words(&b.program, &surface),
         };
         let image = shade_rgba8(b.engine.as_ref(), &b.params, &columns);
         self.columns = Some((key, columns));
