@@ -451,6 +451,9 @@ fn random_scenes_are_bit_exact_on_every_engine() {
     assert!(!kinds.is_empty());
     let built: Vec<(Kind, Vec<Box<dyn Engine>>)> = kinds.iter().map(|&k| (k, engines(k, &progs))).collect();
     let mut covered = 0usize;
+    // Each backend renders every scene in the memory the scene before gave back (other
+    // sizes, other layers), the reference each in fresh memory.
+    let mut buffers: Vec<sc::Buffers> = built.iter().map(|_| sc::Buffers::default()).collect();
     for seed in 0..count {
         let mut rng = Rng::new(seed ^ 0x5ce7e);
         let scene = random_scene(&mut rng, &progs, [24 + (seed % 5) as u32 * 8, 20 + (seed % 3) as u32 * 6]);
@@ -458,15 +461,16 @@ fn random_scenes_are_bit_exact_on_every_engine() {
         let want =
             sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
         covered += want.gbuffers[0].covered();
-        for (kind, engines) in &built {
+        for ((kind, engines), buffers) in built.iter().zip(&mut buffers) {
             let e: Vec<&dyn Engine> = engines.iter().map(|e| e.as_ref()).collect();
             // Small batches on the CPU, so that the batches' seams are crossed.
             let batch = (kind.name() == "native").then_some(7 + seed as usize % 50);
             let options = sc::Options { rasterizer: Rasterizer::Fast, batch };
-            let got = sc::render_with(&scene, &e, &shot, &options)
+            let got = sc::render_in(&scene, &e, &shot, &options, buffers)
                 .unwrap_or_else(|err| panic!("seed {seed}: {err}"));
             assert!(got.gbuffers == want.gbuffers, "seed {seed}: {} G-buffer differs", kind.name());
             assert!(got.rgb == want.rgb, "seed {seed}: {} frame differs", kind.name());
+            buffers.recycle(got);
         }
     }
     assert!(covered as u64 > count * 50, "the scenes cover too little: {covered} pixels");

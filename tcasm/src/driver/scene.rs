@@ -74,9 +74,13 @@ pub fn render(args: &super::render::Args) -> Result<()> {
     }
     let mut images = Vec::new();
     let mut last = None;
+    let mut buffers = scene::Buffers::default();
     for k in 0..count {
         let shot = Shot { time: start + f64::from(k) / f64::from(fps.max(1)), size };
-        let frame = scene::render_with(&scene, &engines, &shot, &options(kind))?;
+        if let Some(frame) = last.take() {
+            buffers.recycle(frame);
+        }
+        let frame = scene::render_in(&scene, &engines, &shot, &options(kind), &mut buffers)?;
         images.push(frame.image());
         bar.set_position(u64::from(k) + 1);
         last = Some(frame);

@@ -34,12 +34,16 @@ fn measure(
     options: &Options,
     runs: usize,
 ) -> Result<Split> {
-    scene::render_with(scene, engines, shot, options)?;
+    // Frames one after another in the same memory, as an animation renders them.
+    let mut buffers = scene::Buffers::default();
+    let frame = scene::render_in(scene, engines, shot, options, &mut buffers)?;
+    buffers.recycle(frame);
     let mut all: Vec<(f64, Timings)> = Vec::new();
     for _ in 0..runs.max(1) {
         let t = std::time::Instant::now();
-        let frame = scene::render_with(scene, engines, shot, options)?;
-        all.push((t.elapsed().as_secs_f64(), frame.timings));
+        let mut frame = scene::render_in(scene, engines, shot, options, &mut buffers)?;
+        all.push((t.elapsed().as_secs_f64(), std::mem::take(&mut frame.timings)));
+        buffers.recycle(frame);
     }
     let secs =
         |f: &dyn Fn(&Timings) -> Duration| median(all.iter().map(|(_, t)| f(t).as_secs_f64()).collect());

@@ -461,6 +461,54 @@ pub fn render_with(
     shot: &Shot,
     options: &Options,
 ) -> Result<Frame, RunError> {
+    render_in(scene, engines, shot, options, &mut Buffers::default())
+}
+
+/// The memory frames are made in, kept from one frame to the next: a sequence of frames
+/// (an animation, a benchmark, an editor's) then reuses it rather than having the system
+/// hand out and clear fresh pages for every frame (a third of the room's frame time).
+/// Give each frame back ([`Buffers::recycle`]) once it is read.
+#[derive(Debug, Default)]
+pub struct Buffers {
+    gbuffers: Vec<GBuffer>,
+    rgb: Vec<u8>,
+    /// The frame's colour as it is composed, raw, per channel.
+    colour: [Vec<i64>; 3],
+    shaded: Shaded,
+    /// The texture registers kept for each shaded pixel.
+    tex: Vec<Vec<u32>>,
+    /// Each texture-id's pixels.
+    by_id: Vec<Vec<u32>>,
+}
+
+impl Buffers {
+    /// Takes back a frame's memory for the next.
+    pub fn recycle(&mut self, frame: Frame) {
+        let Frame { rgb, gbuffers, .. } = frame;
+        self.rgb = rgb;
+        self.gbuffers.extend(gbuffers);
+    }
+
+    /// An empty G-buffer, in memory a frame gave back where there is some.
+    fn gbuffer(&mut self, width: u32, height: u32) -> GBuffer {
+        match self.gbuffers.pop() {
+            Some(mut g) => {
+                g.reset(width, height);
+                g
+            }
+            None => GBuffer::new(width, height),
+        }
+    }
+}
+
+/// [`render_with`] in memory kept from earlier frames.
+pub fn render_in(
+    scene: &Scene,
+    engines: &[&dyn Engine],
+    shot: &Shot,
+    options: &Options,
+    buffers: &mut Buffers,
+) -> Result<Frame, RunError> {
     let rasterizer = options.rasterizer;
     let mut timings = Timings::default();
     let eye = scene.eye(shot);
@@ -473,7 +521,11 @@ pub fn render_with(
     let passes = Passes { scene, engines, divide, eye, lighting, batch: options.batch };
     let bg = scene.background.map(|c| raw(c).clamp(0, ONE));
     let n = w as usize * h as usize;
-    let mut colour: [Vec<i64>; 3] = [vec![bg[0]; n], vec![bg[1]; n], vec![bg[2]; n]];
+    let mut colour = std::mem::take(&mut buffers.colour);
+    for (c, bg) in colour.iter_mut().zip(bg) {
+        c.clear();
+        c.resize(n, bg);
+    }
     let mut gbuffers = Vec::new();
     let raster = |tris: &[Triangle], g: &mut GBuffer, behind: Option<&[i64]>| match rasterizer {
         Rasterizer::Reference => raster::rasterize(tris, g, behind),
@@ -482,10 +534,11 @@ pub fn render_with(
     let none: Vec<Triangle> = Vec::new();
     let opaque = layers.iter().find(|(l, _)| *l == 0).map_or(&none, |(_, t)| t);
     let start = Instant::now();
-    let mut g = GBuffer::new(w, h);
+    let mut g = buffers.gbuffer(w, h);
     raster(opaque, &mut g, None);
     timings.raster = start.elapsed();
-    let shaded = shade(&passes, &g, &mut timings)?;
+    shade(&passes, &g, &mut timings, buffers)?;
+    let shaded = &buffers.shaded;
     for (all, channel) in colour.iter_mut().zip(&shaded.colour) {
         for (&p, &c) in shaded.pixels.iter().zip(channel) {
             all[p as usize] = i64::from(c);
@@ -494,10 +547,11 @@ pub fn render_with(
     gbuffers.push(g);
     for (_, tris) in layers.iter().filter(|(l, _)| *l > 0) {
         let start = Instant::now();
-        let mut layer = GBuffer::new(w, h);
+        let mut layer = buffers.gbuffer(w, h);
         raster(tris, &mut layer, Some(&gbuffers[0].q));
         let mut t = Timings::default();
-        let shaded = shade(&passes, &layer, &mut t)?;
+        shade(&passes, &layer, &mut t, buffers)?;
+        let shaded = &buffers.shaded;
         for (all, channel) in colour.iter_mut().zip(&shaded.colour) {
             for ((&p, &over), &a) in shaded.pixels.iter().zip(channel).zip(&shaded.opacity) {
                 let (under, a) = (all[p as usize], i64::from(a).clamp(0, ONE));
@@ -508,7 +562,10 @@ pub fn render_with(
         gbuffers.push(layer);
         timings.transparency += start.elapsed();
     }
-    let rgb = (0..n).flat_map(|p| [0, 1, 2].map(|k| ((colour[k][p] * 255 + ONE / 2) >> 16) as u8)).collect();
+    let mut rgb = std::mem::take(&mut buffers.rgb);
+    rgb.clear();
+    rgb.extend((0..n).flat_map(|p| [0, 1, 2].map(|k| ((colour[k][p] * 255 + ONE / 2) >> 16) as u8)));
+    buffers.colour = colour;
     Ok(Frame { width: w, height: h, rgb, gbuffers, stats, timings })
 }
 
@@ -550,6 +607,7 @@ fn unit(raw: i64) -> u32 {
 /// What the shading passes over one G-buffer give: each covered pixel, its colour (lit, or
 /// the texture's own for an unlit material; each channel raw, clamped to [0, 1]) and the
 /// Opacity its texture left, in one order.
+#[derive(Debug, Default)]
 struct Shaded {
     pixels: Vec<u32>,
     colour: [Vec<u32>; 3],
@@ -574,9 +632,11 @@ struct Passes<'a> {
 /// shared among cores, its columns the engines' 32-bit words: a piece's inputs are
 /// gathered from the G-buffer, run, and its outputs written in place into the columns the
 /// lighting pass reads, which it then reads where they lie.
-fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunError> {
+fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings, buffers: &mut Buffers) -> Result<(), RunError> {
     let (scene, engines, divide, eye) = (f.scene, f.engines, &f.divide, &f.eye);
-    let mut by_id: Vec<Vec<u32>> = vec![Vec::new(); scene.materials.len() + 1];
+    let by_id = &mut buffers.by_id;
+    by_id.resize_with(scene.materials.len() + 1, Vec::new);
+    by_id.iter_mut().for_each(Vec::clear);
     for (p, &id) in g.id.iter().enumerate() {
         if let Some(v) = by_id.get_mut(id as usize) {
             v.push(p as u32);
@@ -584,7 +644,8 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunEr
     }
     let mut order: Vec<usize> = (0..scene.materials.len()).filter(|&m| !by_id[m + 1].is_empty()).collect();
     order.sort_by_key(|&m| !scene.materials[m].lit);
-    let mut pixels: Vec<u32> = Vec::with_capacity(order.iter().map(|&m| by_id[m + 1].len()).sum());
+    let Shaded { pixels, colour, opacity } = &mut buffers.shaded;
+    pixels.clear();
     let mut spans = Vec::with_capacity(order.len());
     for &m in &order {
         spans.push((m, pixels.len()..pixels.len() + by_id[m + 1].len()));
@@ -609,7 +670,12 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunEr
         }
     }
     let slot = |k: usize| kept.iter().position(|&j| j == k);
-    let mut tex: Vec<Vec<u32>> = kept.iter().map(|_| vec![0; total]).collect();
+    let tex = &mut buffers.tex;
+    tex.resize_with(kept.len(), Vec::new);
+    for column in tex.iter_mut() {
+        column.clear();
+        column.resize(total, 0);
+    }
 
     for (m, span) in &spans {
         let start = Instant::now();
@@ -699,8 +765,12 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunEr
             None => Err(output_index(name).and_then(slot).unwrap_or(0)),
         })
         .collect();
-    let mut colour: [Vec<u32>; 3] = [vec![0; total], vec![0; total], vec![0; total]];
-    let tex_ref = &tex;
+    for c in colour.iter_mut() {
+        c.clear();
+        c.resize(total, 0);
+    }
+    let pixels = &pixels[..];
+    let tex_ref = &*tex;
     {
         let mut lit_cols: Vec<&mut [u32]> = colour.iter_mut().map(|c| &mut c[..lit_n]).collect();
         par_pieces(&mut lit_cols, lit_n, size, |r, rgb| {
@@ -744,7 +814,8 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings) -> Result<Shaded, RunEr
         }
     }
     let opacity_slot = output_index("Opacity").and_then(slot).unwrap_or(0);
-    let opacity = std::mem::take(&mut tex[opacity_slot]).into_iter().map(|w| w as i32).collect();
+    opacity.clear();
+    opacity.extend(tex[opacity_slot].iter().map(|&w| w as i32));
     timings.lighting += start.elapsed();
-    Ok(Shaded { pixels, colour, opacity })
+    Ok(())
 }

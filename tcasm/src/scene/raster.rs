@@ -39,6 +39,26 @@ impl GBuffer {
         }
     }
 
+    /// This G-buffer made empty at `width`×`height`, as [`GBuffer::new`] makes one, in the
+    /// memory it holds already where that is enough.
+    pub fn reset(&mut self, width: u32, height: u32) {
+        let n = width as usize * height as usize;
+        (self.width, self.height) = (width, height);
+        let clear = |v: &mut Vec<i64>| {
+            v.clear();
+            v.resize(n, 0);
+        };
+        self.id.clear();
+        self.id.resize(n, 0);
+        for v in [&mut self.q, &mut self.uq, &mut self.vq, &mut self.scale] {
+            clear(v);
+        }
+        for v in self.normal.iter_mut().chain(&mut self.colour) {
+            v.clear();
+            v.resize(n, 0);
+        }
+    }
+
     /// Every field's rows, to be written.
     fn rows(&mut self) -> Rows<'_> {
         let [n0, n1, n2] = &mut self.normal;

@@ -42,6 +42,8 @@ pub struct SceneView {
     scene: Option<Scene>,
     compiled: Vec<Compiled>,
     pub orbit: Orbit,
+    /// The memory each frame is made in, kept for the next.
+    buffers: scene::Buffers,
 }
 
 impl std::fmt::Debug for SceneView {
@@ -143,10 +145,13 @@ impl SceneView {
         scene.camera.path.clear();
         let engines: Vec<&dyn Engine> = self.compiled.iter().map(|c| c.engine.as_ref()).collect();
         let shot = Shot { time, size: [size.0, size.1] };
-        let frame = scene::render_with(scene, &engines, &shot, &crate::driver::scene::options(kind));
+        let options = crate::driver::scene::options(kind);
+        let frame = scene::render_in(scene, &engines, &shot, &options, &mut self.buffers);
         scene.camera = original;
         let frame = frame.map_err(|e| e.to_string())?;
-        Ok(frame.rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect())
+        let rgba = frame.rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+        self.buffers.recycle(frame);
+        Ok(rgba)
     }
 }
 
