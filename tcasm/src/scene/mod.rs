@@ -246,34 +246,91 @@ impl Frame {
 
 /// Sets up every object's polygons for `eye`: the triangles of each layer, in object order.
 pub fn setup_scene(scene: &Scene, eye: &Eye) -> (Vec<(u8, Vec<Triangle>)>, SetupStats) {
-    // Work in pieces of at most CHUNK polygons, so that one big object shares the cores;
-    // the pieces keep the objects' order.
+    // Each object's vertices transformed once, shared among cores; then its polygons in
+    // pieces of at most CHUNK, so that one big object shares the cores too. The pieces keep
+    // the objects' order.
     const CHUNK: usize = 2048;
-    let pieces: Vec<(&Object, std::ops::Range<usize>)> = scene
+    let vertices: Vec<Vec<setup::Vertex>> =
+        scene.objects.iter().map(|o| object_vertices(scene, o, eye)).collect();
+    let pieces: Vec<(usize, std::ops::Range<usize>)> = scene
         .objects
         .iter()
-        .flat_map(|o| {
+        .enumerate()
+        .flat_map(|(k, o)| {
             let n = scene.meshes[o.mesh].polygons();
-            (0..n.div_ceil(CHUNK)).map(move |k| (o, k * CHUNK..((k + 1) * CHUNK).min(n)))
+            (0..n.div_ceil(CHUNK)).map(move |c| (k, c * CHUNK..((c + 1) * CHUNK).min(n)))
         })
         .collect();
-    let per_object: Vec<(u8, Vec<Triangle>, SetupStats)> =
-        pieces.into_par_iter().map(|(o, range)| setup_object(scene, o, range, eye)).collect();
-    let mut layers: Vec<(u8, Vec<Triangle>)> = Vec::new();
+    let per_piece: Vec<(u8, Vec<Triangle>, SetupStats)> = pieces
+        .into_par_iter()
+        .map(|(k, range)| setup_polygons(scene, &scene.objects[k], &vertices[k], range, eye))
+        .collect();
     let mut stats = SetupStats::default();
-    for (layer, tris, s) in per_object {
+    let mut sizes: Vec<(u8, usize)> = Vec::new();
+    for (layer, tris, s) in &per_piece {
         stats.polygons += s.polygons;
         stats.culled += s.culled;
         stats.clipped += s.clipped;
         stats.non_finite += s.non_finite;
         stats.triangles += s.triangles;
-        match layers.iter_mut().find(|(l, _)| *l == layer) {
-            Some((_, v)) => v.extend(tris),
-            None => layers.push((layer, tris)),
+        match sizes.iter_mut().find(|(l, _)| l == layer) {
+            Some((_, n)) => *n += tris.len(),
+            None => sizes.push((*layer, tris.len())),
         }
     }
-    layers.sort_by_key(|(l, _)| *l);
+    // Each layer's triangles in one vector of the size they need (growing it piece by
+    // piece copied them over and over).
+    sizes.sort_by_key(|(l, _)| *l);
+    let mut layers: Vec<(u8, Vec<Triangle>)> =
+        sizes.iter().map(|&(l, n)| (l, Vec::with_capacity(n))).collect();
+    for (layer, tris, _) in per_piece {
+        if let Some((_, v)) = layers.iter_mut().find(|(l, _)| *l == layer) {
+            v.extend(tris);
+        }
+    }
     (layers, stats)
+}
+
+/// Object `o`'s vertices in eye space, with their texture coordinates and intrinsic
+/// colours, computed a piece at a time on all cores.
+fn object_vertices(scene: &Scene, o: &Object, eye: &Eye) -> Vec<setup::Vertex> {
+    let mesh = &scene.meshes[o.mesh];
+    let mat = &scene.materials[o.material];
+    let r = rotation(o.rotate);
+    let inv_s = o.scale.map(|s| if s != 0.0 { 1.0 / s } else { 0.0 });
+    let height = (o.y_range[1] - o.y_range[0]).max(1e-9);
+    (0..mesh.positions.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            let local = mesh.positions[i];
+            let scaled = [0, 1, 2].map(|c| local[c] * o.scale[c]);
+            let world = apply(&r, scaled);
+            let world = [0, 1, 2].map(|c| world[c] + o.position[c]);
+            let n = mesh.normals[i];
+            let n = normalize(apply(&r, [0, 1, 2].map(|c| n[c] * inv_s[c])));
+            let uv = match mat.mapping {
+                Mapping::Mesh => mesh.uvs[i],
+                Mapping::Planar(a, b) => [scaled[a], scaled[b]],
+                Mapping::Cylindrical => [scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5, scaled[1]],
+                Mapping::Spherical => {
+                    let l = dot(scaled, scaled).sqrt().max(1e-12);
+                    [
+                        scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5,
+                        (scaled[1] / l).clamp(-1.0, 1.0).acos() / std::f64::consts::PI,
+                    ]
+                }
+            };
+            let t = ((local[1] - o.y_range[0]) / height).clamp(0.0, 1.0);
+            let shade = o.shade[0] + (o.shade[1] - o.shade[0]) * t;
+            setup::Vertex {
+                position: eye.point(world),
+                normal: eye.direction(n),
+                uv,
+                colour: mat.colour.map(|c| c * shade),
+            }
+        })
+        .collect()
 }
 
 fn rotation(deg: Vec3) -> [Vec3; 3] {
@@ -291,60 +348,27 @@ fn apply(m: &[Vec3; 3], v: Vec3) -> Vec3 {
     [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
 }
 
-/// Sets up polygons `range` of object `o`.
-fn setup_object(
+/// Sets up polygons `range` of object `o`, whose vertices are `vertices`.
+fn setup_polygons(
     scene: &Scene,
     o: &Object,
+    vertices: &[setup::Vertex],
     range: std::ops::Range<usize>,
     eye: &Eye,
 ) -> (u8, Vec<Triangle>, SetupStats) {
     let mesh = &scene.meshes[o.mesh];
     let mat = &scene.materials[o.material];
-    let r = rotation(o.rotate);
-    let inv_s = o.scale.map(|s| if s != 0.0 { 1.0 / s } else { 0.0 });
     let mut tris = Vec::new();
     let mut stats = SetupStats::default();
     let mut vs = Vec::with_capacity(8);
-    let height = (o.y_range[1] - o.y_range[0]).max(1e-9);
     let id = (o.material + 1) as u16;
     // Mirroring scales reverse the winding.
     let mirrored = o.scale.iter().filter(|&&s| s < 0.0).count() % 2 == 1;
-    // Each vertex transformed once, where a polygon of this piece first needs it.
-    let mut cache: Vec<Option<setup::Vertex>> = vec![None; mesh.positions.len()];
-    let vertex = |i: usize| {
-        let local = mesh.positions[i];
-        let scaled = [0, 1, 2].map(|c| local[c] * o.scale[c]);
-        let world = apply(&r, scaled);
-        let world = [0, 1, 2].map(|c| world[c] + o.position[c]);
-        let n = mesh.normals[i];
-        let n = normalize(apply(&r, [0, 1, 2].map(|c| n[c] * inv_s[c])));
-        let uv = match mat.mapping {
-            Mapping::Mesh => mesh.uvs[i],
-            Mapping::Planar(a, b) => [scaled[a], scaled[b]],
-            Mapping::Cylindrical => [scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5, scaled[1]],
-            Mapping::Spherical => {
-                let l = dot(scaled, scaled).sqrt().max(1e-12);
-                [
-                    scaled[0].atan2(scaled[2]) / std::f64::consts::TAU + 0.5,
-                    (scaled[1] / l).clamp(-1.0, 1.0).acos() / std::f64::consts::PI,
-                ]
-            }
-        };
-        let t = ((local[1] - o.y_range[0]) / height).clamp(0.0, 1.0);
-        let shade = o.shade[0] + (o.shade[1] - o.shade[0]) * t;
-        setup::Vertex {
-            position: eye.point(world),
-            normal: eye.direction(n),
-            uv,
-            colour: mat.colour.map(|c| c * shade),
-        }
-    };
     for k in range {
         vs.clear();
         let poly = mesh.polygon(k);
         for j in 0..poly.len() {
-            let i = poly[if mirrored { poly.len() - 1 - j } else { j }] as usize;
-            vs.push(*cache[i].get_or_insert_with(|| vertex(i)));
+            vs.push(vertices[poly[if mirrored { poly.len() - 1 - j } else { j }] as usize]);
         }
         // Around the seam of an angle mapping, one polygon's u must not jump by a turn.
         if matches!(mat.mapping, Mapping::Cylindrical | Mapping::Spherical) {
