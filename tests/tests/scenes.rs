@@ -426,6 +426,14 @@ fn the_fast_rasterizer_equals_the_reference() {
                 "E_Z", "Dist",
             ];
             let cols = raster::columns(&a, &div, &pixels, &names);
+            // The same from a table of the eye vectors, as a run of frames reads them.
+            let mut eyes = raster::Eyes::default();
+            eyes.update(&a, &div);
+            let fields: Vec<Option<Field>> = names.iter().map(|n| Field::from_name(n)).collect();
+            let mut tabled: Vec<Vec<u32>> = names.iter().map(|_| vec![0; pixels.len()]).collect();
+            let mut views: Vec<&mut [u32]> = tabled.iter_mut().map(Vec::as_mut_slice).collect();
+            raster::gather_with(&a, &div, Some(&eyes), &pixels, &fields, &mut views);
+            assert!(tabled == cols, "seed {seed}: the eye table's columns differ");
             for (name, col) in names.iter().zip(&cols) {
                 let f = Field::from_name(name).expect("an input");
                 for (&p, &v) in pixels.iter().zip(col) {

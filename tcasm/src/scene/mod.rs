@@ -503,6 +503,8 @@ pub struct Buffers {
     tex: Vec<Vec<u32>>,
     /// Each texture-id's pixels.
     by_id: Vec<Vec<u32>>,
+    /// Each pixel's eye vector, for the frame's size and focal length.
+    eyes: raster::Eyes,
 }
 
 impl Buffers {
@@ -658,6 +660,8 @@ struct Passes<'a> {
 /// lighting pass reads, which it then reads where they lie.
 fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings, buffers: &mut Buffers) -> Result<(), RunError> {
     let (scene, engines, divide, eye) = (f.scene, f.engines, &f.divide, &f.eye);
+    buffers.eyes.update(g, divide);
+    let eyes = &buffers.eyes;
     let by_id = &mut buffers.by_id;
     by_id.resize_with(scene.materials.len() + 1, Vec::new);
     by_id.iter_mut().for_each(Vec::clear);
@@ -739,7 +743,7 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings, buffers: &mut Buffers) 
             let n = px.len();
             let mut ins: Vec<Vec<u32>> = fields.iter().map(|_| vec![0; n]).collect();
             let mut views: Vec<&mut [u32]> = ins.iter_mut().map(Vec::as_mut_slice).collect();
-            raster::gather(g, divide, px, &fields, &mut views);
+            raster::gather_with(g, divide, Some(eyes), px, &fields, &mut views);
             let refs: Vec<&[u32]> = ins.iter().map(Vec::as_slice).collect();
             let mut outs: Vec<Vec<u32>> = program.outputs.iter().map(|_| vec![0; n]).collect();
             let mut views: Vec<&mut [u32]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
@@ -754,7 +758,9 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings, buffers: &mut Buffers) 
                     // A value of a type within the signed 32 bits is its word already.
                     From::Output(o, _) => column.copy_from_slice(&outs[*o]),
                     From::Input(i) => column.copy_from_slice(&ins[*i]),
-                    From::Field(field) => raster::gather(g, divide, px, &[*field], &mut [&mut **column]),
+                    From::Field(field) => {
+                        raster::gather_with(g, divide, Some(eyes), px, &[*field], &mut [&mut **column])
+                    }
                     From::Raw(w) => column.fill(*w),
                 }
             }
@@ -802,7 +808,7 @@ fn shade(f: &Passes, g: &GBuffer, timings: &mut Timings, buffers: &mut Buffers) 
             let n = px.len();
             let mut gathered: Vec<Vec<u32>> = own.iter().map(|_| vec![0; n]).collect();
             let mut views: Vec<&mut [u32]> = gathered.iter_mut().map(Vec::as_mut_slice).collect();
-            raster::gather(g, divide, px, &own, &mut views);
+            raster::gather_with(g, divide, Some(eyes), px, &own, &mut views);
             let refs: Vec<&[u32]> = sources
                 .iter()
                 .map(|source| match *source {

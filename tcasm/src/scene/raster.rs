@@ -393,6 +393,45 @@ const GATHER_PIECE: usize = 4096;
 /// ([`tcir::engine::to_word`]; every field is clamped to the registers' 32 bits), computed
 /// a column at a time. A run longer than one piece is shared among cores.
 pub fn gather(g: &GBuffer, d: &Divide, pixels: &[u32], fields: &[Option<Field>], out: &mut [&mut [u32]]) {
+    gather_with(g, d, None, pixels, fields, out)
+}
+
+/// Each pixel's eye vector as `E_X`, `E_Y` and `E_Z` read it, and its length: what depends
+/// only on the pixel's place, the image's size and the focal length, so one table serves a
+/// run of frames (the camera may move: the vector is in eye space).
+#[derive(Clone, Debug, Default)]
+pub struct Eyes {
+    key: (u32, u32, i64),
+    words: [Vec<u32>; 3],
+    len: Vec<i64>,
+}
+
+impl Eyes {
+    /// The table for `g`'s size and `d`'s focal length, computed anew only where they
+    /// changed.
+    pub fn update(&mut self, g: &GBuffer, d: &Divide) {
+        let key = (g.width, g.height, d.focal2);
+        if key == self.key && self.len.len() == g.id.len() {
+            return;
+        }
+        let all: Vec<([i64; 3], i64)> = (0..g.id.len()).into_par_iter().map(|p| eye(g, d, p)).collect();
+        for (c, words) in self.words.iter_mut().enumerate() {
+            *words = all.par_iter().map(|(e, len)| div32_64(e[c] << 16, *len) as i32 as u32).collect();
+        }
+        self.len = all.iter().map(|&(_, len)| len).collect();
+        self.key = key;
+    }
+}
+
+/// [`gather`], reading the eye vectors from `eyes` where given (made for `g` and `d`).
+pub fn gather_with(
+    g: &GBuffer,
+    d: &Divide,
+    eyes: Option<&Eyes>,
+    pixels: &[u32],
+    fields: &[Option<Field>],
+    out: &mut [&mut [u32]],
+) {
     if pixels.len() > 2 * GATHER_PIECE {
         let mut pieces: Vec<Vec<&mut [u32]>> =
             (0..pixels.len().div_ceil(GATHER_PIECE)).map(|_| Vec::new()).collect();
@@ -403,13 +442,14 @@ pub fn gather(g: &GBuffer, d: &Divide, pixels: &[u32], fields: &[Option<Field>],
         }
         pieces.into_par_iter().enumerate().for_each(|(k, mut piece)| {
             let end = ((k + 1) * GATHER_PIECE).min(pixels.len());
-            gather(g, d, &pixels[k * GATHER_PIECE..end], fields, &mut piece);
+            gather_with(g, d, eyes, &pixels[k * GATHER_PIECE..end], fields, &mut piece);
         });
         return;
     }
-    // The eye vector and its length, once a pixel, where any column needs them.
-    let needs_eye = fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
-    let eyes: Vec<([i64; 3], i64)> =
+    // The eye vector and its length, once a pixel, where any column needs them and no
+    // table has them.
+    let needs_eye = eyes.is_none() && fields.iter().any(|f| matches!(f, Some(Field::Eye(_) | Field::Dist)));
+    let own: Vec<([i64; 3], i64)> =
         if needs_eye { pixels.iter().map(|&p| eye(g, d, p as usize)).collect() } else { Vec::new() };
     for (f, column) in fields.iter().zip(out.iter_mut()) {
         let column = &mut **column;
@@ -421,12 +461,19 @@ pub fn gather(g: &GBuffer, d: &Divide, pixels: &[u32], fields: &[Option<Field>],
             Some(Field::Time) => column.fill(d.time as i32 as u32),
             Some(Field::Normal(c)) => each(column, pixels, |_, p| i64::from(g.normal[*c][p])),
             Some(Field::Colour(c)) => each(column, pixels, |_, p| i64::from(g.colour[*c][p])),
-            Some(Field::Eye(c)) => each(column, pixels, |i, _| {
-                let (e, len) = eyes[i];
-                div32_64(e[*c] << 16, len)
-            }),
+            Some(Field::Eye(c)) => match eyes {
+                Some(t) => {
+                    for (w, &p) in column.iter_mut().zip(pixels) {
+                        *w = t.words[*c][p as usize];
+                    }
+                }
+                None => each(column, pixels, |i, _| {
+                    let (e, len) = own[i];
+                    div32_64(e[*c] << 16, len)
+                }),
+            },
             Some(Field::Dist) => each(column, pixels, |i, p| {
-                let (_, len) = eyes[i];
+                let len = eyes.map_or_else(|| own[i].1, |t| t.len[p]);
                 let num = d.near as i128 * (1 << Q_FRAC) * len as i128;
                 div32(num, g.q[p].max(1) as i128 * d.focal2.max(1) as i128)
             }),
