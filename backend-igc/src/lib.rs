@@ -111,6 +111,35 @@ pub struct Stats {
     pub transfers_bound: usize,
 }
 
+/// A lower bound on a pass's cycles for `code` however it is allocated: each selected
+/// command's own micro-instructions at its widths (they do not depend on where its fields
+/// lie), the copies that put outputs into 32-bit registers left out (a store could take a
+/// value where it lies), and no transfer (transfers overlap the commands). What the
+/// allocation adds beyond it is its moves, its transfers' stalls and those copies.
+pub fn cycles_lower_bound(code: &lower::VCode) -> u64 {
+    let mut listing = pp5sim::isa::Listing::default();
+    for (k, c) in code.cmds.iter().enumerate() {
+        if code.output_copies.contains(&k) {
+            continue;
+        }
+        // The command's registers side by side from bit 0; a register keeps one place.
+        let mut base: Vec<(lower::Reg, usize)> = Vec::new();
+        let mut next = 0;
+        for v in c.uses().into_iter().chain(c.defs()) {
+            if !base.iter().any(|(r, _)| *r == v.reg) {
+                base.push((v.reg, next));
+                next += code.regs[v.reg] as usize;
+            }
+        }
+        let placed = c.map(|v| {
+            let at = base.iter().find(|(r, _)| *r == v.reg).map_or(0, |&(_, b)| b);
+            pp5sim::command::Loc::new((at + v.from as usize).min(255) as u8, v.width, v.signed)
+        });
+        placed.expand(&mut listing);
+    }
+    pp5sim::sim::cycles(&listing, &Timing::default())
+}
+
 /// A program compiled for the machine.
 #[derive(Clone, Debug)]
 pub struct Compiled {
@@ -122,6 +151,8 @@ pub struct Compiled {
     /// The allocation's figures (cycles are counted by [`Compiled::stats`]).
     alloc: Stats,
     analyzed: Analyzed,
+    /// The selected commands, before allocation.
+    code: lower::VCode,
 }
 
 /// Compiles `a` for the machine, every input from its G-buffer block.
@@ -182,7 +213,7 @@ pub fn compile_with(
         commands: alloc.cmds.len(),
         transfers_bound: alloc::transfer_lower_bound(&code, options.memory_bits),
     };
-    Ok(Compiled { script, source, relocs, alloc: stats, analyzed: a.clone() })
+    Ok(Compiled { script, source, relocs, alloc: stats, analyzed: a.clone(), code })
 }
 
 impl Compiled {
@@ -190,6 +221,12 @@ impl Compiled {
     /// (counted on the expansion, with the backing store's stalls).
     pub fn stats(&self) -> Stats {
         Stats { cycles: pp5sim::sim::cycles(&self.expand(), &Timing::default()), ..self.alloc }
+    }
+
+    /// A lower bound on the cycles of one pass for the selected commands however they are
+    /// allocated ([`cycles_lower_bound`]), beside [`Stats::cycles`].
+    pub fn cycles_bound(&self) -> u64 {
+        cycles_lower_bound(&self.code)
     }
 
     /// The cycles of one pass spent by each command of `script`, in order: its own

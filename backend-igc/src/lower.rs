@@ -67,6 +67,8 @@ pub struct VCode {
     pub inputs: Vec<(Reg, u8)>,
     /// Registers (32 bits) stored to G-buffer blocks at the end: each output.
     pub outputs: Vec<(Reg, u8)>,
+    /// The commands that only put an output's value into its 32-bit register.
+    pub output_copies: Vec<usize>,
 }
 
 /// Where an input's value comes from.
@@ -193,6 +195,7 @@ pub fn lower_with(a: &Analyzed, sources: &[Source]) -> VCode {
         l.vals[v] = Some(val);
         for &k in &outputs_of[v] {
             let reg = l.reg(32);
+            l.code.output_copies.push(l.code.cmds.len());
             l.copy(V { reg, from: 0, width: 32, signed: true }, val);
             out_regs[k] = Some(reg);
         }

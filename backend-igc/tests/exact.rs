@@ -82,7 +82,18 @@ fn random_programs(seed: u64, count: usize, memory_bits: impl Fn(&Analyzed) -> u
         let inputs = random::inputs(&mut rng, program.program(), len);
         let params = random::params(&mut rng, program.program());
         match backend_igc::compile(&a, &options) {
-            Ok(c) => swapped += (c.stats().transfers > 0) as usize,
+            Ok(c) => {
+                let stats = c.stats();
+                swapped += (stats.transfers > 0) as usize;
+                // The cycle bound bounds this allocation, swapping or not.
+                assert!(
+                    c.cycles_bound() <= stats.cycles,
+                    "bound {} above {} cycles\n{}",
+                    c.cycles_bound(),
+                    stats.cycles,
+                    tcir::text::print(program.program())
+                );
+            }
             Err(CompileError::TooBig { .. }) if options.memory_bits < 208 => continue,
             Err(e) => panic!("{e}\n{}", tcir::text::print(program.program())),
         }

@@ -93,11 +93,13 @@ pub fn run(args: &Args) -> Result<()> {
 fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
     use backend_igc::{compile, Level, Options};
     say!(
-        "{:<10} {:>9} {:>9} {:>7} {:>6} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
+        "{:<10} {:>9} {:>9} {:>7} {:>9} {:>8} {:>6} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
         "pp5",
         "O0 cyc",
         "O2 cyc",
         "O0/O2",
+        "cyc bound",
+        "O2/bound",
         "pixel",
         "backing",
         "xfers",
@@ -121,11 +123,13 @@ fn pp5_table(files: &[PathBuf], args: &Args) -> Result<()> {
         let (s, o0) = (o2.stats(), o0.stats());
         let fps = pp5sim::isa::Timing::default().clock_hz as f64 / s.cycles as f64;
         say!(
-            "{:<10} {:>9} {:>9} {:>6.2}x {:>6} {:>8} {:>6} {:>6} {:>9.0} {:>9.3} {:>9.1}",
+            "{:<10} {:>9} {:>9} {:>6.2}x {:>9} {:>7.2}x {:>6} {:>8} {:>6} {:>6} {:>9.0} {:>9.3} {:>9.1}",
             name,
             o0.cycles,
             s.cycles,
             o0.cycles as f64 / s.cycles as f64,
+            o2.cycles_bound(),
+            s.cycles as f64 / o2.cycles_bound().max(1) as f64,
             s.pixel_bits,
             s.backing_bits,
             s.transfers,
