@@ -46,29 +46,8 @@ pub fn check_words(
     outputs: &[&mut [u32]],
     len: usize,
 ) -> Result<(), InterpError> {
-    if inputs.len() != program.inputs.len() {
-        return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
-    }
-    for (input, column) in program.inputs.values().zip(inputs) {
-        if column.len() != len {
-            return Err(InterpError::InputLength {
-                name: input.name.clone(),
-                expected: len,
-                given: column.len(),
-            });
-        }
-        if every_word_fits(input.ty) {
-            continue;
-        }
-        if let Some(pixel) = column.iter().position(|&w| !input.ty.contains(from_word(w, input.ty))) {
-            return Err(InterpError::InputRange {
-                name: input.name.clone(),
-                pixel,
-                raw: from_word(column[pixel], input.ty),
-                ty: input.ty.to_string(),
-            });
-        }
-    }
+    // A word of a 32-bit-wide type is always one of its values: no pass over its column.
+    interp::check_inputs(program, inputs, len, |w, ty| (!every_word_fits(ty)).then(|| from_word(w, ty)))?;
     if outputs.len() != program.outputs.len() {
         return Err(InterpError::OutputCount { expected: program.outputs.len(), given: outputs.len() });
     }

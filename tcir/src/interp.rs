@@ -163,6 +163,18 @@ pub fn check_params(program: &Program, params: &[i64]) -> Result<(), InterpError
 /// Checks the columns and parameters of a run: one column of `len` canonical raw values per
 /// input, each in its type's range, and the parameters as [`check_params`] does.
 pub fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -> Result<(), InterpError> {
+    check_inputs(program, inputs, len, |r, _| Some(r))?;
+    check_params(program, params)
+}
+
+/// Checks one column of `len` values per input: `raw(value, type)` is the canonical raw
+/// value a column's value stands for, `None` where every value of the column's type is one.
+pub(crate) fn check_inputs<T: Copy>(
+    program: &Program,
+    inputs: &[&[T]],
+    len: usize,
+    raw: impl Fn(T, crate::types::Type) -> Option<i64>,
+) -> Result<(), InterpError> {
     if inputs.len() != program.inputs.len() {
         return Err(InterpError::InputCount { expected: program.inputs.len(), given: inputs.len() });
     }
@@ -174,15 +186,15 @@ pub fn check(program: &Program, params: &[i64], inputs: &[&[i64]], len: usize) -
                 given: column.len(),
             });
         }
-        if let Some(pixel) = column.iter().position(|&r| !input.ty.contains(r)) {
+        let outside = |&x: &T| raw(x, input.ty).is_some_and(|r| !input.ty.contains(r));
+        if let Some(pixel) = column.iter().position(outside) {
             return Err(InterpError::InputRange {
                 name: input.name.clone(),
                 pixel,
-                raw: column[pixel],
+                raw: raw(column[pixel], input.ty).unwrap_or_default(),
                 ty: input.ty.to_string(),
             });
         }
     }
-    check_params(program, params)?;
     Ok(())
 }
