@@ -446,7 +446,8 @@ fn the_fast_rasterizer_equals_the_reference() {
 }
 
 /// Frames of random scenes on every engine: the interpreter with the reference
-/// rasterizer against each backend with the fast one, G-buffers and bytes.
+/// rasterizer against each backend with the fast one, G-buffers and bytes; the simulated
+/// Pixel-Planes 5 (each pass a whole 128×128 region, seconds a scene) on one scene in 50.
 /// `SCENE_DIFF_SCENES=N` runs N scenes (default 1,000).
 #[test]
 fn random_scenes_are_bit_exact_on_every_engine() {
@@ -455,7 +456,7 @@ fn random_scenes_are_bit_exact_on_every_engine() {
     let reference = engines(Kind::Interp, &progs);
     let reference: Vec<&dyn Engine> = reference.iter().map(|e| e.as_ref()).collect();
     let kinds: Vec<Kind> =
-        Kind::ALL.iter().copied().filter(|k| matches!(k.name(), "native" | "wgsl")).collect();
+        Kind::ALL.iter().copied().filter(|k| matches!(k.name(), "native" | "wgsl" | "pp5")).collect();
     assert!(!kinds.is_empty());
     let built: Vec<(Kind, Vec<Box<dyn Engine>>)> = kinds.iter().map(|&k| (k, engines(k, &progs))).collect();
     let mut covered = 0usize;
@@ -470,6 +471,9 @@ fn random_scenes_are_bit_exact_on_every_engine() {
             sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
         covered += want.gbuffers[0].covered();
         for ((kind, engines), buffers) in built.iter().zip(&mut buffers) {
+            if kind.name() == "pp5" && seed % 50 != 0 {
+                continue;
+            }
             let e: Vec<&dyn Engine> = engines.iter().map(|e| e.as_ref()).collect();
             // Small batches on the CPU, so that the batches' seams are crossed.
             let batch = (kind.name() == "native").then_some(7 + seed as usize % 50);
