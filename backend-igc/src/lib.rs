@@ -370,7 +370,8 @@ impl Engine for Pp5 {
                     r.set_block(pe, k, to_word(raw));
                 }
             }
-            r.run(&program);
+            // A pass over fewer pixels than a region simulates only the processors used.
+            r.run_first(&program, n);
             for k in 0..p.outputs.len() {
                 out.extend_words(p, k, (0..n).map(|pe| r.block(pe, inputs.len() + k)));
             }

@@ -456,12 +456,23 @@ impl Renderer {
 
     /// Runs a program on every processor, strips in parallel.
     pub fn run(&mut self, program: &Program) {
+        self.run_first(program, PES);
+    }
+
+    /// [`Renderer::run`] on the processors below `pes` only (rounded up to whole strips of
+    /// [`STRIP_PES`]): the others keep their state. Every processor computes on its own, so
+    /// the ones run compute what `run` gives them; for a pass over fewer pixels than a
+    /// region, whose other processors' results nobody reads. The cycles counted are the
+    /// machine's, whole.
+    pub fn run_first(&mut self, program: &Program, pes: usize) {
+        let strips = pes.div_ceil(STRIP_PES).min(STRIPS);
         let origin = self.origin;
         self.mem
             .par_chunks_mut(PLANES * S)
             .zip(self.carry.par_chunks_mut(S))
             .zip(self.bs.par_chunks_mut(BS_PLANES * S))
             .zip(self.qee.par_chunks_mut(STRIP_PES))
+            .take(strips)
             .enumerate()
             .for_each(|(strip, (((mem, carry), bs), qee))| {
                 start(qee, mem);

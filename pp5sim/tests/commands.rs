@@ -341,3 +341,39 @@ fn a_compiled_multiply_costs_no_more_than_the_routine() {
         }
     }
 }
+
+/// Running only the first processors (a pass over fewer pixels than a region) gives them
+/// the bits a whole run does, the expression evaluator's screen position included, and
+/// counts the machine's cycles whole.
+#[test]
+fn a_run_of_the_first_processors_computes_what_a_whole_run_does() {
+    let mut rng = Rng(77);
+    let (a, b, d) = (Loc::new(0, 24, true), Loc::new(24, 24, true), Loc::new(48, 24, true));
+    let e = Loc::new(72, 32, true);
+    let mut listing = Listing::default();
+    Command::Bin { op: BinOp::Mul, d, a: Operand::Field(a), b: Operand::Field(b) }.expand(&mut listing);
+    Command::Eval { d: e, q: Qee { a: 3, b: -5, c: 11, ..Qee::default() } }.expand(&mut listing);
+    let program = Program::new(&listing, &Timing::default());
+    for pes in [1, 100, 2048, 2049, 5000, PES] {
+        let (mut whole, mut first) = (Renderer::new((128, 256)), Renderer::new((128, 256)));
+        for pe in 0..PES {
+            let (x, y) = (value(&mut rng, a), value(&mut rng, b));
+            for r in [&mut whole, &mut first] {
+                r.set_field(pe, a.offset as usize, a.width as usize, x);
+                r.set_field(pe, b.offset as usize, b.width as usize, y);
+            }
+        }
+        whole.run(&program);
+        first.run_first(&program, pes);
+        assert_eq!(whole.cycles, first.cycles);
+        for pe in 0..pes {
+            for l in [d, e] {
+                let (w, f) = (
+                    whole.field(pe, l.offset as usize, l.width as usize, true),
+                    first.field(pe, l.offset as usize, l.width as usize, true),
+                );
+                assert_eq!(w, f, "{pes} processors: processor {pe}, {l}");
+            }
+        }
+    }
+}

@@ -447,7 +447,7 @@ fn the_fast_rasterizer_equals_the_reference() {
 
 /// Frames of random scenes on every engine: the interpreter with the reference
 /// rasterizer against each backend with the fast one, G-buffers and bytes; the simulated
-/// Pixel-Planes 5 (each pass a whole 128×128 region, seconds a scene) on one scene in 50.
+/// Pixel-Planes 5 (a third of a second a scene) on one scene in 7, of every size.
 /// `SCENE_DIFF_SCENES=N` runs N scenes (default 1,000).
 #[test]
 fn random_scenes_are_bit_exact_on_every_engine() {
@@ -471,7 +471,7 @@ fn random_scenes_are_bit_exact_on_every_engine() {
             sc::render(&scene, &reference, &shot, Rasterizer::Reference).expect("the interpreter runs");
         covered += want.gbuffers[0].covered();
         for ((kind, engines), buffers) in built.iter().zip(&mut buffers) {
-            if kind.name() == "pp5" && seed % 50 != 0 {
+            if kind.name() == "pp5" && seed % 7 != 1 {
                 continue;
             }
             let e: Vec<&dyn Engine> = engines.iter().map(|e| e.as_ref()).collect();
