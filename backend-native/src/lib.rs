@@ -469,8 +469,7 @@ impl tcir::engine::Engine for Kernel {
         outputs: &mut [&mut [u32]],
         len: usize,
     ) -> Result<(), tcir::engine::RunError> {
-        tcir::engine::check_words(&self.program, params, inputs, outputs, len)?;
-        Ok(self.run_tiles(params, inputs, outputs, SHARE_ABOVE)?)
+        tcir::engine::Engine::run_words(&self.on(Cores::All), params, inputs, outputs, len)
     }
 }
 

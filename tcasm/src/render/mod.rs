@@ -120,8 +120,31 @@ fn inputs(program: &Program, s: &Surface, n: u32, (i, j): (u32, u32), d: i64) ->
 /// The outputs an image is made of, in its channel order.
 const SHADING: [&str; 4] = ["D_Red", "D_Green", "D_Blue", "Opacity"];
 
-/// The column of shading output `name` for one run: the program's, or where it does not
-/// write it, the output's default (an input's column, or a constant).
+/// Where a shading output's column comes from: the program's output `k`, where it writes
+/// it, else the output's default: an input's column, or a constant raw value.
+enum Source {
+    Output(usize),
+    Input(tcir::ir::InputId),
+    Raw(i64),
+}
+
+impl Source {
+    fn of(program: &Program, name: &str) -> Source {
+        if let Some(k) = program.outputs.iter().position(|o| o.name == name) {
+            return Source::Output(k);
+        }
+        match registers::output(name).map(|o| o.default) {
+            Some(Default::Input(input)) => match program.input_id(input) {
+                Some(id) => Source::Input(id),
+                None => Source::Raw(flat_input(input)),
+            },
+            Some(Default::Raw(raw)) => Source::Raw(raw),
+            None => Source::Raw(0),
+        }
+    }
+}
+
+/// The column of shading output `name` for one run (see [`Source`]).
 fn channel<'a>(
     program: &Program,
     out: &'a tcir::interp::Outputs,
@@ -130,16 +153,10 @@ fn channel<'a>(
     len: usize,
 ) -> std::borrow::Cow<'a, [i64]> {
     use std::borrow::Cow;
-    if let Some(c) = out.get(name) {
-        return Cow::Borrowed(c);
-    }
-    match registers::output(name).map(|o| o.default) {
-        Some(Default::Input(input)) => match program.input_id(input) {
-            Some(id) => Cow::Borrowed(cols[id.index()]),
-            None => Cow::Owned(vec![flat_input(input); len]),
-        },
-        Some(Default::Raw(raw)) => Cow::Owned(vec![raw; len]),
-        None => Cow::Owned(vec![0; len]),
+    match Source::of(program, name) {
+        Source::Output(k) => Cow::Borrowed(&out.columns[k]),
+        Source::Input(id) => Cow::Borrowed(cols[id.index()]),
+        Source::Raw(raw) => Cow::Owned(vec![raw; len]),
     }
 }
 
@@ -153,28 +170,7 @@ pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<u32>]) -> Re
     const BATCH: usize = 4096;
     let program: &Program = engine.program();
     let len = cols.first().map_or(0, Vec::len);
-    // Where each channel comes from: an output, an input's column, or a constant raw value.
-    enum Source {
-        Output(usize, tcir::Type),
-        Input(usize, tcir::Type),
-        Raw(i64),
-    }
-    let sources: Vec<Source> = SHADING
-        .iter()
-        .map(|name| {
-            if let Some(k) = program.outputs.iter().position(|o| o.name == *name) {
-                return Source::Output(k, program.ty(program.outputs[k].value));
-            }
-            match registers::output(name).map(|o| o.default) {
-                Some(Default::Input(input)) => match program.input_id(input) {
-                    Some(id) => Source::Input(id.index(), program.inputs[id].ty),
-                    None => Source::Raw(flat_input(input)),
-                },
-                Some(Default::Raw(raw)) => Source::Raw(raw),
-                None => Source::Raw(0),
-            }
-        })
-        .collect();
+    let sources: Vec<Source> = SHADING.iter().map(|name| Source::of(program, name)).collect();
     let mut bytes = vec![255u8; len * 4];
     bytes.par_chunks_mut(BATCH * 4).enumerate().try_for_each(|(k, chunk)| {
         let range = k * BATCH..(k * BATCH + chunk.len() / 4);
@@ -188,8 +184,8 @@ pub fn shade_rgba8(engine: &dyn Engine, params: &[i64], cols: &[Vec<u32>]) -> Re
         let byte = |raw: i64| ((raw.clamp(0, ONE) * 255 + ONE / 2) >> 16) as u8;
         for (c, source) in sources.iter().enumerate() {
             let (words, ty) = match *source {
-                Source::Output(k, ty) => (&out[k][..], ty),
-                Source::Input(k, ty) => (refs[k], ty),
+                Source::Output(k) => (&out[k][..], program.ty(program.outputs[k].value)),
+                Source::Input(id) => (refs[id.index()], program.inputs[id].ty),
                 Source::Raw(raw) => {
                     let b = byte(raw);
                     (0..n).for_each(|p| chunk[p * 4 + c] = b);
